@@ -1,0 +1,75 @@
+"""The object catalogue: built-in procedural objects and real models loaded from a folder.
+
+>>> from sim.assets import load_catalog
+>>> catalog = load_catalog()              # the built-ins
+>>> drill = catalog.get("drill")          # by alias or by full name
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import trimesh
+
+from sim.assets.asset import Asset, Symmetry
+from sim.assets.builtin import BUILTIN_SPECS
+from sim.assets.loader import AssetError, load_models_folder
+from sim.assets.shapes import assemble
+from sim.catalog import ALIAS_OF, YCBV_IDS, canonical_name
+
+__all__ = ["Asset", "AssetError", "Catalog", "Symmetry", "builtin_asset", "load_catalog"]
+
+MODEL_POINTS = 2620  # as many as a YCB-Video points.xyz holds
+
+
+@cache
+def builtin_asset(name: str) -> Asset:
+    """Build one built-in object by full name (deterministic: same mesh and points every time)."""
+    builder, mass, (group, axis) = BUILTIN_SPECS[name]
+    mesh, collision = assemble(builder())
+    seed = YCBV_IDS[name]
+    points, _ = trimesh.sample.sample_surface(mesh, MODEL_POINTS, seed=seed)
+    return Asset(name, YCBV_IDS[name], mesh, collision, mass, Symmetry(group, axis), points)
+
+
+class Catalog:
+    """Objects by name: the built-ins, overridden and extended by the models of a folder."""
+
+    def __init__(self, assets_dir: str | Path | None = None):
+        self.assets_dir = Path(assets_dir) if assets_dir else None
+        self._loaded: dict[str, Asset] = {}
+        if self.assets_dir is not None:
+            self._loaded = {a.name: a for a in load_models_folder(self.assets_dir)}
+
+    @property
+    def names(self) -> list[str]:
+        return sorted(set(BUILTIN_SPECS) | set(self._loaded))
+
+    def source(self, name: str) -> str:
+        return str(self.assets_dir) if name in self._loaded else "builtin"
+
+    def resolve(self, name_or_alias: str) -> str:
+        """The full name of an object, or AssetError listing the valid names."""
+        name = canonical_name(name_or_alias)
+        if name not in self.names:
+            valid = ", ".join(f"{n} ({ALIAS_OF[n]})" if n in ALIAS_OF else n for n in self.names)
+            raise AssetError(f"unknown object {name_or_alias!r}; valid names: {valid}")
+        return name
+
+    def get(self, name_or_alias: str) -> Asset:
+        name = self.resolve(name_or_alias)
+        return self._loaded[name] if name in self._loaded else builtin_asset(name)
+
+    def __iter__(self):
+        return (self.get(n) for n in self.names)
+
+
+def load_catalog(assets_dir: str | Path | None = None) -> Catalog:
+    """The catalogue: built-ins, plus the YCB-Video or BOP models folder ``assets_dir``."""
+    return Catalog(assets_dir)
+
+
+def class_table(assets: list[Asset]) -> dict[int, str]:
+    """class id -> name for a list of assets (the shard's ``classes`` attribute)."""
+    return {a.class_id: a.name for a in sorted(assets, key=lambda a: a.class_id)}

@@ -1,0 +1,90 @@
+"""The Asset record: everything the simulator, renderer and evaluator need about one object."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """Rotational symmetry group of an object, in its own frame.
+
+    discrete : (G, 3, 3) float, the group's discrete elements, identity first.
+    axis : (3,) float or None, a continuous symmetry axis through the origin (rotations by any
+        angle about it leave the object unchanged); combined with every discrete element.
+    """
+
+    discrete: np.ndarray = field(default_factory=lambda: np.eye(3)[None])
+    axis: np.ndarray | None = None
+
+    @property
+    def kind(self) -> str:
+        if self.axis is not None:
+            return "continuous"
+        return "discrete" if len(self.discrete) > 1 else "none"
+
+    def describe(self) -> str:
+        if self.kind == "none":
+            return "none"
+        if self.kind == "discrete":
+            return f"discrete ({len(self.discrete)})"
+        flips = f" x {len(self.discrete)}" if len(self.discrete) > 1 else ""
+        axis = "xyz"[int(np.argmax(np.abs(self.axis)))]
+        return f"continuous ({axis}){flips}"
+
+    def to_json(self) -> dict:
+        return {
+            "kind": self.kind,
+            "discrete": np.round(self.discrete, 9).tolist(),
+            "axis": None if self.axis is None else np.asarray(self.axis).tolist(),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> Symmetry:
+        axis = d.get("axis")
+        return cls(np.asarray(d["discrete"], float), None if axis is None else np.asarray(axis))
+
+
+@dataclass
+class Asset:
+    """One object of the catalogue.
+
+    name : YCB-Video style name (``035_power_drill``).
+    class_id : YCB-Video class id (1..21), or 22+ for objects outside that set.
+    mesh : render mesh in metres, in the object frame (colours in its visual).
+    collision : convex pieces for physics, each a (V, 3) float array of hull vertices (metres).
+    mass : kilograms.
+    symmetry : its rotational symmetry group.
+    model_points : (N, 3) float, points on the surface for ADD / ADD-S (metres).
+    source : ``builtin`` or the folder the model was loaded from.
+    """
+
+    name: str
+    class_id: int
+    mesh: trimesh.Trimesh
+    collision: list[np.ndarray]
+    mass: float
+    symmetry: Symmetry
+    model_points: np.ndarray
+    source: str = "builtin"
+
+    @property
+    def extents(self) -> np.ndarray:
+        """(3,) float: axis-aligned bounding-box size in the object frame (metres)."""
+        return self.mesh.extents
+
+    @property
+    def diameter(self) -> float:
+        """Largest distance between two model points (metres), as BOP defines it."""
+        from scipy.spatial.distance import pdist
+
+        pts = self.model_points[:: max(1, len(self.model_points) // 1000)]
+        return float(pdist(pts).max())
+
+    def points_hash(self) -> str:
+        """sha256 of the model points (float32): identifies the object frame of a model."""
+        return hashlib.sha256(np.ascontiguousarray(self.model_points, np.float32)).hexdigest()

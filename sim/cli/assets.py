@@ -1,0 +1,86 @@
+"""``sim-assets``: list, export and preview the object catalogue."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sim.assets import AssetError, load_catalog
+from sim.catalog import ALIAS_OF
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="sim-assets", description=__doc__)
+    parser.add_argument("--assets", metavar="DIR",
+                        help="a YCB-Video or BOP models folder, beside the built-ins")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="a table of the objects")
+    export = sub.add_parser("export", help="write the catalogue as a YCB-Video models/ folder")
+    export.add_argument("--out", required=True, metavar="DIR")
+    show = sub.add_parser("show", help="render a 4-view turntable PNG of one object")
+    show.add_argument("name")
+    show.add_argument("--out", required=True, metavar="PNG")
+    args = parser.parse_args(argv)
+    try:
+        catalog = load_catalog(args.assets)
+        if args.command == "list":
+            print(list_table(catalog))
+        elif args.command == "export":
+            export_models(catalog, Path(args.out))
+        else:
+            show_png(catalog, args.name, Path(args.out))
+    except AssetError as exc:
+        print(f"sim-assets: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def list_table(catalog) -> str:
+    """A Markdown table: name, alias, YCB id, extents (cm), symmetry, source."""
+    rows = ["| name | alias | id | extents (cm) | symmetry | source |",
+            "|---|---|---|---|---|---|"]
+    for a in catalog:
+        ext = " x ".join(f"{e * 100:.1f}" for e in a.extents)
+        rows.append(f"| {a.name} | {ALIAS_OF.get(a.name, '')} | {a.class_id} | {ext} | "
+                    f"{a.symmetry.describe()} | {catalog.source(a.name)} |")
+    return "\n".join(rows)
+
+
+def export_models(catalog, out: Path) -> None:
+    """``out/<name>/textured.obj`` + ``points.xyz`` per object, and ``out/models_info.json``."""
+    out.mkdir(parents=True, exist_ok=True)
+    info = {}
+    for a in catalog:
+        folder = out / a.name
+        tmp = out / f".{a.name}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        a.mesh.export(tmp / "textured.obj")
+        np.savetxt(tmp / "points.xyz", a.model_points, fmt="%.6f")
+        shutil.rmtree(folder, ignore_errors=True)
+        tmp.replace(folder)
+        info[a.name] = {"class_id": a.class_id, "mass_kg": a.mass,
+                        "extents_m": np.round(a.extents, 6).tolist(),
+                        "symmetry": a.symmetry.to_json(), "source": catalog.source(a.name)}
+    (out / "models_info.json").write_text(json.dumps(info, indent=1))
+    print(f"wrote {len(info)} models to {out}")
+
+
+def show_png(catalog, name: str, out: Path) -> None:
+    import cv2
+
+    from sim.preview import turntable
+
+    sheet = turntable(catalog.get(name))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,198 @@
+"""Offscreen rendering with pyrender (OSMesa by default, EGL selectable).
+
+One ``Renderer`` owns one OpenGL context and one pyrender scene of posed meshes. Its passes:
+
+- ``rgb``: flat shading (base colours, fast) or realistic shading (PBR with lights);
+- ``instances``: instance index image and z-depth, in one pass (pyrender's SEG flag);
+- ``silhouettes``: the full, unoccluded silhouettes of up to 24 meshes in one pass: depth test
+  off, each mesh drawn in its own bit of the 24-bit colour, combined with a logical OR.
+
+The camera is given as an OpenCV pose and converted to OpenGL here and nowhere else. pyrender
+puts pixel centres half a pixel off OpenCV's convention; the principal point is shifted by half
+a pixel to match (design.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from sim.camera import Intrinsics, opencv_to_opengl_pose
+from sim.gl import select_platform
+
+select_platform()
+
+import pyrender  # noqa: E402  (after the platform is chosen)
+from OpenGL import GL  # noqa: E402
+from pyrender.shader_program import ShaderProgramCache  # noqa: E402
+
+SILHOUETTE_BITS = 24
+SUPPORT_LABEL = 255
+Z_NEAR, Z_FAR = 0.05, 20.0
+
+
+class _StableProgramCache(ShaderProgramCache):
+    """pyrender's shader cache without the leak.
+
+    pyrender keys programs by ``OpenGL.contextdata.getContext()``, which under OSMesa is a new
+    object on every call: every render compiled a new shader program (about 3 MB each). One
+    renderer owns one context, so the key leaves the context out.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._stable = {}
+
+    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
+        key = (vertex_shader, fragment_shader, geometry_shader,
+               tuple(sorted((defines or {}).items())))
+        if key not in self._stable:
+            self._stable[key] = super().get_program(
+                vertex_shader, fragment_shader, geometry_shader, defines)
+        return self._stable[key]
+
+    def clear(self):
+        super().clear()
+        self._stable = {}
+
+
+class _GLRenderer(pyrender.Renderer):
+    """pyrender's renderer with the stable shader cache and an OR-combining silhouette mode."""
+
+    def __init__(self, width, height):
+        super().__init__(width, height)
+        self._program_cache = _StableProgramCache()
+        self.union_mode = False
+
+    def _configure_forward_pass_viewport(self, flags):
+        super()._configure_forward_pass_viewport(flags)
+        if self.union_mode:
+            GL.glDisable(GL.GL_DEPTH_TEST)
+            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
+            GL.glLogicOp(GL.GL_OR)
+        else:
+            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
+
+
+class _Offscreen(pyrender.OffscreenRenderer):
+    def _create(self):
+        super()._create()
+        self._renderer = _GLRenderer(self.viewport_width, self.viewport_height)
+
+
+def key_lights(T_world_cam: np.ndarray, intensity: float = 3.0) -> list:
+    """A key light from the camera and a fill light from above (world z), for realistic shading."""
+    above = np.eye(4)
+    above[:3, :3] = np.diag([1.0, -1.0, -1.0])  # pointing down -z: OpenGL lights look along -z
+    return [(pyrender.DirectionalLight(intensity=intensity), opencv_to_opengl_pose(T_world_cam)),
+            (pyrender.DirectionalLight(intensity=intensity / 2), above)]
+
+
+def to_render_mesh(mesh, smooth: bool = False) -> pyrender.Mesh:
+    """A trimesh (with face or vertex colours, or a texture) as a pyrender mesh."""
+    return pyrender.Mesh.from_trimesh(mesh, smooth=smooth)
+
+
+class Renderer:
+    """A scene of posed meshes rendered from OpenCV camera poses at fixed intrinsics."""
+
+    def __init__(self, intrinsics: Intrinsics, backend: str | None = None):
+        select_platform(backend)
+        self.intrinsics = intrinsics
+        self._gl = _Offscreen(intrinsics.width, intrinsics.height)
+        self.scene = pyrender.Scene(bg_color=(0.0, 0.0, 0.0, 1.0), ambient_light=(0.3,) * 3)
+        self._camera_node = self.scene.add(self._camera(0, 0), pose=np.eye(4))
+        self._lights: list[pyrender.Node] = []
+
+    def close(self) -> None:
+        if self._gl is not None:
+            self._gl.delete()
+            self._gl = None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- scene ------------------------------------------------------------------------------
+    def add(self, mesh: pyrender.Mesh, pose_world: np.ndarray) -> pyrender.Node:
+        """Add a mesh at a (4, 4) object-to-world pose; returns its node."""
+        return self.scene.add(mesh, pose=np.asarray(pose_world, float))
+
+    def remove(self, node: pyrender.Node) -> None:
+        self.scene.remove_node(node)
+
+    def set_pose(self, node: pyrender.Node, pose_world: np.ndarray) -> None:
+        self.scene.set_pose(node, np.asarray(pose_world, float))
+
+    def set_lights(self, lights: Sequence[tuple[pyrender.Light, np.ndarray]]) -> None:
+        """Replace the lights (used by realistic shading only) with (light, world pose) pairs."""
+        for node in self._lights:
+            self.scene.remove_node(node)
+        self._lights = [self.scene.add(light, pose=pose) for light, pose in lights]
+
+    # -- passes -----------------------------------------------------------------------------
+    def rgb(self, T_world_cam: np.ndarray, realistic: bool = False,
+            background=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """(H, W, 3) uint8 colour image; flat shading unless ``realistic``."""
+        self._place_camera(T_world_cam)
+        self.scene.bg_color = (*background, 1.0)
+        flags = pyrender.RenderFlags.NONE if realistic else pyrender.RenderFlags.FLAT
+        colour, _ = self._gl.render(self.scene, flags)
+        return np.ascontiguousarray(colour)
+
+    def instances(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
+                  support: Sequence[pyrender.Node] = ()) -> tuple[np.ndarray, np.ndarray]:
+        """Instance image and z-depth in one pass.
+
+        Returns
+        -------
+        instance : (H, W) uint8, 0 = background, i + 1 for ``nodes[i]``, 255 for ``support``.
+        depth : (H, W) float32, z-depth in metres, 0 where nothing was drawn.
+        """
+        if len(nodes) >= SUPPORT_LABEL:
+            raise ValueError(f"at most {SUPPORT_LABEL - 1} instances per frame, got {len(nodes)}")
+        self._place_camera(T_world_cam)
+        seg = {n: (i + 1, 0, 0) for i, n in enumerate(nodes)}
+        seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
+        colour, depth = self._gl.render(self.scene, pyrender.RenderFlags.SEG, seg)
+        return np.ascontiguousarray(colour[:, :, 0]), np.ascontiguousarray(depth)
+
+    def silhouettes(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
+                    tile: tuple[int, int] = (0, 0)) -> np.ndarray:
+        """Full silhouettes of up to 24 meshes, each alone, in one pass.
+
+        ``tile`` = (tx, ty) renders the image-sized tile tx widths right and ty heights down of
+        the image (same pixel grid), for silhouettes that extend past the border.
+
+        Returns
+        -------
+        bits : (H, W) uint32, bit i set where ``nodes[i]`` covers the pixel.
+        """
+        if len(nodes) > SILHOUETTE_BITS:
+            raise ValueError(f"at most {SILHOUETTE_BITS} silhouettes per pass, got {len(nodes)}")
+        self._place_camera(T_world_cam, tile)
+        seg = {n: ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255)
+               for i, n in enumerate(nodes)}
+        self._gl._renderer.union_mode = True
+        try:
+            colour, _ = self._gl.render(self.scene, pyrender.RenderFlags.SEG, seg)
+        finally:
+            self._gl._renderer.union_mode = False
+        c = colour.astype(np.uint32)
+        return c[:, :, 0] | (c[:, :, 1] << 8) | (c[:, :, 2] << 16)
+
+    # -- camera -----------------------------------------------------------------------------
+    def _camera(self, tx: int, ty: int) -> pyrender.IntrinsicsCamera:
+        k = self.intrinsics
+        return pyrender.IntrinsicsCamera(k.fx, k.fy, k.cx + 0.5 - tx * k.width,
+                                         k.cy + 0.5 - ty * k.height, znear=Z_NEAR, zfar=Z_FAR)
+
+    def _place_camera(self, T_world_cam: np.ndarray, tile: tuple[int, int] = (0, 0)) -> None:
+        cam = self._camera_node.camera
+        k = self.intrinsics
+        cam.cx = k.cx + 0.5 - tile[0] * k.width
+        cam.cy = k.cy + 0.5 - tile[1] * k.height
+        self.scene.set_pose(self._camera_node, opencv_to_opengl_pose(T_world_cam))

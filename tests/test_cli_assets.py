@@ -1,0 +1,49 @@
+"""sim-assets: list, export, show, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import trimesh
+
+from sim.assets import builtin_asset
+from sim.cli.assets import main
+
+
+def test_list_shows_the_catalogue(capsys):
+    assert main(["list"]) == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| 0")]
+    assert len(rows) >= 12
+    drill = next(r for r in rows if "035_power_drill" in r)
+    assert "| drill | 15 |" in drill and "none" in drill and "builtin" in drill
+
+
+def test_export_writes_a_ycbv_models_folder(tmp_path, capsys):
+    assert main(["export", "--out", str(tmp_path)]) == 0
+    info = json.loads((tmp_path / "models_info.json").read_text())
+    assert info["052_extra_large_clamp"]["symmetry"]["kind"] == "discrete"
+    mesh = trimesh.load(tmp_path / "035_power_drill" / "textured.obj", force="mesh")
+    assert mesh.is_watertight
+    np.testing.assert_allclose(np.sort(mesh.extents),
+                               np.sort(builtin_asset("035_power_drill").extents), atol=1e-5)
+    points = np.loadtxt(tmp_path / "011_banana" / "points.xyz")
+    np.testing.assert_allclose(points, builtin_asset("011_banana").model_points, atol=1e-6)
+
+
+def test_show_renders_the_object(tmp_path):
+    out = tmp_path / "banana.png"
+    assert main(["show", "banana", "--out", str(out)]) == 0
+    img = cv2.cvtColor(cv2.imread(str(out)), cv2.COLOR_BGR2RGB).astype(int)
+    assert img.shape == (300, 1600, 3)
+    yellow = (img[..., 0] > 150) & (img[..., 1] > 120) & (img[..., 2] < 110)
+    for tile in np.split(yellow, 4, axis=1):  # the banana is in every view
+        assert tile.mean() > 0.01
+
+
+def test_unknown_name_is_a_one_line_error(tmp_path, capsys):
+    assert main(["show", "dril", "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unknown object 'dril'" in err and "drill" in err
+    assert not (tmp_path / "x.png").exists()
