@@ -1,0 +1,6 @@
+"""rotsim.sim: assets, physics, cameras, rendering, occlusion, shards."""
+
+from sim.gl import select_platform
+
+# The OpenGL platform must be chosen before anything imports OpenGL (design.md).
+select_platform()

@@ -1,0 +1,155 @@
+"""Physics with pybullet (DIRECT, one client per instance): drop objects on a support, settle.
+
+Dynamic bodies use the assets' convex collision pieces as one compound shape (a concave
+triangle mesh falls through the floor; design.md). The final poses are what is rendered and
+stored; nothing relies on re-simulating them.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from sim.assets import Asset
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """Everything that decides the simulation (recorded in the shard config)."""
+
+    timestep: float = 1.0 / 240.0
+    gravity: float = -9.81
+    linear_damping: float = 0.04
+    angular_damping: float = 0.04
+    friction: float = 0.6
+    restitution: float = 0.0
+    rest_linear: float = 0.01  # m/s: a body is at rest below this speed ...
+    rest_angular: float = 0.1  # rad/s: ... and this angular speed ...
+    rest_steps: int = 30  # ... for this many consecutive steps
+    max_steps: int = 2400  # 10 s of simulated time at most
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+class Physics:
+    """A pybullet world: a static support and dynamic objects."""
+
+    def __init__(self, settings: PhysicsSettings = PhysicsSettings()):
+        self.settings = settings
+        self.client = pb.connect(pb.DIRECT)
+        pb.setGravity(0, 0, settings.gravity, physicsClientId=self.client)
+        pb.setTimeStep(settings.timestep, physicsClientId=self.client)
+        self._shapes: dict[str, int] = {}
+        self._tmp = tempfile.TemporaryDirectory(prefix="rotsim-physics-")
+
+    def close(self) -> None:
+        if self.client is not None:
+            pb.disconnect(self.client)
+            self.client = None
+            self._tmp.cleanup()
+
+    def __enter__(self) -> Physics:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def reset(self) -> None:
+        """Remove every body (collision shapes stay cached)."""
+        pb.resetSimulation(physicsClientId=self.client)
+        pb.setGravity(0, 0, self.settings.gravity, physicsClientId=self.client)
+        pb.setTimeStep(self.settings.timestep, physicsClientId=self.client)
+        self._shapes.clear()
+
+    # -- bodies -----------------------------------------------------------------------------
+    def add_static_box(self, size, position) -> int:
+        """A fixed box of (3,) size (metres) centred at ``position`` (world)."""
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(np.asarray(size) / 2),
+                                        physicsClientId=self.client)
+        body = pb.createMultiBody(0, shape, basePosition=list(position),
+                                  physicsClientId=self.client)
+        self._set_contact(body)
+        return body
+
+    def add_object(self, asset: Asset, pose_world: np.ndarray) -> int:
+        """A dynamic body for the asset at a (4, 4) object-to-world pose."""
+        if asset.name not in self._shapes:
+            self._shapes[asset.name] = pb.createCollisionShape(
+                pb.GEOM_MESH, fileName=str(self._pieces_obj(asset)),
+                physicsClientId=self.client)
+        pos, quat = _pose_to_pb(pose_world)
+        body = pb.createMultiBody(asset.mass, self._shapes[asset.name], basePosition=pos,
+                                  baseOrientation=quat, physicsClientId=self.client)
+        pb.changeDynamics(body, -1, linearDamping=self.settings.linear_damping,
+                          angularDamping=self.settings.angular_damping,
+                          physicsClientId=self.client)
+        self._set_contact(body)
+        return body
+
+    def remove(self, body: int) -> None:
+        pb.removeBody(body, physicsClientId=self.client)
+
+    def pose(self, body: int) -> np.ndarray:
+        """(4, 4) object-to-world pose of a body."""
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_quat(quat).as_matrix()
+        T[:3, 3] = pos
+        return T
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            pb.stepSimulation(physicsClientId=self.client)
+
+    def settle(self, bodies: list[int], floor_z: float = -np.inf) -> int:
+        """Step until every body is at rest (or the step cap); returns the steps taken.
+
+        Bodies that fell below ``floor_z`` (they left the support) are not waited for.
+        """
+        s = self.settings
+        calm = 0
+        for step in range(1, s.max_steps + 1):
+            pb.stepSimulation(physicsClientId=self.client)
+            falling = [b for b in bodies if self.pose(b)[2, 3] >= floor_z]
+            speeds = [pb.getBaseVelocity(b, physicsClientId=self.client) for b in falling]
+            still = all(np.linalg.norm(v) < s.rest_linear and np.linalg.norm(w) < s.rest_angular
+                        for v, w in speeds)
+            calm = calm + 1 if still else 0
+            if calm >= s.rest_steps:
+                return step
+        return s.max_steps
+
+    def penetration(self, a: int, b: int) -> float:
+        """Deepest interpenetration of two bodies in metres (0 when apart or touching)."""
+        pts = pb.getClosestPoints(a, b, 0.0, physicsClientId=self.client)
+        return max([0.0] + [-p[8] for p in pts])
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _set_contact(self, body: int) -> None:
+        pb.changeDynamics(body, -1, lateralFriction=self.settings.friction,
+                          restitution=self.settings.restitution, physicsClientId=self.client)
+
+    def _pieces_obj(self, asset: Asset) -> Path:
+        """The convex pieces as one OBJ, an ``o`` group each: pybullet's compound of hulls."""
+        path = Path(self._tmp.name) / f"{asset.name}.obj"
+        lines, offset = [], 1
+        for k, piece in enumerate(asset.collision):
+            hull = trimesh.convex.convex_hull(piece)
+            lines.append(f"o piece{k}")
+            lines += [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in hull.vertices]
+            lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in hull.faces]
+            offset += len(hull.vertices)
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+
+def _pose_to_pb(T: np.ndarray) -> tuple[list[float], list[float]]:
+    T = np.asarray(T, float)
+    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()

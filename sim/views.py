@@ -1,0 +1,115 @@
+"""Render and annotate views of a settled scene: the per-frame path of the generator.
+
+``SceneViews`` loads a scene's meshes into one renderer once, then renders any number of
+camera poses. Per view: RGB (flat or realistic), instance image and z-depth in one pass, all
+full silhouettes in one pass (plus border tiles for truncated instances), and the annotation of
+every instance with the shard contract's names (design.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyrender
+
+from sim.camera import Intrinsics
+from sim.depth_noise import DepthNoise
+from sim.occlusion import (
+    count_silhouettes,
+    occlusion_factor,
+    projected_boxes,
+    visible_counts,
+)
+from sim.render import Renderer, key_lights, to_render_mesh
+from sim.scene import Scene
+
+DEPTH_SCALE = 1e-4  # metres per uint16 unit (YCB-Video's factor_depth 10000)
+
+
+@dataclass
+class View:
+    """One rendered, annotated frame.
+
+    rgb : (H, W, 3) uint8 or None.  depth : (H, W) uint16 (DEPTH_SCALE m per unit), 0 = none.
+    instance : (H, W) uint8, 0 background, i + 1 = row i of ``instances``, 255 = support.
+    instances : per-instance arrays (first axis = instance): instance_id, class_id, pose
+        (4, 4 float32, object to camera, OpenCV), visible_px, full_px, occlusion, full_px_trunc,
+        occlusion_trunc, bbox_visib, bbox_full (int32 x, y, w, h), is_target.
+    """
+
+    rgb: np.ndarray | None
+    depth: np.ndarray
+    instance: np.ndarray
+    instances: dict[str, np.ndarray] = field(default_factory=dict)
+    T_world_cam: np.ndarray | None = None
+
+
+class SceneViews:
+    """Renders views of one scene; reuse the renderer across scenes with ``load``."""
+
+    def __init__(self, renderer: Renderer):
+        self.renderer = renderer
+        self._nodes: list[pyrender.Node] = []
+        self._support: list[pyrender.Node] = []
+        self._meshes: dict[str, pyrender.Mesh] = {}
+        self.scene: Scene | None = None
+
+    def load(self, scene: Scene) -> None:
+        """Replace the renderer's meshes with the scene's objects and support."""
+        for node in self._nodes + self._support:
+            self.renderer.remove(node)
+        self.scene = scene
+        self._nodes = [self.renderer.add(self._mesh(a), T)
+                       for a, T in zip(scene.objects, scene.poses)]
+        self._support = [self.renderer.add(to_render_mesh(scene.support_mesh()), np.eye(4))]
+        self._hulls = [np.asarray(a.mesh.convex_hull.vertices) for a in scene.objects]
+
+    def _mesh(self, asset) -> pyrender.Mesh:
+        if asset.name not in self._meshes:
+            self._meshes[asset.name] = to_render_mesh(asset.mesh)
+        return self._meshes[asset.name]
+
+    def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
+               depth_noise: DepthNoise | None = None,
+               rng: np.random.Generator | None = None) -> View:
+        scene = self.scene
+        K = self.renderer.intrinsics
+        colour = None
+        if rgb:
+            if realistic:
+                self.renderer.set_lights(key_lights(T_world_cam))
+            colour = self.renderer.rgb(T_world_cam, realistic=realistic)
+        instance, depth_m = self.renderer.instances(T_world_cam, self._nodes, self._support)
+        if depth_noise is not None:
+            depth_m = depth_noise.apply(depth_m, K, rng)
+        T_cam_world = np.linalg.inv(T_world_cam)
+        poses = T_cam_world[None] @ scene.poses
+        hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(self._hulls, poses)]
+        sil = count_silhouettes(self.renderer, T_world_cam, self._nodes,
+                                projected_boxes(K, hulls_cam))
+        visible, bbox_visib = visible_counts(instance, len(self._nodes))
+        n = len(self._nodes)
+        table = {
+            "instance_id": np.arange(1, n + 1, dtype=np.int32),
+            "class_id": np.array([a.class_id for a in scene.objects], np.int32),
+            "pose": poses.astype(np.float32),
+            "visible_px": visible.astype(np.int32),
+            "full_px": sil.full_px.astype(np.int32),
+            "occlusion": occlusion_factor(visible, sil.full_px),
+            "full_px_trunc": sil.full_px_trunc.astype(np.int32),
+            "occlusion_trunc": occlusion_factor(visible, sil.full_px_trunc),
+            "bbox_visib": bbox_visib,
+            "bbox_full": sil.bbox_full,
+            "is_target": scene.is_target.astype(bool),
+        }
+        depth = np.clip(np.round(depth_m / DEPTH_SCALE), 0, 65535).astype(np.uint16)
+        return View(colour, depth, instance, table, T_world_cam)
+
+
+def render_scene_views(scene: Scene, poses: list[np.ndarray], K: Intrinsics, **kwargs):
+    """Convenience: render a list of camera poses of one scene with a fresh renderer."""
+    with Renderer(K) as renderer:
+        views = SceneViews(renderer)
+        views.load(scene)
+        return [views.render(T, **kwargs) for T in poses]

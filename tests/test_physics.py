@@ -1,0 +1,56 @@
+"""pybullet scenes: integrator, settling, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.assets import load_catalog
+from sim.physics import Physics, PhysicsSettings
+from sim.scene import SceneConfig, build_scene
+from tests.helpers import translation
+
+
+def test_free_fall_matches_the_discrete_integrator():
+    settings = PhysicsSettings(linear_damping=0.0, angular_damping=0.0)
+    with Physics(settings) as physics:
+        body = physics.add_object(load_catalog().get("foam_brick"), translation(0, 0, 10.0))
+        n = 240
+        physics.step(n)
+        z = physics.pose(body)[2, 3]
+    dt, g = settings.timestep, settings.gravity
+    # semi-implicit Euler: v_k = k g dt, z_n = z_0 + g dt^2 n (n + 1) / 2
+    assert z == pytest.approx(10.0 + g * dt**2 * n * (n + 1) / 2, abs=1e-6)
+    assert z == pytest.approx(10.0 + 0.5 * g * (n * dt) ** 2, rel=0.01)  # and the analytic one
+
+
+def lowest_point(asset, pose) -> float:
+    return float((asset.mesh.vertices @ pose[:3, :3].T + pose[:3, 3])[:, 2].min())
+
+
+def test_ten_objects_settle_in_a_bin_without_interpenetrating():
+    catalog = load_catalog()
+    config = SceneConfig(targets=("drill",), distractors=(9, 9), support="bin")
+    scene = build_scene(catalog, config, np.random.default_rng(0))
+    assert len(scene.objects) == 10
+    assert scene.settle_steps < config.physics.max_steps
+    floor = scene.support[0]
+    for asset, pose in zip(scene.objects, scene.poses):
+        assert lowest_point(asset, pose) > -0.002  # nothing below the support's top face
+        assert np.all(np.abs(pose[:2, 3]) < floor.size[:2] / 2)  # inside the bin
+    with Physics() as physics:  # the same shapes at the final poses, checked independently
+        bodies = [physics.add_object(a, T) for a, T in zip(scene.objects, scene.poses)]
+        deepest = max(physics.penetration(a, b) for i, a in enumerate(bodies)
+                      for b in bodies[i + 1:])
+    assert deepest < 0.002
+
+
+def test_same_seed_same_scene_other_seed_other_scene():
+    catalog = load_catalog()
+    config = SceneConfig(distractors=(4, 4))
+    a = build_scene(catalog, config, np.random.default_rng(5))
+    b = build_scene(catalog, config, np.random.default_rng(5))
+    c = build_scene(catalog, config, np.random.default_rng(6))
+    assert [x.name for x in a.objects] == [x.name for x in b.objects]
+    np.testing.assert_array_equal(a.poses, b.poses)
+    assert a.poses.shape != c.poses.shape or not np.allclose(a.poses, c.poses)
