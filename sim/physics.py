@@ -30,9 +30,10 @@ class PhysicsSettings:
     friction: float = 0.6
     restitution: float = 0.0
     rest_linear: float = 0.01  # m/s: a body is at rest below this speed ...
-    rest_angular: float = 0.1  # rad/s: ... and this angular speed ...
-    rest_steps: int = 30  # ... for this many consecutive steps
-    max_steps: int = 2400  # 10 s of simulated time at most
+    rest_angular: float = 0.15  # rad/s: ... and this angular speed ...
+    rest_checks: int = 4  # ... at this many consecutive checks,
+    check_every: int = 6  # made every this many steps
+    max_steps: int = 1440  # 6 s of simulated time at most
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -111,20 +112,25 @@ class Physics:
     def settle(self, bodies: list[int], floor_z: float = -np.inf) -> int:
         """Step until every body is at rest (or the step cap); returns the steps taken.
 
-        Bodies that fell below ``floor_z`` (they left the support) are not waited for.
+        Rest is checked every ``check_every`` steps: a body is at rest when its speeds are
+        under the thresholds at ``rest_checks`` consecutive checks. Bodies that fell below
+        ``floor_z`` (they left the support) are not waited for.
         """
         s = self.settings
         calm = 0
-        for step in range(1, s.max_steps + 1):
-            pb.stepSimulation(physicsClientId=self.client)
-            falling = [b for b in bodies if self.pose(b)[2, 3] >= floor_z]
-            speeds = [pb.getBaseVelocity(b, physicsClientId=self.client) for b in falling]
+        for step in range(s.check_every, s.max_steps + 1, s.check_every):
+            self.step(s.check_every)
+            moving = [b for b in bodies if self._z(b) >= floor_z]
+            speeds = [pb.getBaseVelocity(b, physicsClientId=self.client) for b in moving]
             still = all(np.linalg.norm(v) < s.rest_linear and np.linalg.norm(w) < s.rest_angular
                         for v, w in speeds)
             calm = calm + 1 if still else 0
-            if calm >= s.rest_steps:
+            if calm >= s.rest_checks:
                 return step
         return s.max_steps
+
+    def _z(self, body: int) -> float:
+        return pb.getBasePositionAndOrientation(body, physicsClientId=self.client)[0][2]
 
     def penetration(self, a: int, b: int) -> float:
         """Deepest interpenetration of two bodies in metres (0 when apart or touching)."""

@@ -1,6 +1,8 @@
 """Offscreen rendering with pyrender (OSMesa by default, EGL selectable).
 
-One ``Renderer`` owns one OpenGL context and one pyrender scene of posed meshes. Its passes:
+The platform is ``PYOPENGL_PLATFORM`` (osmesa unless set; ``egl`` on a GPU machine), read when
+``sim`` is first imported. One ``Renderer`` owns one OpenGL context and one pyrender scene of
+posed meshes. Its passes:
 
 - ``rgb``: flat shading (base colours, fast) or realistic shading (PBR with lights);
 - ``instances``: instance index image and z-depth, in one pass (pyrender's SEG flag);
@@ -17,15 +19,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pyrender  # the OpenGL platform was chosen when ``sim`` was imported (sim/gl.py)
+from OpenGL import GL
+from pyrender.shader_program import ShaderProgramCache
+from scipy.spatial.transform import Rotation
 
 from sim.camera import Intrinsics, opencv_to_opengl_pose
-from sim.gl import select_platform
-
-select_platform()
-
-import pyrender  # noqa: E402  (after the platform is chosen)
-from OpenGL import GL  # noqa: E402
-from pyrender.shader_program import ShaderProgramCache  # noqa: E402
 
 SILHOUETTE_BITS = 24
 SUPPORT_LABEL = 255
@@ -81,12 +80,26 @@ class _Offscreen(pyrender.OffscreenRenderer):
         self._renderer = _GLRenderer(self.viewport_width, self.viewport_height)
 
 
-def key_lights(T_world_cam: np.ndarray, intensity: float = 3.0) -> list:
-    """A key light from the camera and a fill light from above (world z), for realistic shading."""
+def key_lights(T_world_cam: np.ndarray, intensity: float = 3.0,
+               rng: np.random.Generator | None = None) -> list:
+    """A key light from the camera and a fill light from above (world z), for realistic shading.
+
+    With ``rng``, intensities (x0.5 to x1.5), colour temperature and the fill light's direction
+    (up to 40 degrees off vertical) are randomised.
+    """
+    tint, fill_intensity = np.ones(3), intensity / 2
+    fill = np.diag([1.0, -1.0, -1.0])  # pointing down -z: OpenGL lights look along -z
+    if rng is not None:
+        intensity *= rng.uniform(0.5, 1.5)
+        fill_intensity *= rng.uniform(0.5, 1.5)
+        tint = np.clip(1.0 + rng.uniform(-0.15, 0.15) * np.array([1.0, 0.0, -1.0]), 0, 1)
+        tilt = Rotation.from_rotvec(rng.normal(size=3) * np.deg2rad(20)).as_matrix()
+        fill = tilt @ fill
     above = np.eye(4)
-    above[:3, :3] = np.diag([1.0, -1.0, -1.0])  # pointing down -z: OpenGL lights look along -z
-    return [(pyrender.DirectionalLight(intensity=intensity), opencv_to_opengl_pose(T_world_cam)),
-            (pyrender.DirectionalLight(intensity=intensity / 2), above)]
+    above[:3, :3] = fill
+    return [(pyrender.DirectionalLight(color=tint, intensity=intensity),
+             opencv_to_opengl_pose(T_world_cam)),
+            (pyrender.DirectionalLight(color=tint, intensity=fill_intensity), above)]
 
 
 def to_render_mesh(mesh, smooth: bool = False) -> pyrender.Mesh:
@@ -97,8 +110,7 @@ def to_render_mesh(mesh, smooth: bool = False) -> pyrender.Mesh:
 class Renderer:
     """A scene of posed meshes rendered from OpenCV camera poses at fixed intrinsics."""
 
-    def __init__(self, intrinsics: Intrinsics, backend: str | None = None):
-        select_platform(backend)
+    def __init__(self, intrinsics: Intrinsics):
         self.intrinsics = intrinsics
         self._gl = _Offscreen(intrinsics.width, intrinsics.height)
         self.scene = pyrender.Scene(bg_color=(0.0, 0.0, 0.0, 1.0), ambient_light=(0.3,) * 3)

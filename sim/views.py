@@ -8,6 +8,9 @@ every instance with the shard contract's names (design.md).
 
 from __future__ import annotations
 
+import time
+from collections import defaultdict
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,10 +49,15 @@ class View:
 
 
 class SceneViews:
-    """Renders views of one scene; reuse the renderer across scenes with ``load``."""
+    """Renders views of one scene; reuse the renderer across scenes with ``load``.
+
+    ``timings`` accumulates seconds per stage (rgb, instances, silhouettes, annotation) over
+    all views rendered, for the benchmarks.
+    """
 
     def __init__(self, renderer: Renderer):
         self.renderer = renderer
+        self.timings: dict[str, float] = defaultdict(float)
         self._nodes: list[pyrender.Node] = []
         self._support: list[pyrender.Node] = []
         self._meshes: dict[str, pyrender.Mesh] = {}
@@ -65,6 +73,12 @@ class SceneViews:
         self._support = [self.renderer.add(to_render_mesh(scene.support_mesh()), np.eye(4))]
         self._hulls = [np.asarray(a.mesh.convex_hull.vertices) for a in scene.objects]
 
+    @contextmanager
+    def _timed(self, stage: str):
+        start = time.perf_counter()
+        yield
+        self.timings[stage] += time.perf_counter() - start
+
     def _mesh(self, asset) -> pyrender.Mesh:
         if asset.name not in self._meshes:
             self._meshes[asset.name] = to_render_mesh(asset.mesh)
@@ -77,18 +91,22 @@ class SceneViews:
         K = self.renderer.intrinsics
         colour = None
         if rgb:
-            if realistic:
-                self.renderer.set_lights(key_lights(T_world_cam))
-            colour = self.renderer.rgb(T_world_cam, realistic=realistic)
-        instance, depth_m = self.renderer.instances(T_world_cam, self._nodes, self._support)
-        if depth_noise is not None:
-            depth_m = depth_noise.apply(depth_m, K, rng)
+            with self._timed("rgb"):
+                if realistic:
+                    self.renderer.set_lights(key_lights(T_world_cam, rng=rng))
+                colour = self.renderer.rgb(T_world_cam, realistic=realistic)
+        with self._timed("instances+depth"):
+            instance, depth_m = self.renderer.instances(T_world_cam, self._nodes, self._support)
+            if depth_noise is not None:
+                depth_m = depth_noise.apply(depth_m, K, rng)
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ scene.poses
-        hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(self._hulls, poses)]
-        sil = count_silhouettes(self.renderer, T_world_cam, self._nodes,
-                                projected_boxes(K, hulls_cam))
-        visible, bbox_visib = visible_counts(instance, len(self._nodes))
+        with self._timed("silhouettes"):
+            hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(self._hulls, poses)]
+            sil = count_silhouettes(self.renderer, T_world_cam, self._nodes,
+                                    projected_boxes(K, hulls_cam))
+        with self._timed("annotation"):
+            visible, bbox_visib = visible_counts(instance, len(self._nodes))
         n = len(self._nodes)
         table = {
             "instance_id": np.arange(1, n + 1, dtype=np.int32),

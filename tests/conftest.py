@@ -7,10 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.gl import select_platform
-
-select_platform()
-
 DATA = Path(__file__).parent / "data"
 YCB_SAMPLE = DATA / "ycb_sample" / "models"
 
