@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job on the built-in assets: list the catalogue and render a turntable of each object.
+# The main job on the built-in assets: list the catalogue, render a turntable of each object,
+# then settle one cluttered scene and render annotated views of it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -9,4 +10,5 @@ mkdir -p "$OUT/previews"
 for name in $(.venv/bin/python -c "from sim.assets import load_catalog; print(*load_catalog().names)"); do
   .venv/bin/sim-assets show "$name" --out "$OUT/previews/$name.png" >/dev/null
 done
-echo "demo: catalogue in $OUT/assets.md, turntables in $OUT/previews/"
+.venv/bin/python scripts/demo_scene.py --out "$OUT"
+echo "demo: catalogue in $OUT/assets.md, turntables in $OUT/previews/, scene views in $OUT/scene_views.png"
