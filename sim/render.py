@@ -114,7 +114,7 @@ class Renderer:
         self.intrinsics = intrinsics
         self._gl = _Offscreen(intrinsics.width, intrinsics.height)
         self.scene = pyrender.Scene(bg_color=(0.0, 0.0, 0.0, 1.0), ambient_light=(0.3,) * 3)
-        self._camera_node = self.scene.add(self._camera(0, 0), pose=np.eye(4))
+        self._camera_node = self.scene.add(self._camera(), pose=np.eye(4))
         self._lights: list[pyrender.Node] = []
 
     def close(self) -> None:
@@ -197,14 +197,17 @@ class Renderer:
         return c[:, :, 0] | (c[:, :, 1] << 8) | (c[:, :, 2] << 16)
 
     # -- camera -----------------------------------------------------------------------------
-    def _camera(self, tx: int, ty: int) -> pyrender.IntrinsicsCamera:
+    def _camera(self) -> pyrender.IntrinsicsCamera:
         k = self.intrinsics
-        return pyrender.IntrinsicsCamera(k.fx, k.fy, k.cx + 0.5 - tx * k.width,
-                                         k.cy + 0.5 - ty * k.height, znear=Z_NEAR, zfar=Z_FAR)
+        cx, cy = self._principal_point((0, 0))
+        return pyrender.IntrinsicsCamera(k.fx, k.fy, cx, cy, znear=Z_NEAR, zfar=Z_FAR)
+
+    def _principal_point(self, tile: tuple[int, int]) -> tuple[float, float]:
+        """pyrender's (cx, cy) for OpenCV's K, shifted by whole images for a border tile."""
+        k = self.intrinsics
+        return k.cx + 0.5 - tile[0] * k.width, k.cy + 0.5 - tile[1] * k.height
 
     def _place_camera(self, T_world_cam: np.ndarray, tile: tuple[int, int] = (0, 0)) -> None:
         cam = self._camera_node.camera
-        k = self.intrinsics
-        cam.cx = k.cx + 0.5 - tile[0] * k.width
-        cam.cy = k.cy + 0.5 - tile[1] * k.height
+        cam.cx, cam.cy = self._principal_point(tile)
         self.scene.set_pose(self._camera_node, opencv_to_opengl_pose(T_world_cam))

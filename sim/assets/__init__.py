@@ -69,7 +69,3 @@ def load_catalog(assets_dir: str | Path | None = None) -> Catalog:
     """The catalogue: built-ins, plus the YCB-Video or BOP models folder ``assets_dir``."""
     return Catalog(assets_dir)
 
-
-def class_table(assets: list[Asset]) -> dict[int, str]:
-    """class id -> name for a list of assets (the shard's ``classes`` attribute)."""
-    return {a.class_id: a.name for a in sorted(assets, key=lambda a: a.class_id)}
