@@ -12,3 +12,22 @@ YCB_SAMPLE = Path(__file__).parent / "data" / "ycb_sample" / "models"
 @pytest.fixture(scope="session")
 def ycb_sample() -> Path:
     return YCB_SAMPLE
+
+
+#: A tiny generation job: 6 frames in 2 shards, 2 workers.
+TINY = ["--objects", "drill", "--frames", "6", "--frames-per-shard", "3",
+        "--views-per-scene", "3", "--distractors", "2:3", "--workers", "2"]
+
+
+def generate(out: Path, *extra: str) -> int:
+    from sim.cli.generate import main
+
+    return main([*TINY, "--out", str(out), *extra])
+
+
+@pytest.fixture(scope="session")
+def reference(tmp_path_factory) -> Path:
+    """The tiny job's dataset (read-only: tests that change a dataset make their own)."""
+    out = tmp_path_factory.mktemp("ref") / "ds"
+    assert generate(out) == 0
+    return out

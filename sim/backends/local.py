@@ -1,0 +1,77 @@
+"""Local backend: a pool of spawned worker processes on this machine, one shard per task.
+
+Workers start with ``spawn`` (a process forked after it made an OSMesa context hangs), each
+keeps one renderer, and is recycled after ``TASKS_PER_WORKER`` shards. They stay in the
+driver's process group and die with the driver: the kernel kills them when it exits
+(``PR_SET_PDEATHSIG``), and a watchdog thread exits when the parent changes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing as mp
+import os
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from sim.config import GenerateConfig
+
+TASKS_PER_WORKER = 8
+_PROGRESS = None
+
+
+def _init_worker(progress_queue, parent_pid: int) -> None:
+    global _PROGRESS
+    _PROGRESS = progress_queue
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+    def watchdog():
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watchdog, daemon=True).start()
+
+
+def _task(config: GenerateConfig, k: int) -> dict:
+    from sim.generate import generate_shard
+
+    return generate_shard(config, k, progress=_PROGRESS.put)
+
+
+def run_local(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], None]) -> None:
+    if not todo:
+        return
+    workers = min(config.workers or os.cpu_count() or 1, len(todo))
+    ctx = mp.get_context("spawn")
+    progress = ctx.Queue()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                             initargs=(progress, os.getpid()),
+                             max_tasks_per_child=TASKS_PER_WORKER) as pool:
+        pending = {pool.submit(_task, config, k) for k in todo}
+        try:
+            while pending:
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                _drain(progress, on_frames)
+                for future in done:
+                    future.result()  # raises the worker's error
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+        _drain(progress, on_frames)
+
+
+def _drain(progress, on_frames) -> None:
+    while True:
+        try:
+            on_frames(progress.get_nowait())
+        except queue.Empty:
+            return

@@ -1,0 +1,34 @@
+"""Flags shared by the generator commands (sim-generate, sim-sweep)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_generate_flags(parser: argparse.ArgumentParser) -> None:
+    """sim-generate's options. Every default is None: unset flags leave the config file's."""
+    add = parser.add_argument
+    add("--config", metavar="FILE", help="YAML or JSON file with these options (flags win)")
+    add("--objects", metavar="NAMES", help="target objects, comma-separated (e.g. drill)")
+    add("--frames", type=int, help="frames in the dataset (default 1000)")
+    add("--out", metavar="DIR", help="dataset folder")
+    add("--seed", type=int, help="random seed (default 0)")
+    add("--workers", type=int, help="worker processes (default: all cores)")
+    add("--frames-per-shard", type=int, help="frames per HDF5 shard (default 200)")
+    add("--views-per-scene", type=int, help="camera views per settled scene (default 25)")
+    add("--distractors", metavar="MIN:MAX", help="distractors per scene (default 3:8)")
+    add("--assets", metavar="DIR", help="YCB-Video or BOP models folder beside the built-ins")
+    add("--modalities", metavar="LIST", help="some of rgb,depth,instance,points (default all)")
+    add("--depth-noise", action="store_const", const=True, help="add Kinect-style depth noise")
+    add("--shading", choices=["flat", "realistic"], help="RGB shading (default flat)")
+    add("--support", choices=["random", "table", "bin"], help="what objects rest on")
+    add("--max-points", type=int, help="points stored per target segment (default 2048)")
+    add("--backend", choices=["local", "ray"], help="process pool here, or a Ray cluster")
+    add("--ray-address", metavar="ADDR", help="Ray cluster address (e.g. auto)")
+
+
+def generate_options(args: argparse.Namespace) -> dict:
+    keys = ("objects", "frames", "out", "seed", "workers", "frames_per_shard",
+            "views_per_scene", "distractors", "assets", "modalities", "depth_noise", "shading",
+            "support", "max_points", "backend", "ray_address")
+    return {k: getattr(args, k) for k in keys}

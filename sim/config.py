@@ -1,0 +1,137 @@
+"""The generator's configuration: one dataclass, built from defaults, a config file and flags.
+
+The config hash identifies the data a run produces: it leaves out what does not change the
+data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``), so a run can be extended or
+resumed with other settings of those (design.md).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+MODALITIES = ("rgb", "depth", "instance", "points")
+NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out")
+
+
+class ConfigError(ValueError):
+    """A bad option or config file: the message names the flag or file and what was expected."""
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    objects: tuple[str, ...] = ("035_power_drill",)
+    frames: int = 1000
+    out: str = "data/out"
+    seed: int = 0
+    workers: int = 0  # 0 = all cores
+    frames_per_shard: int = 200
+    views_per_scene: int = 25
+    distractors: tuple[int, int] = (3, 8)
+    assets: str | None = None
+    modalities: tuple[str, ...] = MODALITIES
+    depth_noise: bool = False
+    shading: str = "flat"
+    support: str = "random"
+    max_points: int = 2048
+    backend: str = "local"
+    ray_address: str | None = None
+
+    def __post_init__(self):
+        if self.frames < 1:
+            raise ConfigError(f"--frames: expected a positive count, got {self.frames}")
+        if self.frames_per_shard < 1:
+            raise ConfigError("--frames-per-shard: expected a positive count, "
+                              f"got {self.frames_per_shard}")
+        if self.views_per_scene < 1:
+            raise ConfigError("--views-per-scene: expected a positive count, "
+                              f"got {self.views_per_scene}")
+        lo, hi = self.distractors
+        if not 0 <= lo <= hi:
+            raise ConfigError(f"--distractors: expected MIN:MAX with 0 <= MIN <= MAX, "
+                              f"got {lo}:{hi}")
+        bad = [m for m in self.modalities if m not in MODALITIES]
+        if bad or not self.modalities:
+            raise ConfigError(f"--modalities: expected some of {','.join(MODALITIES)}, "
+                              f"got {','.join(self.modalities) or 'nothing'}")
+        if self.shading not in ("flat", "realistic"):
+            raise ConfigError(f"--shading: expected flat or realistic, got {self.shading}")
+        if self.support not in ("random", "table", "bin"):
+            raise ConfigError(f"--support: expected random, table or bin, got {self.support}")
+        if self.backend not in ("local", "ray"):
+            raise ConfigError(f"--backend: expected local or ray, got {self.backend}")
+        if not self.objects:
+            raise ConfigError("--objects: expected at least one target object")
+
+    @property
+    def num_shards(self) -> int:
+        return -(-self.frames // self.frames_per_shard)
+
+    def shard_frames(self, k: int) -> int:
+        """Frames in shard k: [k F, min((k + 1) F, N))."""
+        return min(self.frames_per_shard, self.frames - k * self.frames_per_shard)
+
+    def data_config(self) -> dict:
+        """The options that decide the data (hashed, stored in every shard)."""
+        d = asdict(self)
+        for key in NOT_HASHED:
+            d.pop(key)
+        return d
+
+    def hash(self) -> str:
+        blob = json.dumps(self.data_config(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def load_config_file(path: str | Path) -> dict:
+    """Options from a YAML or JSON file (keys as the flags, with _ for -)."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"--config {path}: no such file")
+    text = path.read_text()
+    try:
+        if path.suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text)
+        else:
+            data = json.loads(text)
+    except Exception as exc:
+        raise ConfigError(f"--config {path}: cannot parse ({exc.__class__.__name__})") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"--config {path}: expected a mapping of option: value")
+    known = {f.name for f in fields(GenerateConfig)}
+    data = {k.replace("-", "_"): v for k, v in data.items()}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"--config {path}: unknown option(s) {', '.join(unknown)}")
+    return data
+
+
+def build_config(file_options: dict, flag_options: dict) -> GenerateConfig:
+    """Defaults, overridden by the file, overridden by the flags given (None = not given)."""
+    merged = {**file_options, **{k: v for k, v in flag_options.items() if v is not None}}
+    for key in ("objects", "modalities"):
+        if isinstance(merged.get(key), str):
+            merged[key] = tuple(x for x in merged[key].replace(",", " ").split() if x)
+        elif key in merged:
+            merged[key] = tuple(merged[key])
+    if isinstance(merged.get("distractors"), str):
+        merged["distractors"] = parse_range(merged["distractors"], "--distractors")
+    elif "distractors" in merged:
+        value = merged["distractors"]
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise ConfigError(f"distractors: expected [MIN, MAX] or \"MIN:MAX\" (quoted in "
+                              f"YAML), got {value!r}")
+        merged["distractors"] = tuple(int(x) for x in value)
+    return GenerateConfig(**merged)
+
+
+def parse_range(text: str, flag: str) -> tuple[int, int]:
+    try:
+        lo, hi = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"{flag}: expected MIN:MAX (two integers), got {text!r}") from None
+    return lo, hi

@@ -1,0 +1,180 @@
+"""The generator's driver: plan (resume) the shards, run them on a backend, write the manifest.
+
+Resume is the default: shards that pass their check (sidecar, size, sha256, frame count) are
+kept; missing, damaged or stale ones are regenerated. Only the driver writes ``manifest.json``:
+at the start (status ``running``, so a crashed run can be resumed and checked against its
+config hash) and at the end (status ``complete``).
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from sim.config import ConfigError, GenerateConfig
+from sim.shards import check_shard, shard_name, sidecar_path, temporary_path
+
+PACKAGES = ("numpy", "pybullet", "pyrender-maintained", "PyOpenGL", "trimesh", "h5py",
+            "manifold3d")
+
+
+class GenerateError(RuntimeError):
+    """A run that cannot go on (disk full, a worker failed): the message says what to do."""
+
+
+def plan(config: GenerateConfig) -> tuple[list[int], dict[int, str]]:
+    """Shards to (re)generate, and the reason for each; raises ConfigError on a mismatch."""
+    out = Path(config.out)
+    manifest = out / "manifest.json"
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if manifest.exists():
+        old = json.loads(manifest.read_text())
+        if old.get("config_hash") != config.hash():
+            changed = sorted(k for k, v in config.data_config().items()
+                             if old.get("config", {}).get(k) != _jsonable(v))
+            raise ConfigError(
+                f"--out {out}: holds a dataset made with another config (hash "
+                f"{old.get('config_hash')} != {config.hash()}; differs in "
+                f"{', '.join(changed) or 'defaults'}); use a new --out or the same options")
+        if old.get("frames", 0) > config.frames:
+            raise ConfigError(f"--frames {config.frames}: {out} already holds "
+                              f"{old['frames']} frames; ask for at least that many")
+    todo, reasons = [], {}
+    for k in range(config.num_shards):
+        check = check_shard(out / shard_name(k), config.shard_frames(k))
+        if not check.ok:
+            todo.append(k)
+            reasons[k] = check.reason
+    return todo, reasons
+
+
+def write_manifest(config: GenerateConfig, command: list[str], status: str,
+                   gl_renderer: str = "") -> Path:
+    """Write ``manifest.json`` atomically: provenance and the shard list (complete shards)."""
+    out = Path(config.out)
+    shards = []
+    for k in range(config.num_shards):
+        side = sidecar_path(out / shard_name(k))
+        if side.exists():
+            info = json.loads(side.read_text())
+            shards.append({"name": shard_name(k), "frames": info["frames"],
+                           "sha256": info["sha256"], "bytes": info["bytes"]})
+            gl_renderer = gl_renderer or info.get("gl_renderer", "")
+    from sim.assets import load_catalog
+
+    catalog = load_catalog(config.assets)
+    manifest = {
+        "schema": "rotsim.dataset/1",
+        "status": status,
+        "command": command,
+        "config": config.data_config(),
+        "config_hash": config.hash(),
+        "frames": config.frames,
+        "frames_per_shard": config.frames_per_shard,
+        "classes": {catalog.get(n).class_id: catalog.get(n).name for n in catalog.names},
+        "shards": shards,
+        "versions": {"python": platform.python_version(), **_versions()},
+        "gl_renderer": gl_renderer,
+        "git_revision": _git_revision(),
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    path = out / "manifest.json"
+    tmp = temporary_path(path)
+    tmp.write_text(json.dumps(manifest, indent=1))
+    os.replace(tmp, path)
+    return path
+
+
+def run(config: GenerateConfig, command: list[str],
+        on_frames: Callable[[int], None] = lambda n: None,
+        on_plan: Callable[[list[int], dict], None] = lambda todo, reasons: None) -> list[int]:
+    """Plan, generate what is missing, write the manifest; returns the shards generated."""
+    todo, reasons = plan(config)
+    on_plan(todo, reasons)
+    Path(config.out).mkdir(parents=True, exist_ok=True)
+    _clean_temporaries(Path(config.out))
+    write_manifest(config, command, "running")
+    try:
+        if config.backend == "ray":
+            from sim.backends.ray_backend import run_ray
+
+            run_ray(config, todo, on_frames)
+        else:
+            from sim.backends.local import run_local
+
+            run_local(config, todo, on_frames)
+    except OSError as exc:
+        if exc.errno == errno.ENOSPC or "No space left" in str(exc):
+            done = config.num_shards - len(plan(config)[0])
+            raise GenerateError(f"disk full writing to {config.out}: {done} complete shards are "
+                                "intact; free space and rerun the same command to resume") from exc
+        raise
+    write_manifest(config, command, "complete")
+    return todo
+
+
+def _clean_temporaries(out: Path) -> None:
+    """Remove temporaries of earlier, dead runs (never renamed: their writers are gone)."""
+    for tmp in out.glob(".shard-*.tmp"):
+        pid = int(tmp.name.split(".")[2])
+        if not process_alive(pid):
+            tmp.unlink(missing_ok=True)
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process runs (a zombie, killed but not yet reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return True
+
+
+def _versions() -> dict:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _git_revision() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
+                              capture_output=True, text=True, timeout=5).stdout.strip() or \
+            "unknown"
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+def _jsonable(value):
+    return json.loads(json.dumps(value))
+
+
+def target_occlusion(out: Path) -> np.ndarray:
+    """Occlusion factors of all target instances in a dataset folder (for summaries)."""
+    import h5py
+
+    values = []
+    for path in sorted(out.glob("shard-*.h5")):
+        with h5py.File(path, "r") as h5:
+            table = h5["instances"]
+            values.append(table["occlusion"][:][table["is_target"][:]])
+    return np.concatenate(values) if values else np.zeros(0)

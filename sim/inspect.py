@@ -1,0 +1,143 @@
+"""Look at a dataset: counts, histograms, integrity, and a contact sheet of a few frames."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sim.shards import check_shard, open_shard
+
+
+@dataclass
+class DatasetReport:
+    frames: int = 0
+    instances: int = 0
+    shards: int = 0
+    per_class: dict[str, int] = field(default_factory=dict)
+    target_occlusion: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    target_occlusion_trunc: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    damaged: dict[str, str] = field(default_factory=dict)
+
+    def markdown(self) -> str:
+        lines = [f"**{self.frames} frames, {self.instances} instances in {self.shards} shards**",
+                 "", "| class | instances |", "|---|---|"]
+        lines += [f"| {name} | {n} |" for name, n in sorted(self.per_class.items())]
+        hist, edges = np.histogram(self.target_occlusion, bins=10, range=(0, 1))
+        lines += ["", "| target O (in-frame) | count |", "|---|---|"]
+        lines += [f"| {lo:.1f}-{lo + 0.1:.1f} | {n} |" for n, lo in zip(hist, edges)]
+        lines += ["", "integrity: " + ("all shards whole" if not self.damaged else
+                                       "; ".join(f"{k}: {v}" for k, v in self.damaged.items()))]
+        return "\n".join(lines)
+
+
+def inspect_dataset(root: Path) -> DatasetReport:
+    """Read every shard's instance table; check each shard against its sidecar."""
+    manifest = json.loads((root / "manifest.json").read_text())
+    report = DatasetReport()
+    occ, occ_t = [], []
+    fps = manifest["frames_per_shard"]
+    n_shards = -(-manifest["frames"] // fps)
+    for k in range(n_shards):
+        path = root / f"shard-{k:05d}.h5"
+        expected = min(fps, manifest["frames"] - k * fps)
+        check = check_shard(path, expected)
+        if not check.ok:
+            report.damaged[path.name] = check.reason
+            continue
+        with open_shard(path) as h5:
+            classes = json.loads(h5.attrs["classes"])
+            table = h5["instances"]
+            report.frames += expected
+            report.shards += 1
+            report.instances += len(table["class_id"])
+            ids, counts = np.unique(table["class_id"][:], return_counts=True)
+            for cid, n in zip(ids, counts):
+                name = classes[str(cid)]
+                report.per_class[name] = report.per_class.get(name, 0) + int(n)
+            target = table["is_target"][:]
+            occ.append(table["occlusion"][:][target])
+            occ_t.append(table["occlusion_trunc"][:][target])
+    if occ:
+        report.target_occlusion = np.concatenate(occ)
+        report.target_occlusion_trunc = np.concatenate(occ_t)
+    return report
+
+
+def plot_histograms(report: DatasetReport, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    bins = np.linspace(0, 1, 21)
+    a.hist(report.target_occlusion, bins, alpha=0.7, label="in-frame O (paper)")
+    a.hist(report.target_occlusion_trunc, bins, histtype="step", lw=2,
+           label="truncation-aware O")
+    a.axvline(0.2, color="k", ls="--", lw=1)
+    a.text(0.21, a.get_ylim()[1] * 0.9, "low | moderate", fontsize=8)
+    a.set(xlabel="occlusion factor O of target instances", ylabel="instances",
+          title=f"target occlusion (n = {len(report.target_occlusion)})")
+    a.legend()
+    names = sorted(report.per_class, key=report.per_class.get)
+    b.barh(names, [report.per_class[n] for n in names])
+    b.set(xlabel="instances", title="instances per class")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def contact_sheet(root: Path, path: Path, count: int = 4) -> None:
+    """Rows = frames; columns = RGB, depth, instance, and the target's full silhouette
+    (re-rendered from its stored pose) with its visible part: green visible, red occluded."""
+    from sim.assets import load_catalog
+    from sim.camera import Intrinsics
+    from sim.render import Renderer, to_render_mesh
+
+    manifest = json.loads((root / "manifest.json").read_text())
+    catalog = load_catalog(manifest["config"].get("assets"))
+    shard = sorted(root.glob("shard-*.h5"))[0]
+    rows = []
+    with open_shard(shard) as h5:
+        K = Intrinsics.from_matrix(h5.attrs["K"], h5.attrs["width"], h5.attrs["height"])
+        classes = json.loads(h5.attrs["classes"])
+        table = {k: h5["instances"][k][:] for k in h5["instances"] if k != "points"}
+        frames = np.linspace(0, h5["instance"].shape[0] - 1, min(count, h5["instance"].shape[0]))
+        with Renderer(K) as renderer:
+            for f in np.unique(frames.astype(int)):
+                rows.append(_sheet_row(h5, table, int(f), renderer, catalog, classes,
+                                       to_render_mesh))
+    sheet = np.concatenate(rows, axis=0)
+    small = cv2.resize(sheet, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(path), cv2.cvtColor(small, cv2.COLOR_RGB2BGR))
+
+
+def _sheet_row(h5, table, f, renderer, catalog, classes, to_render_mesh) -> np.ndarray:
+    instance = h5["instance"][f]
+    depth = h5["depth"][f]
+    rgb = h5["rgb"][f] if "rgb" in h5 else np.zeros((*depth.shape, 3), np.uint8)
+    dep = cv2.applyColorMap(cv2.convertScaleAbs(depth, alpha=255 / max(1, depth.max())),
+                            cv2.COLORMAP_VIRIDIS)[..., ::-1]
+    palette = np.random.default_rng(0).integers(40, 255, (256, 3)).astype(np.uint8)
+    palette[0], palette[255] = 0, 90
+    inst = palette[instance]
+    rows = np.flatnonzero(table["frame"] == f)
+    target = rows[table["is_target"][rows]][0]
+    asset = catalog.get(classes[str(table["class_id"][target])])
+    node = renderer.add(to_render_mesh(asset.mesh), table["pose"][target].astype(float))
+    try:
+        full = renderer.silhouettes(np.eye(4), [node]) & 1
+    finally:
+        renderer.remove(node)
+    overlay = (rgb * 0.35).astype(np.uint8)
+    overlay[full > 0] = (220, 40, 40)
+    overlay[instance == table["instance_id"][target]] = (40, 210, 40)
+    label = (f"frame {f}: {asset.name} O={table['occlusion'][target]:.2f} "
+             f"(visible {table['visible_px'][target]} / full {table['full_px'][target]} px)")
+    overlay = cv2.putText(overlay, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
+                          (255, 255, 255), 1, cv2.LINE_AA)
+    return np.concatenate([rgb, dep, inst, overlay], axis=1)
