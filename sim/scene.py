@@ -74,7 +74,7 @@ def make_support(kind: str, rng: np.random.Generator) -> list[SupportBox]:
     t = 0.03
     boxes = [SupportBox(np.array([sx, sy, t]), np.array([0.0, 0.0, -t / 2]))]
     if kind == "bin":
-        h = rng.uniform(0.08, 0.15)
+        h = rng.uniform(0.15, 0.25)
         for axis in (0, 1):
             for sign in (-1, 1):
                 size = np.array([t, sy + 2 * t, h]) if axis == 0 else np.array([sx + 2 * t, t, h])
@@ -102,12 +102,14 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
             physics.add_static_box(box.size, box.centre)
         targets = [catalog.get(t) for t in config.targets]
         pool = [n for n in catalog.names if n not in {t.name for t in targets}]
-        count = int(rng.integers(config.distractors[0], config.distractors[1] + 1))
-        distractors = [catalog.get(str(n)) for n in rng.choice(pool, size=count)] if pool else []
+        count = min(int(rng.integers(config.distractors[0], config.distractors[1] + 1)),
+                    len(pool))
+        # each object at most once per scene, as in YCB-Video (labels are class ids)
+        distractors = [catalog.get(str(n)) for n in rng.choice(pool, size=count, replace=False)]
         assets = targets + distractors
-        half = support[0].size[:2] / 2 * 0.6
-        bodies = [physics.add_object(a, _drop_pose(rng, half, 0.15 + 0.07 * i))
-                  for i, a in enumerate(assets)]
+        inner = support[0].size[:2] / 2
+        bodies = [physics.add_object(a, _drop_pose(rng, _xy_range(a, inner), z))
+                  for a, z in zip(assets, drop_heights(assets))]
         steps = physics.settle(bodies, floor_z=-0.05)
         kept = [on_support(physics.pose(b), support) for b in bodies]
         for _ in range(config.redrops):
@@ -116,7 +118,9 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
                 break
             for i in lost:
                 physics.remove(bodies[i])
-                bodies[i] = physics.add_object(assets[i], _drop_pose(rng, half * 0.5, 0.35))
+                z = 0.5 + np.linalg.norm(assets[i].extents) / 2
+                bodies[i] = physics.add_object(assets[i], _drop_pose(rng, 0.5 * _xy_range(
+                    assets[i], inner), z))
             steps += physics.settle(bodies, floor_z=-0.05)
             kept = [on_support(physics.pose(b), support) for b in bodies]
         if not any(kept[: len(targets)]):
@@ -141,6 +145,23 @@ def on_support(pose: np.ndarray, support: list[SupportBox]) -> bool:
     floor = support[0]
     x, y, z = pose[:3, 3]
     return bool(abs(x) <= floor.size[0] / 2 and abs(y) <= floor.size[1] / 2 and z > -0.01)
+
+
+def drop_heights(assets: list[Asset], gap: float = 0.01) -> list[float]:
+    """Start heights that stack the objects' bounding spheres without overlap: bodies that
+    start interpenetrating are pushed apart violently and fly off the support."""
+    heights, top = [], 0.02
+    for a in assets:
+        r = float(np.linalg.norm(a.extents)) / 2
+        heights.append(top + r)
+        top += 2 * r + gap
+    return heights
+
+
+def _xy_range(asset: Asset, inner_half: np.ndarray) -> np.ndarray:
+    """(2,) half-ranges of drop positions that keep the bounding sphere off the bin walls."""
+    r = float(np.linalg.norm(asset.extents)) / 2
+    return np.maximum(inner_half - r, 0.0) * 0.8
 
 
 def _drop_pose(rng: np.random.Generator, half_xy: np.ndarray, height: float) -> np.ndarray:

@@ -1,9 +1,11 @@
 """Local backend: a pool of spawned worker processes on this machine, one shard per task.
 
-Workers start with ``spawn`` (a process forked after it made an OSMesa context hangs), each
-keeps one renderer, and is recycled after ``TASKS_PER_WORKER`` shards. They stay in the
-driver's process group and die with the driver: the kernel kills them when it exits
-(``PR_SET_PDEATHSIG``), and a watchdog thread exits when the parent changes.
+Workers start with ``spawn`` (a process forked after it made an OSMesa context hangs) and each
+keeps one renderer. They are recycled by running the shards in batches of ``TASKS_PER_WORKER``
+per worker, each batch on a fresh pool (``ProcessPoolExecutor``'s own ``max_tasks_per_child``
+deadlocks on Python 3.11 when a worker retires: seen here, the run stalled after 8 shards).
+Workers stay in the driver's process group and die with the driver: the kernel kills them when
+it exits (``PR_SET_PDEATHSIG``), and a watchdog thread exits when the parent changes.
 """
 
 from __future__ import annotations
@@ -47,15 +49,19 @@ def _task(config: GenerateConfig, k: int) -> dict:
 
 
 def run_local(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], None]) -> None:
-    if not todo:
-        return
-    workers = min(config.workers or os.cpu_count() or 1, len(todo))
+    workers = min(config.workers or os.cpu_count() or 1, max(1, len(todo)))
+    batch = workers * TASKS_PER_WORKER
+    for start in range(0, len(todo), batch):
+        _run_pool(config, todo[start:start + batch], workers, on_frames)
+
+
+def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
+              on_frames: Callable[[int], None]) -> None:
     ctx = mp.get_context("spawn")
     progress = ctx.Queue()
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(progress, os.getpid()),
-                             max_tasks_per_child=TASKS_PER_WORKER) as pool:
-        pending = {pool.submit(_task, config, k) for k in todo}
+                             initargs=(progress, os.getpid())) as pool:
+        pending = {pool.submit(_task, config, k) for k in shards}
         try:
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
