@@ -20,6 +20,7 @@ import scipy.io
 from tqdm import tqdm
 
 from sim.assets import load_catalog
+from sim.catalog import YCBV_CLASSES
 from sim.shards import open_shard
 
 
@@ -52,8 +53,8 @@ def export_ycbv(dataset: Path, out: Path, keyframe_fraction: float = 0.2) -> int
     for name, ids in lists.items():
         (sets / f"{name}.txt").write_text("".join(f"{i}\n" for i in ids))
     classes = {int(k): v for k, v in manifest["classes"].items()}
-    (sets / "classes.txt").write_text("".join(f"{classes[i]}\n" for i in range(1, max(classes)
-                                                                               + 1)))
+    names = [classes.get(i, YCBV_CLASSES.get(i, f"class_{i}")) for i in range(1, max(classes) + 1)]
+    (sets / "classes.txt").write_text("".join(f"{n}\n" for n in names))
     for cid in sorted(used):
         asset = catalog.get(classes[cid])
         folder = out / "models" / asset.name

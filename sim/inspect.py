@@ -141,3 +141,72 @@ def _sheet_row(h5, table, f, renderer, catalog, classes, to_render_mesh) -> np.n
     overlay = cv2.putText(overlay, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
                           (255, 255, 255), 1, cv2.LINE_AA)
     return np.concatenate([rgb, dep, inst, overlay], axis=1)
+
+
+def per_class_occlusion(report_rows: dict[str, list[dict]]) -> dict[int, np.ndarray]:
+    """class id -> O values, from an occlusion table (frame id -> records)."""
+    out: dict[int, list[float]] = {}
+    for records in report_rows.values():
+        for r in records:
+            out.setdefault(r["class_id"], []).append(r["occlusion"])
+    return {k: np.array(v) for k, v in sorted(out.items())}
+
+
+def synthetic_class_occlusion(root: Path) -> dict[int, np.ndarray]:
+    """class id -> O of every visible instance in a synthetic dataset."""
+    out: dict[int, list[np.ndarray]] = {}
+    for path in sorted(root.glob("shard-*.h5")):
+        with open_shard(path) as h5:
+            t = h5["instances"]
+            seen = t["visible_px"][:] > 0
+            cls, occ = t["class_id"][:][seen], t["occlusion"][:][seen]
+            for c in np.unique(cls):
+                out.setdefault(int(c), []).append(occ[cls == c])
+    return {k: np.concatenate(v) for k, v in sorted(out.items())}
+
+
+def compare_occlusion(real: dict[int, np.ndarray], synthetic: dict[int, np.ndarray] | None,
+                      names: dict[int, str], path: Path) -> str:
+    """Per-object histograms of real (YCB-Video) and synthetic O; returns a Markdown table."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    classes = sorted(set(real) | set(synthetic or {}))
+    cols = min(4, len(classes))
+    rows_n = -(-len(classes) // cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(3.2 * cols, 2.6 * rows_n), squeeze=False)
+    bins = np.linspace(-0.1, 1.0, 23)
+    lines = ["| object | YCB-Video n | mean O | O >= 0.2 | synthetic n | mean O | O >= 0.2 |",
+             "|---|---|---|---|---|---|---|"]
+    for ax, c in zip(axes.ravel(), classes):
+        r = real.get(c, np.zeros(0))
+        s = (synthetic or {}).get(c, np.zeros(0))
+        if len(r):
+            ax.hist(r, bins, density=True, alpha=0.6, color="C0", label=f"YCB-Video (n={len(r)})")
+        if len(s):
+            ax.hist(s, bins, density=True, histtype="step", lw=2, color="C1",
+                    label=f"synthetic (n={len(s)})")
+        ax.set_title(names.get(c, str(c)), fontsize=9)
+        ax.set_xlabel("O", fontsize=8)
+        ax.legend(fontsize=7)
+        lines.append(f"| {names.get(c, c)} | {len(r)} | {_mean(r)} | {_frac(r)} | "
+                     f"{len(s) if synthetic is not None else ''} | "
+                     f"{_mean(s) if synthetic is not None else ''} | "
+                     f"{_frac(s) if synthetic is not None else ''} |")
+    for ax in axes.ravel()[len(classes):]:
+        ax.axis("off")
+    fig.suptitle("occlusion factor per object: real frames vs synthetic data")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return "\n".join(lines)
+
+
+def _mean(x: np.ndarray) -> str:
+    return f"{x.mean():.3f}" if len(x) else "-"
+
+
+def _frac(x: np.ndarray) -> str:
+    return f"{(x >= 0.2).mean():.2f}" if len(x) else "-"

@@ -133,6 +133,12 @@ class YCBVideo:
                          depth.astype(np.float32) / meta["factor_depth"], label.astype(np.uint8),
                          meta["poses"], meta["class_ids"], meta["K"], meta["factor_depth"])
 
+    def frames_with(self, frame_ids: list[str], class_id: int) -> tuple[list[str], int]:
+        """The frames whose meta lists ``class_id``, and how many were skipped without it."""
+        kept = [f for f in frame_ids if class_id in read_meta(self.frame_paths(f)[3])[
+            "class_ids"]]
+        return kept, len(frame_ids) - len(kept)
+
     def models_dir(self) -> Path:
         return self.root / "models"
 
