@@ -24,7 +24,8 @@ SCHEMA = "rotsim.shard/1"
 DISK_MARGIN = 1 << 20  # bytes kept free beyond a shard's estimated size
 IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 #: Points are kept to 0.1 mm (HDF5's scale-offset filter), the resolution of the depth they
-#: come from: 2,048 points cost about 10 KB instead of 19 KB.
+#: come from: 2,048 points cost about 10 KB instead of 19 KB. Chunks of 4,096 points, so that
+#: reading one segment decompresses at most two chunks.
 POINTS_COMPRESSION = {"scaleoffset": 4, "compression": "gzip", "compression_opts": 1,
                       "shuffle": True}
 
@@ -113,7 +114,7 @@ class ShardWriter:
             offsets = np.concatenate([[0], np.cumsum(counts)])
             table.create_dataset("points_offsets", data=offsets)
             pts = np.concatenate(self._points).astype(np.float32).reshape(-1, 3)
-            table.create_dataset("points", data=pts, chunks=(max(1, min(len(pts), 65536)), 3),
+            table.create_dataset("points", data=pts, chunks=(max(1, min(len(pts), 4096)), 3),
                                  **POINTS_COMPRESSION)
         self._h5.close()
         with open(self.tmp, "rb") as fh:

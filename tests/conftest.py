@@ -31,3 +31,26 @@ def reference(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("ref") / "ds"
     assert generate(out) == 0
     return out
+
+
+#: A drill dataset with 80 target segments in 2 shards of 40 (the learn tests).
+DRILL80 = ["--objects", "drill", "--frames", "80", "--frames-per-shard", "40",
+           "--views-per-scene", "20", "--distractors", "2:3", "--workers", "2"]
+
+
+@pytest.fixture(scope="session")
+def drill80(tmp_path_factory) -> Path:
+    from sim.cli.generate import main
+
+    out = tmp_path_factory.mktemp("drill80") / "ds"
+    assert main([*DRILL80, "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def ycbv_fixture(tmp_path_factory):
+    """(root, truth) of the YCB-Video fixture (tests/ycbv_fixture.py)."""
+    from tests.ycbv_fixture import write_fixture
+
+    root = tmp_path_factory.mktemp("ycbv") / "YCB_Video_Dataset"
+    return root, write_fixture(root)

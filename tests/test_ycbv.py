@@ -12,13 +12,12 @@ from sim.cli.export import main as export_main
 from sim.shards import open_shard
 from sim.ycbv import YCBVError, YCBVideo, read_meta, read_posecnn
 from sim.ycbv_occlusion import cache_path, occlusion_table
-from tests.ycbv_fixture import KEYFRAMES, write_fixture
+from tests.ycbv_fixture import KEYFRAMES
 
 
 @pytest.fixture(scope="module")
-def ycbv(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ycbv") / "YCB_Video_Dataset"
-    truth = write_fixture(root)
+def ycbv(ycbv_fixture):
+    root, truth = ycbv_fixture
     return YCBVideo(root), truth
 
 

@@ -1,0 +1,73 @@
+"""Checkpoints: written atomically, loaded with ``weights_only=True``, carrying the identity of
+the object frame they were trained in (so eval can refuse test data in another frame)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import torch
+
+FORMAT = "rotsim.checkpoint/1"
+
+
+def rotsim_version() -> str:
+    try:
+        return version("rotsim")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read or does not fit: names the file and why."""
+
+
+@dataclass(frozen=True)
+class ObjectIdentity:
+    """What fixes the object frame a network predicts in.
+
+    symmetry: the asset's ``Symmetry.to_json()``; points_hash: sha256 of its model points."""
+
+    name: str
+    class_id: int
+    asset_source: str
+    points_hash: str
+    symmetry: dict
+
+    def to_dict(self) -> dict:
+        return dict(name=self.name, class_id=self.class_id, asset_source=self.asset_source,
+                    points_hash=self.points_hash, symmetry=self.symmetry)
+
+    @classmethod
+    def of_asset(cls, asset, source: str) -> ObjectIdentity:
+        return cls(asset.name, asset.class_id, source, asset.points_hash(),
+                   asset.symmetry.to_json())
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """torch.save to a temporary file in the same folder, fsync, then rename over ``path``."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        torch.save({"format": FORMAT, "version": rotsim_version(), **payload}, fh)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """The checkpoint's dict (tensors on the CPU); CheckpointError when it is not one of ours."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"--checkpoint {path}: no such file")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(f"--checkpoint {path}: not a readable checkpoint "
+                              f"({exc.__class__.__name__})") from exc
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise CheckpointError(f"--checkpoint {path}: not a rotsim checkpoint (expected "
+                              f"format {FORMAT})")
+    return ckpt

@@ -1,0 +1,259 @@
+"""Point segments for training: one Dataset interface over our shards and over YCB-Video.
+
+Each item is (points (n, 3) float32, rotation label (3,) float32 axis-angle of the
+object-to-camera rotation, metadata dict). The n points are drawn at random from the target's
+segment every time it is read, from a generator seeded by (seed, epoch, index), so an epoch is
+repeatable; the translation is removed (ground truth by default, or the segment centroid).
+HDF5 files are opened lazily in each DataLoader worker (handles do not survive pickling).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import h5py
+import numpy as np
+import torch
+from scipy.spatial.transform import Rotation
+
+from learn.checkpoint import ObjectIdentity
+from sim.assets import load_catalog
+from sim.shards import open_shard
+from sim.ycbv import YCBVideo, backproject
+
+
+class DataError(ValueError):
+    """Bad data options or inputs: names the flag or path and what was expected."""
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    """points: n sampled per read; translation: "gt" or "centroid"; min_points and
+    occlusion (lo, hi): which segments to use; seed: of the point sampling."""
+
+    points: int = 256
+    translation: str = "gt"
+    min_points: int = 32
+    occlusion: tuple[float, float] = (0.0, 1.0)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Augment:
+    """Training augmentations that imitate test-time segmentation and translation errors
+    (the paper's dominant error sources); all off by default.
+
+    mask_px: erode or dilate the target mask by up to this many pixels (uniform, signed);
+    bleed: fraction of the points replaced by points of whatever lies in a 7-pixel band
+        around the mask (neighbouring objects, the support);
+    centroid_sigma: metres, Gaussian error added to the translation that is removed.
+    """
+
+    mask_px: int = 0
+    bleed: float = 0.0
+    centroid_sigma: float = 0.0
+
+    @property
+    def needs_images(self) -> bool:
+        return self.mask_px > 0 or self.bleed > 0
+
+
+def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n of the (P, 3) points at random (with replacement only when P < n)."""
+    idx = rng.choice(len(points), n, replace=len(points) < n)
+    return points[idx]
+
+
+def finish(points: np.ndarray, pose: np.ndarray, options: SegmentOptions, augment: Augment,
+           rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sample n points, remove the translation, and make the axis-angle label."""
+    pts = sample_points(points, options.points, rng).astype(np.float64)
+    t = pose[:3, 3] if options.translation == "gt" else points.mean(axis=0)
+    if augment.centroid_sigma > 0:
+        t = t + rng.normal(0.0, augment.centroid_sigma, 3)
+    label = Rotation.from_matrix(pose[:3, :3]).as_rotvec()
+    return torch.from_numpy((pts - t).astype(np.float32)), torch.from_numpy(
+        label.astype(np.float32))
+
+
+def augmented_mask(mask: np.ndarray, augment: Augment, rng: np.random.Generator) -> np.ndarray:
+    r = int(rng.integers(-augment.mask_px, augment.mask_px + 1)) if augment.mask_px else 0
+    if r == 0:
+        return mask
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * abs(r) + 1, 2 * abs(r) + 1))
+    op = cv2.dilate if r > 0 else cv2.erode
+    out = op(mask.astype(np.uint8), kernel).astype(bool)
+    return out if out.any() else mask
+
+
+def image_segment(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, augment: Augment,
+                  rng: np.random.Generator, n: int) -> np.ndarray:
+    """Points of an (augmented) mask, with ``bleed`` of them from the band around it."""
+    m = augmented_mask(mask, augment, rng)
+    pts = backproject(depth_m, K, m & (depth_m > 0))
+    if augment.bleed > 0 and len(pts):
+        band = cv2.dilate(m.astype(np.uint8), np.ones((15, 15), np.uint8)).astype(bool)
+        around = backproject(depth_m, K, band & ~m & (depth_m > 0))
+        k = int(rng.binomial(n, augment.bleed))
+        if len(around) and k:
+            pts = np.concatenate([sample_points(pts, n - k, rng), sample_points(around, k, rng)])
+    return pts
+
+
+def read_manifest(root: str | Path) -> dict:
+    """A sim-generate dataset's manifest.json; DataError naming ``--data`` when absent."""
+    path = Path(root) / "manifest.json"
+    if not path.exists():
+        raise DataError(f"--data {root}: no manifest.json (not a sim-generate dataset)")
+    return json.loads(path.read_text())
+
+
+class SegmentDataset(torch.utils.data.Dataset):
+    """Common part: ``items`` (one per segment), keys, seeded point sampling.
+
+    A key is an index (epoch 0) or an ``(epoch, index)`` pair (what GlobalBatchSampler yields):
+    the points of item ``index`` in epoch ``e`` are drawn from a generator seeded by
+    (seed, e, index), so that every epoch, and a resumed run, is repeatable.
+    """
+
+    items: list
+
+    def __init__(self, options: SegmentOptions, augment: Augment):
+        self.options = options
+        self.augment = augment
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def limit(self, n: int | None) -> None:
+        """Keep the first n items (e.g. to overfit a few samples)."""
+        if n is not None:
+            self.items = self.items[:n]
+
+    def __getitem__(self, key: int | tuple[int, int]):
+        epoch, index = key if isinstance(key, tuple) else (0, key)
+        return self.read(index, np.random.default_rng([self.options.seed, epoch, index]))
+
+    def read(self, index: int, rng: np.random.Generator):
+        raise NotImplementedError
+
+    def identity(self) -> ObjectIdentity:
+        """The object frame the labels are in (for checkpoints and eval)."""
+        return ObjectIdentity.of_asset(self.asset, self.asset_source)
+
+
+class ShardSegments(SegmentDataset):
+    """Target segments of one object in a sim-generate dataset (``--data DIR``).
+
+    ``shards``: the shard indices to use (the split is by shard, never by frame).
+    """
+
+    def __init__(self, root: str | Path, object_name: str,
+                 options: SegmentOptions = SegmentOptions(), augment: Augment = Augment(),
+                 shards: list[int] | None = None):
+        super().__init__(options, augment)
+        self.root = Path(root)
+        manifest = read_manifest(self.root)
+        catalog = load_catalog(manifest["config"].get("assets"))
+        self.asset = catalog.get(object_name)
+        self.asset_source = catalog.source(self.asset.name)
+        self.paths = [self.root / s["name"] for s in manifest["shards"]]
+        self.shards = list(range(len(self.paths))) if shards is None else list(shards)
+        rows = []
+        lo, hi = options.occlusion
+        for k in self.shards:
+            with open_shard(self.paths[k]) as h5:
+                t = h5["instances"]
+                off = t["points_offsets"][:]
+                count = np.diff(off)
+                occ = t["occlusion"][:]
+                keep = np.flatnonzero((t["class_id"][:] == self.asset.class_id)
+                                      & t["is_target"][:] & (count >= options.min_points)
+                                      & (occ >= lo) & (occ <= hi))
+                poses, frames, iids = t["pose"][:], t["frame"][:], t["instance_id"][:]
+                rows += [(k, int(r), int(off[r]), int(off[r + 1]), poses[r].astype(np.float64),
+                          float(occ[r]), int(frames[r]), int(iids[r])) for r in keep]
+        if not rows:
+            raise DataError(f"--data {self.root}: no segments of {self.asset.name} with at least "
+                            f"{options.min_points} points and occlusion in [{lo}, {hi}]")
+        self.items = rows
+        self._files: dict[int, h5py.File] = {}
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_files"] = {}
+        return state
+
+    def _file(self, k: int) -> h5py.File:
+        if k not in self._files:
+            self._files[k] = open_shard(self.paths[k])
+        return self._files[k]
+
+    def read(self, index: int, rng: np.random.Generator):
+        k, row, a, b, pose, occ, frame, iid = self.items[index]
+        h5 = self._file(k)
+        if self.augment.needs_images:
+            mask = h5["instance"][frame] == iid
+            depth = h5["depth"][frame] * float(h5.attrs["depth_scale"])
+            pts = image_segment(mask, depth, np.asarray(h5.attrs["K"]), self.augment, rng,
+                                self.options.points)
+        else:
+            pts = h5["instances/points"][a:b]
+        points, label = finish(pts, pose, self.options, self.augment, rng)
+        meta = {"source": f"{self.paths[k].name}:{frame}", "occlusion": occ, "index": index}
+        return points, label, meta
+
+
+class YCBVSegments(SegmentDataset):
+    """Ground-truth segments of one object in YCB-Video frames (``--ycbv ROOT``).
+
+    ``frame_ids``: frames to use (e.g. a split's list, optionally plus ``data_syn``); frames
+    without the object are skipped and counted in ``skipped``.
+    """
+
+    def __init__(self, root: str | Path, object_name: str, frame_ids: list[str],
+                 options: SegmentOptions = SegmentOptions(), augment: Augment = Augment()):
+        super().__init__(options, augment)
+        from sim.assets.loader import load_ycbv_model
+        from sim.catalog import YCBV_IDS, canonical_name
+
+        self.data = YCBVideo(root)
+        name = canonical_name(object_name)
+        if name not in YCBV_IDS:
+            raise DataError(f"--object {object_name}: not a YCB-Video object")
+        self.class_id = YCBV_IDS[name]
+        self.data.check_frames(frame_ids)
+        self.items, self.skipped = self.data.frames_with(frame_ids, self.class_id)
+        if not self.items:
+            raise DataError(f"--ycbv {root}: no frame of the list shows {name}")
+        self.asset = load_ycbv_model(self.data.models_dir() / name, self.class_id)
+        self.asset_source = f"ycbv:{self.data.root}"
+
+    def read(self, index: int, rng: np.random.Generator):
+        frame = self.data.read_frame(self.items[index])
+        pose = frame.pose_of(self.class_id)
+        if self.augment.needs_images:
+            pts = image_segment(frame.label == self.class_id, frame.depth, frame.K,
+                                self.augment, rng, self.options.points)
+        else:
+            pts = frame.segment(self.class_id)
+        if len(pts) == 0:
+            pts = np.zeros((1, 3), np.float32) + pose[:3, 3]
+        points, label = finish(pts, pose, self.options, self.augment, rng)
+        return points, label, {"source": frame.frame_id, "occlusion": float("nan"),
+                               "index": index}
+
+
+def split_by_group(groups: list, val_fraction: float, seed: int) -> tuple[list, list]:
+    """Train and validation groups (shards or sequences), never splitting a group."""
+    groups = sorted(set(groups))
+    if len(groups) < 2 or val_fraction <= 0:
+        return groups, []
+    rng = np.random.default_rng(seed)
+    order = list(rng.permutation(len(groups)))
+    n_val = max(1, int(round(val_fraction * len(groups))))
+    val = sorted(groups[i] for i in order[:n_val])
+    return [g for g in groups if g not in val], val

@@ -1,0 +1,53 @@
+"""Prediction API: load a checkpoint and predict rotations for point segments.
+
+>>> predictor = Predictor.load("runs/drill_pn/best.pt")
+>>> R = predictor.predict([segment_a, segment_b], seed=0)   # (2, 3, 3)
+
+Segments are (P, 3) camera-frame points (metres) with the translation already removed; each is
+sampled to the network's point count with a generator seeded by (seed, i), so a prediction is
+repeatable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from learn.checkpoint import ObjectIdentity, load_checkpoint
+from learn.data import sample_points
+from learn.models import RotationNet, build_model
+
+
+@dataclass
+class Predictor:
+    model: RotationNet
+    identity: ObjectIdentity
+    config: dict
+    path: str
+
+    @classmethod
+    def load(cls, path) -> Predictor:
+        ckpt = load_checkpoint(path)
+        c = ckpt["config"]
+        model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"])
+        model.load_state_dict(ckpt["model"])
+        model.eval()
+        return cls(model, ObjectIdentity(**ckpt["object"]), c, str(path))
+
+    @property
+    def points(self) -> int:
+        return int(self.config["points"])
+
+    @torch.no_grad()
+    def predict(self, segments: list[np.ndarray], seed: int = 0,
+                batch_size: int = 256) -> np.ndarray:
+        """(B, 3, 3) float64 object-to-camera rotations for B segments of (P_i, 3) points."""
+        batch = np.stack([sample_points(s, self.points, np.random.default_rng([seed, i]))
+                          for i, s in enumerate(segments)]).astype(np.float32)
+        out = []
+        for a in range(0, len(batch), batch_size):
+            y = self.model(torch.from_numpy(batch[a:a + batch_size]))
+            out.append(self.model.to_rotmat(y).double().numpy())
+        return np.concatenate(out) if out else np.zeros((0, 3, 3))

@@ -1,0 +1,290 @@
+"""Training loop of learn-train: Adam on the geodesic (or symmetry-aware) loss, checkpoints
+every epoch (``last.pt``) and at the best validation error (``best.pt``), exact resume, CSV and
+TensorBoard logs, data-parallel under torchrun.
+
+A run folder holds ``last.pt``, ``best.pt``, ``metrics.csv`` (one row per epoch) and ``tb/``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from learn.checkpoint import CheckpointError, ObjectIdentity, load_checkpoint, save_checkpoint
+from learn.data import (
+    Augment,
+    DataError,
+    SegmentDataset,
+    SegmentOptions,
+    ShardSegments,
+    YCBVSegments,
+    read_manifest,
+    split_by_group,
+)
+from learn.distributed import GlobalBatchSampler, World, convert_sync_batchnorm, sum_over_ranks
+from learn.models import RotationNet, build_model
+from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
+
+#: Fields that may differ between a run and its resumption.
+RESUMABLE = {"epochs", "workers", "resume"}
+
+
+@dataclass
+class TrainConfig:
+    """Everything a run depends on (stored in its checkpoints)."""
+
+    object: str
+    out: str
+    data: str | None = None
+    ycbv: str | None = None
+    split: str = "train"
+    with_syn: bool = False
+    arch: str = "pn"
+    epochs: int = 50
+    batch_size: int = 128
+    lr: float = 0.008
+    points: int = 256
+    k: int = 10
+    width: float = 1.0
+    rotation_output: str = "axis_angle"
+    loss: str = "geodesic"
+    translation: str = "gt"
+    min_points: int = 32
+    occlusion: tuple[float, float] = (0.0, 1.0)
+    mask_px: int = 0
+    bleed: float = 0.0
+    centroid_sigma: float = 0.0
+    val_fraction: float = 0.1
+    limit: int | None = None
+    seed: int = 0
+    workers: int = 1
+    resume: bool = False
+
+    def __post_init__(self):
+        self.occlusion = tuple(self.occlusion)
+
+    @property
+    def options(self) -> SegmentOptions:
+        return SegmentOptions(self.points, self.translation, self.min_points, self.occlusion,
+                              self.seed)
+
+    @property
+    def augment(self) -> Augment:
+        return Augment(self.mask_px, self.bleed, self.centroid_sigma)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["occlusion"] = list(self.occlusion)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset | None]:
+    """Train and validation sets, split by shard (``--data``) or by sequence (``--ycbv``)."""
+    if (config.data is None) == (config.ycbv is None):
+        raise DataError("give exactly one of --data DIR and --ycbv ROOT")
+    if config.data is not None:
+        n_shards = len(read_manifest(config.data)["shards"])
+        train_ids, val_ids = split_by_group(list(range(n_shards)), config.val_fraction,
+                                            config.seed)
+        make = lambda ids: ShardSegments(config.data, config.object, config.options,  # noqa: E731
+                                         config.augment if ids is train_ids else Augment(), ids)
+    else:
+        from sim.ycbv import YCBVideo
+
+        frames = YCBVideo(config.ycbv).frame_list(config.split)
+        sequences = sorted({f.split("/")[0] for f in frames})
+        train_seq, val_seq = split_by_group(sequences, config.val_fraction, config.seed)
+        syn = YCBVideo(config.ycbv).frame_list("data_syn") if config.with_syn else []
+        train_ids = [f for f in frames if f.split("/")[0] in train_seq] + syn
+        val_ids = [f for f in frames if f.split("/")[0] in val_seq]
+        make = lambda ids: YCBVSegments(config.ycbv, config.object, ids,  # noqa: E731
+                                        config.options,
+                                        config.augment if ids is train_ids else Augment())
+    train_set = make(train_ids)
+    train_set.limit(config.limit)
+    val_set = make(val_ids) if val_ids else None
+    return train_set, val_set
+
+
+def collate_segments(batch):
+    points, labels, meta = zip(*batch)
+    return torch.stack(points), torch.stack(labels), list(meta)
+
+
+def loader(dataset: SegmentDataset, sampler: GlobalBatchSampler, workers: int):
+    return torch.utils.data.DataLoader(
+        dataset, batch_sampler=sampler, collate_fn=collate_segments, num_workers=workers,
+        multiprocessing_context="spawn" if workers else None, persistent_workers=workers > 0)
+
+
+class RotationLoss:
+    """Per-sample angle (radians) between predicted and true rotations: geodesic, or the
+    minimum over the object's symmetry group (``symmetric``)."""
+
+    def __init__(self, kind: str, symmetry: dict):
+        if kind not in ("geodesic", "symmetric"):
+            raise ValueError(f"--loss: expected geodesic or symmetric, got {kind!r}")
+        self.kind = kind
+        self.discrete = torch.tensor(symmetry["discrete"], dtype=torch.float32)
+        axis = symmetry.get("axis")
+        self.axis = None if axis is None else torch.tensor(axis, dtype=torch.float32)
+
+    def __call__(self, R_pred: torch.Tensor, R_true: torch.Tensor) -> torch.Tensor:
+        if self.kind == "geodesic":
+            return geodesic_distance(R_pred, R_true)
+        return symmetric_geodesic_distance(R_pred, R_true, self.discrete, self.axis)
+
+
+@torch.no_grad()
+def validation_error_deg(model: RotationNet, dataset: SegmentDataset, batch_size: int,
+                         world: World, workers: int = 0) -> tuple[float, float]:
+    """Mean geodesic and symmetry-aware errors in degrees over ``dataset``, in eval mode
+    (points sampled as in epoch 0, so the number is repeatable); each rank scores its share."""
+    sampler = GlobalBatchSampler(len(dataset), batch_size * world.size, 0, world,
+                                 shuffle=False, drop_last=False)
+    model.eval()
+    total = [0.0, 0.0, 0.0]
+    symmetric = RotationLoss("symmetric", dataset.identity().symmetry)
+    for points, labels, _ in loader(dataset, sampler, workers):
+        R_pred, R_true = model.to_rotmat(model(points)), rotvec_to_rotmat(labels)
+        total[0] += float(geodesic_distance(R_pred, R_true).sum())
+        total[1] += float(symmetric(R_pred, R_true).sum())
+        total[2] += len(labels)
+    geo, sym, n = sum_over_ranks(total, world)
+    return math.degrees(geo / n), math.degrees(sym / n)
+
+
+CSV_FIELDS = ["epoch", "samples", "train_loss_deg", "val_error_deg", "val_sym_error_deg",
+              "samples_per_s", "seconds"]
+
+
+class Run:
+    """One training run in its folder: model, optimizer, history; checkpoints and logs."""
+
+    def __init__(self, config: TrainConfig, world: World | None = None):
+        self.config, self.world = config, world or World()
+        self.out = Path(config.out)
+        self.train_set, self.val_set = build_datasets(config)
+        self.identity: ObjectIdentity = self.train_set.identity()
+        torch.manual_seed(config.seed)
+        self.model = build_model(config.arch, 3, config.rotation_output, config.width, config.k)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
+        self.loss = RotationLoss(config.loss, self.identity.symmetry)
+        self.history: list[dict] = []
+        self.best = math.inf
+        if config.resume:
+            self._restore()
+        elif (self.out / "last.pt").exists():
+            raise DataError(f"--out {self.out}: already holds a run (last.pt); pass --resume "
+                            "to continue it or choose another folder")
+        self.net = self.model
+        if self.world.size > 1:
+            convert_sync_batchnorm(self.model)
+            self.net = torch.nn.parallel.DistributedDataParallel(self.model)
+
+    def _restore(self) -> None:
+        ckpt = load_checkpoint(self.out / "last.pt")
+        saved = {k: v for k, v in ckpt["config"].items() if k not in RESUMABLE}
+        now = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE}
+        changed = sorted(k for k in now if saved.get(k) != now[k])
+        if changed:
+            raise CheckpointError(f"--resume {self.out / 'last.pt'}: the run was started with "
+                                  f"other settings ({', '.join(changed)})")
+        self.model.load_state_dict(ckpt["model"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.history, self.best = list(ckpt["history"]), float(ckpt["best"])
+
+    def payload(self) -> dict:
+        return {"config": self.config.to_dict(), "arch": self.config.arch,
+                "object": self.identity.to_dict(), "model": self.model.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "history": self.history,
+                "best": self.best, "epoch": len(self.history)}
+
+    def train_epoch(self, epoch: int) -> tuple[float, int, float]:
+        """Mean training loss (degrees), samples seen by all ranks, and samples per second of
+        one epoch."""
+        c = self.config
+        sampler = GlobalBatchSampler(len(self.train_set), c.batch_size, c.seed, self.world)
+        if len(sampler) == 0:
+            raise DataError(f"--batch-size {c.batch_size}: larger than the "
+                            f"{len(self.train_set)} training segments")
+        sampler.set_epoch(epoch)
+        self.net.train()
+        total, count, start = 0.0, 0, time.perf_counter()
+        bar = tqdm(loader(self.train_set, sampler, c.workers), total=len(sampler),
+                   desc=f"epoch {epoch + 1}/{c.epochs}", disable=not self.world.is_main,
+                   unit="batch", leave=False)
+        for points, labels, _ in bar:
+            angles = self.loss(self.model.to_rotmat(self.net(points)), rotvec_to_rotmat(labels))
+            loss = angles.mean()
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            self.optimizer.step()
+            total, count = total + float(angles.detach().sum()), count + len(labels)
+            rate = count * self.world.size / (time.perf_counter() - start)
+            bar.set_postfix(loss=f"{math.degrees(total / count):.2f}deg", rate=f"{rate:.0f}/s")
+        total, count = sum_over_ranks([total, count], self.world)
+        return math.degrees(total / count), int(count), count / (time.perf_counter() - start)
+
+    def fit(self) -> list[dict]:
+        c = self.config
+        main = self.world.is_main
+        if main:
+            self.out.mkdir(parents=True, exist_ok=True)
+            self._write_csv()
+        writer = _summary_writer(self.out / "tb") if main else None
+        epochs = tqdm(range(len(self.history), c.epochs), desc=f"{c.arch} {self.identity.name}",
+                      disable=not main, unit="epoch", initial=len(self.history), total=c.epochs)
+        for epoch in epochs:
+            start = time.perf_counter()
+            train_loss, samples, rate = self.train_epoch(epoch)
+            val_geo, val_sym = (validation_error_deg(self.model, self.val_set, c.batch_size,
+                                                     self.world)
+                                if self.val_set is not None else (math.nan, math.nan))
+            row = {"epoch": epoch + 1, "samples": samples, "train_loss_deg": train_loss, "val_error_deg": val_geo,
+                   "val_sym_error_deg": val_sym, "samples_per_s": rate,
+                   "seconds": time.perf_counter() - start}
+            self.history.append(row)
+            score = val_sym if c.loss == "symmetric" else val_geo
+            score = train_loss if math.isnan(score) else score
+            improved = score < self.best
+            self.best = min(self.best, score)
+            epochs.set_postfix(loss=f"{train_loss:.2f}", val=f"{val_geo:.2f}deg",
+                               rate=f"{rate:.0f}/s")
+            if main:
+                save_checkpoint(self.out / "last.pt", self.payload())
+                if improved:
+                    save_checkpoint(self.out / "best.pt", self.payload())
+                self._write_csv()
+                for key in CSV_FIELDS[1:]:
+                    writer.add_scalar(key, row[key], epoch + 1)
+                writer.flush()
+        if writer is not None:
+            writer.close()
+        return self.history
+
+    def _write_csv(self) -> None:
+        """metrics.csv from the history (rewritten, so a resumed run has no stale rows)."""
+        tmp = self.out / ".metrics.csv.tmp"
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, CSV_FIELDS)
+            w.writeheader()
+            w.writerows(self.history)
+        tmp.replace(self.out / "metrics.csv")
+
+
+def _summary_writer(path: Path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(str(path))
