@@ -1,0 +1,140 @@
+"""Benchmark PN and DG training and inference on this CPU against the ceiling the same run
+measures, and the data loader's rate on one core.
+
+Ceiling = the machine's float32 matmul rate (FLOP/s, measured here) / the FLOPs per sample
+(counted by torch's FlopCounterMode on one forward pass; training is taken as 3 forwards).
+The loader is timed alone, in this process, on one thread, on a small generated dataset
+(or --data DIR).
+
+    .venv/bin/python scripts/bench_train.py [--batch-size 128] [--points 256] [--data DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from learn.data import SegmentOptions, ShardSegments
+from learn.models import build_model
+from learn.rotations import geodesic_distance, rotvec_to_rotmat
+
+
+def matmul_flops_per_s(n: int = 2048, repeats: int = 20) -> float:
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    start = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * n**3 * repeats / (time.perf_counter() - start)
+
+
+def forward_flops(model: torch.nn.Module, points: torch.Tensor) -> float:
+    """FLOPs of one forward pass per sample."""
+    model.eval()
+    with torch.no_grad(), FlopCounterMode(display=False) as counter:
+        model(points)
+    return counter.get_total_flops() / len(points)
+
+
+def train_rate(model, points, labels, steps: int) -> float:
+    model.train()
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+    def step():
+        loss = geodesic_distance(model.to_rotmat(model(points)), rotvec_to_rotmat(labels)).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps * len(points) / (time.perf_counter() - start)
+
+
+@torch.no_grad()
+def infer_rate(model, points, steps: int) -> float:
+    model.eval()
+    model(points)
+    start = time.perf_counter()
+    for _ in range(steps):
+        model(points)
+    return steps * len(points) / (time.perf_counter() - start)
+
+
+def loader_rate(data: Path, points: int, seconds: float = 5.0) -> float:
+    """Segments per second read by one process on one thread (HDF5 read, sampling, label)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    ds = ShardSegments(data, "drill", SegmentOptions(points=points))
+    n, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        ds[(1, n % len(ds))]
+        n += 1
+    torch.set_num_threads(threads)
+    return n / (time.perf_counter() - start)
+
+
+def small_dataset(folder: Path) -> Path:
+    from sim.cli.generate import main
+
+    out = folder / "drill"
+    main(["--objects", "drill", "--frames", "100", "--frames-per-shard", "50",
+          "--views-per-scene", "25", "--out", str(out)])
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--batch-size", type=int, default=128)
+    parser.add_argument("--points", type=int, default=256)
+    parser.add_argument("--steps", type=int, default=8, help="timed steps per measurement")
+    parser.add_argument("--data", type=Path, help="a drill dataset for the loader timing")
+    parser.add_argument("--json", default="bench_train.json")
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    points = torch.randn(args.batch_size, args.points, 3) * 0.05
+    labels = torch.randn(args.batch_size, 3)
+    matmul = matmul_flops_per_s()
+    results = {"matmul_gflops": matmul / 1e9, "threads": torch.get_num_threads(),
+               "batch_size": args.batch_size, "points": args.points, "models": {}}
+    for arch in ("pn", "dg"):
+        model = build_model(arch)
+        flops = forward_flops(model, points)
+        results["models"][arch] = {
+            "gflop_per_sample": flops / 1e9,
+            "train": train_rate(model, points, labels, args.steps),
+            "train_ceiling": matmul / (3 * flops),
+            "infer": infer_rate(model, points, args.steps),
+            "infer_ceiling": matmul / flops,
+        }
+    with tempfile.TemporaryDirectory() as tmp:
+        data = args.data or small_dataset(Path(tmp))
+        results["loader_one_core"] = loader_rate(data, args.points)
+
+    print(f"matmul {matmul / 1e9:.0f} GFLOP/s on {results['threads']} threads; batch "
+          f"{args.batch_size}, {args.points} points\n")
+    print("| model | GFLOP/sample | train /s | ceiling | ratio | infer /s | ceiling | ratio |")
+    print("|---|---|---|---|---|---|---|---|")
+    for arch, r in results["models"].items():
+        print(f"| {arch} | {r['gflop_per_sample']:.3f} | {r['train']:.0f} | "
+              f"{r['train_ceiling']:.0f} | {r['train'] / r['train_ceiling']:.2f} | "
+              f"{r['infer']:.0f} | {r['infer_ceiling']:.0f} | "
+              f"{r['infer'] / r['infer_ceiling']:.2f} |")
+    fastest = max(r["train"] for r in results["models"].values())
+    print(f"\nloader, one core: {results['loader_one_core']:.0f} segments/s = "
+          f"{results['loader_one_core'] / fastest:.1f}x what the fastest training consumes")
+    with open(args.json, "w") as fh:
+        json.dump(results, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
