@@ -252,8 +252,8 @@ class Run:
             val_geo, val_sym = (validation_error_deg(self.model, self.val_set, c.batch_size,
                                                      self.world)
                                 if self.val_set is not None else (math.nan, math.nan))
-            row = {"epoch": epoch + 1, "samples": samples, "train_loss_deg": train_loss, "val_error_deg": val_geo,
-                   "val_sym_error_deg": val_sym, "samples_per_s": rate,
+            row = {"epoch": epoch + 1, "samples": samples, "train_loss_deg": train_loss,
+                   "val_error_deg": val_geo, "val_sym_error_deg": val_sym, "samples_per_s": rate,
                    "seconds": time.perf_counter() - start}
             self.history.append(row)
             score = val_sym if c.loss == "symmetric" else val_geo

@@ -1,0 +1,68 @@
+"""``eval-run``: rotation error binned by occlusion, on synthetic data or YCB-Video.
+
+    eval-run --checkpoint runs/pn/best.pt --checkpoint runs/dg/best.pt \\
+             --data data/drill_test --object drill --out reports/drill
+    eval-run --checkpoint runs/pn/best.pt --ycbv YCB_Video_Dataset \\
+             --posecnn-results YCB_Video_Dataset/results_PoseCNN_RSS2018 \\
+             --segmentation posecnn --translation posecnn --object drill --out reports/ycbv
+
+--data takes a sim-generate dataset or a sim-sweep folder (one row per level). Writes
+report.md, metrics.json, samples.csv and PNG plots into --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from eval.evaluate import evaluate
+from eval.report import write_report
+from eval.sources import synthetic_test_set, ycbv_test_set
+from learn.checkpoint import CheckpointError
+from learn.data import DataError
+from sim.assets import AssetError
+from sim.ycbv import YCBVError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="eval-run", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add = p.add_argument
+    add("--checkpoint", action="append", default=[], metavar="PT",
+        help="a learn-train checkpoint (repeat to compare)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", metavar="DIR", help="a sim-generate dataset or sim-sweep folder")
+    src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root")
+    add("--list", default="keyframe", help="YCB-Video frame list (default keyframe)")
+    add("--posecnn-results", metavar="DIR", help="PoseCNN's results_PoseCNN_RSS2018 folder")
+    add("--segmentation", choices=["gt", "posecnn"], default="gt")
+    add("--translation", choices=["gt", "posecnn", "centroid"], default="gt")
+    add("--object", required=True)
+    add("--out", required=True, metavar="REPORT")
+    add("--seed", type=int, default=0, help="seed of the test-time point sampling")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        if not args.checkpoint and not args.posecnn_results:
+            raise DataError("give at least one --checkpoint (or --posecnn-results for the "
+                            "PoseCNN rows alone)")
+        if args.data:
+            test = synthetic_test_set(args.data, args.object, args.translation)
+        else:
+            test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
+                                 args.translation, args.posecnn_results)
+        records = evaluate(args.checkpoint, test, args.seed)
+        write_report(Path(args.out), test, records)
+    except (DataError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+        print(f"eval-run: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
