@@ -38,6 +38,11 @@ class GenerateConfig:
     max_points: int = 2048
     backend: str = "local"
     ray_address: str | None = None
+    occlusion: tuple[float, float] | None = None  # every target's O in [LO, HI]
+    occlusion_dist: tuple[float, float] | None = None  # O uniform over [LO, HI]
+    occlusion_tolerance: float = 0.025  # half width of a uniform level's band
+    occlusion_variant: str = "inframe"
+    occluder: str = "auto"
 
     def __post_init__(self):
         if self.frames < 1:
@@ -64,6 +69,21 @@ class GenerateConfig:
             raise ConfigError(f"--backend: expected local or ray, got {self.backend}")
         if not self.objects:
             raise ConfigError("--objects: expected at least one target object")
+        for flag, band in (("--occlusion", self.occlusion),
+                           ("--occlusion-dist", self.occlusion_dist)):
+            if band is not None and not 0.0 <= band[0] <= band[1] <= 1.0:
+                raise ConfigError(f"{flag}: expected 0 <= LO <= HI <= 1, got {band[0]}:{band[1]}")
+        if self.occlusion is not None and self.occlusion_dist is not None:
+            raise ConfigError("--occlusion and --occlusion-dist: give one of them")
+        if not 0.0 < self.occlusion_tolerance <= 0.5:
+            raise ConfigError("--occlusion-tolerance: expected a value in (0, 0.5], got "
+                              f"{self.occlusion_tolerance}")
+        if self.occlusion_variant not in ("inframe", "trunc"):
+            raise ConfigError("--occlusion-variant: expected inframe or trunc, got "
+                              f"{self.occlusion_variant}")
+        if self.occluder not in ("auto", "resting", "floating"):
+            raise ConfigError(f"--occluder: expected auto, resting or floating, got "
+                              f"{self.occluder}")
 
     @property
     def num_shards(self) -> int:
@@ -118,6 +138,17 @@ def build_config(file_options: dict, flag_options: dict) -> GenerateConfig:
             merged[key] = tuple(x for x in merged[key].replace(",", " ").split() if x)
         elif key in merged:
             merged[key] = tuple(merged[key])
+    if isinstance(merged.get("occlusion"), str):
+        merged["occlusion"] = parse_band(merged["occlusion"], "--occlusion")
+    if isinstance(merged.get("occlusion_dist"), str):
+        kind, _, band = merged["occlusion_dist"].partition(":")
+        if kind != "uniform":
+            raise ConfigError(f"--occlusion-dist: expected uniform:LO:HI, got "
+                              f"{merged['occlusion_dist']!r}")
+        merged["occlusion_dist"] = parse_band(band, "--occlusion-dist uniform")
+    for key in ("occlusion", "occlusion_dist"):
+        if isinstance(merged.get(key), list):
+            merged[key] = tuple(float(x) for x in merged[key])
     if isinstance(merged.get("distractors"), str):
         merged["distractors"] = parse_range(merged["distractors"], "--distractors")
     elif "distractors" in merged:
@@ -134,4 +165,12 @@ def parse_range(text: str, flag: str) -> tuple[int, int]:
         lo, hi = (int(x) for x in text.split(":"))
     except ValueError:
         raise ConfigError(f"{flag}: expected MIN:MAX (two integers), got {text!r}") from None
+    return lo, hi
+
+
+def parse_band(text: str, flag: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"{flag}: expected LO:HI (two numbers in [0, 1]), got {text!r}") from None
     return lo, hi

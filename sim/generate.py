@@ -18,6 +18,12 @@ from sim.assets import Catalog, load_catalog
 from sim.camera import Intrinsics, ViewSampler
 from sim.config import GenerateConfig
 from sim.depth_noise import DepthNoise
+from sim.occlusion_control import (
+    ControlRecord,
+    OcclusionController,
+    OcclusionRequest,
+    frame_requests,
+)
 from sim.physics import Physics, PhysicsSettings
 from sim.render import Renderer
 from sim.scene import SceneConfig, build_scene
@@ -103,16 +109,36 @@ def generate_shard(config: GenerateConfig, k: int,
                                distractors=config.distractors, support=config.support)
     sampler = ViewSampler()
     noise = DepthNoise() if config.depth_noise else None
+    requests = frame_requests(frames, rng, config.occlusion, config.occlusion_dist,
+                              config.occlusion_tolerance, config.occlusion_variant,
+                              config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
                          shard_attrs(config, K, state.catalog, k), (K.height, K.width),
                          config.modalities)
     try:
         with Physics(scene_config.physics) as physics:
+            render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,
+                      "realistic": config.shading == "realistic"}
+
+            def new_scene():
+                scene = build_scene(state.catalog, scene_config, rng, physics)
+                state.views.load(scene)
+                return scene, OcclusionController(state.views, physics, state.catalog)
+
             for i in range(frames):
                 if i % config.views_per_scene == 0:
-                    scene = build_scene(state.catalog, scene_config, rng, physics)
-                    state.views.load(scene)
-                view = _view_with_a_target(state.views, scene, sampler, rng, config, noise)
+                    scene, control = new_scene()
+                if requests is None:
+                    view = _view_with_a_target(state.views, scene, sampler, render)
+                    view.instances.update(control_columns(view, None, None))
+                else:
+                    view, record = control.view(scene, requests[i], **render)
+                    if not record.reached:  # its target may be buried: a fresh scene
+                        scene, control = new_scene()
+                        view, again = control.view(scene, requests[i], **render)
+                        record = ControlRecord(record.attempts + again.attempts,
+                                               again.occluder, again.reached)
+                    view.instances.update(control_columns(view, requests[i], record))
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, rng)
                           if "points" in config.modalities else None)
@@ -126,13 +152,34 @@ def generate_shard(config: GenerateConfig, k: int,
         raise
 
 
-def _view_with_a_target(views: SceneViews, scene, sampler: ViewSampler, rng,
-                        config: GenerateConfig, noise) -> View:
+def control_columns(view: View, request: OcclusionRequest | None,
+                    record: ControlRecord | None) -> dict[str, np.ndarray]:
+    """The occlusion-control columns of a view's instance rows: ``occlusion_target`` (the
+    level asked for, targets only, else NaN), ``attempts`` (views tried for the frame),
+    ``placed_occluder`` (the row is an occluder placed for this view) and
+    ``floating_occluder`` (that occluder floats, on its row and on the targets' rows)."""
+    n = len(view.instances["instance_id"])
+    target = view.instances["is_target"]
+    placed = np.zeros(n, bool)
+    floating = np.zeros(n, bool)
+    if record is not None and record.occluder != "none":
+        placed[-1] = True
+        floating[target | placed] = record.occluder == "floating"
+    return {
+        "occlusion_target": np.where(target, request.level if request else np.nan,
+                                     np.nan).astype(np.float32),
+        "attempts": np.full(n, record.attempts if record else 1, np.int16),
+        "placed_occluder": placed,
+        "floating_occluder": floating,
+    }
+
+
+def _view_with_a_target(views: SceneViews, scene, sampler: ViewSampler, render: dict) -> View:
     targets = np.flatnonzero(scene.is_target)
+    rng = render["rng"]
     for _ in range(VIEW_TRIES):
         centre = scene.poses[rng.choice(targets), :3, 3]
-        view = views.render(sampler.sample(rng, centre), rgb="rgb" in config.modalities,
-                            realistic=config.shading == "realistic", depth_noise=noise, rng=rng)
+        view = views.render(sampler.sample(rng, centre), **render)
         if np.any(view.instances["visible_px"][targets] > 0):
             return view
     return view  # a frame of heavy clutter: kept, its targets marked fully occluded

@@ -210,3 +210,28 @@ def _mean(x: np.ndarray) -> str:
 
 def _frac(x: np.ndarray) -> str:
     return f"{(x >= 0.2).mean():.2f}" if len(x) else "-"
+
+
+def plot_sweep(root: Path, sweep: dict, path: Path) -> None:
+    """Achieved target O per level of a sweep: every instance (jittered), the level and its
+    tolerance band."""
+    import matplotlib.pyplot as plt
+
+    from sim.sweep import target_occlusion
+
+    tol = sweep["tolerance"]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    rng = np.random.default_rng(0)
+    for e in sweep["levels"]:
+        o = target_occlusion(root / e["dir"])
+        x = e["level"] + rng.uniform(-0.012, 0.012, len(o))
+        ax.scatter(x, o, s=4, alpha=0.5, color="tab:blue")
+        ax.plot([e["level"] - 0.03, e["level"] + 0.03], [e["level"]] * 2, "k-", lw=1)
+        ax.fill_between([e["level"] - 0.03, e["level"] + 0.03], e["level"] - tol,
+                        e["level"] + tol, color="tab:green", alpha=0.25, lw=0)
+    ax.set(xlabel="requested level", ylabel="achieved O of target instances",
+           title=f"occlusion sweep (band: +-{tol})", xlim=(-0.05, 1.0), ylim=(0, 1))
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

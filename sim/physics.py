@@ -94,6 +94,18 @@ class Physics:
         self._set_contact(body)
         return body
 
+    def collides(self, asset: Asset, pose_world: np.ndarray, tolerance: float = 0.002) -> bool:
+        """Whether the asset at a (4, 4) pose would interpenetrate any body of the world by
+        more than ``tolerance`` metres (resting contact with the support is not a collision).
+        The world is left as it was."""
+        body = self.add_object(asset, pose_world)
+        try:
+            others = [pb.getBodyUniqueId(i, physicsClientId=self.client)
+                      for i in range(pb.getNumBodies(physicsClientId=self.client))]
+            return any(self.penetration(body, o) > tolerance for o in others if o != body)
+        finally:
+            self.remove(body)
+
     def remove(self, body: int) -> None:
         pb.removeBody(body, physicsClientId=self.client)
 

@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import time
 from collections import defaultdict
+from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 import pyrender
 
+from sim.assets import Asset
 from sim.camera import Intrinsics
 from sim.depth_noise import DepthNoise
 from sim.occlusion import (
+    SilhouetteCounts,
     count_silhouettes,
     occlusion_factor,
     projected_boxes,
@@ -84,10 +87,52 @@ class SceneViews:
             self._meshes[asset.name] = to_render_mesh(asset.mesh)
         return self._meshes[asset.name]
 
+    @contextmanager
+    def placed(self, extra: Sequence[tuple[Asset, np.ndarray]]):
+        """Objects added for one view only, as (asset, (4, 4) object-to-world pose) pairs:
+        yields their nodes, removes them after."""
+        nodes = [self.renderer.add(self._mesh(a), T) for a, T in extra]
+        try:
+            yield nodes
+        finally:
+            for node in nodes:
+                self.renderer.remove(node)
+
+    def instance_pass(self, T_world_cam: np.ndarray, extra_nodes: Sequence = ()) -> np.ndarray:
+        """(H, W) uint8 instance image with ``extra_nodes`` in the way (rows of the scene's
+        objects as in ``render``, extra objects after them): what occlusion control measures
+        while it moves an occluder."""
+        with self._timed("control"):
+            nodes = self._nodes + list(extra_nodes)
+            return self.renderer.instances(T_world_cam, nodes, self._support)[0]
+
+    def full_px(self, T_world_cam: np.ndarray, rows: Sequence[int]) -> SilhouetteCounts:
+        """Full silhouettes of some of the scene's objects (rows), in-frame and truncated."""
+        with self._timed("control"):
+            T_cam_world = np.linalg.inv(T_world_cam)
+            hulls = [self._hulls[i] @ (T_cam_world @ self.scene.poses[i])[:3, :3].T
+                     + (T_cam_world @ self.scene.poses[i])[:3, 3] for i in rows]
+            return count_silhouettes(self.renderer, T_world_cam,
+                                     [self._nodes[i] for i in rows],
+                                     projected_boxes(self.renderer.intrinsics, hulls))
+
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
-               depth_noise: DepthNoise | None = None,
-               rng: np.random.Generator | None = None) -> View:
+               depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,
+               extra: Sequence[tuple[Asset, np.ndarray]] = ()) -> View:
+        """Render and annotate one view; ``extra`` objects (e.g. a placed occluder) are in it
+        as instances after the scene's, with ``is_target`` False."""
+        with self.placed(extra) as extra_nodes:
+            return self._render(T_world_cam, rgb, realistic, depth_noise, rng, extra,
+                                extra_nodes)
+
+    def _render(self, T_world_cam, rgb, realistic, depth_noise, rng, extra, extra_nodes
+                ) -> View:
         scene = self.scene
+        objects = list(scene.objects) + [a for a, _ in extra]
+        poses_world = np.concatenate([scene.poses, np.array([T for _, T in extra]).reshape(
+            -1, 4, 4)])
+        nodes = self._nodes + list(extra_nodes)
+        hulls = self._hulls + [np.asarray(a.mesh.convex_hull.vertices) for a, _ in extra]
         K = self.renderer.intrinsics
         colour = None
         if rgb:
@@ -96,21 +141,21 @@ class SceneViews:
                     self.renderer.set_lights(key_lights(T_world_cam, rng=rng))
                 colour = self.renderer.rgb(T_world_cam, realistic=realistic)
         with self._timed("instances+depth"):
-            instance, depth_m = self.renderer.instances(T_world_cam, self._nodes, self._support)
+            instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
             if depth_noise is not None:
                 depth_m = depth_noise.apply(depth_m, K, rng)
         T_cam_world = np.linalg.inv(T_world_cam)
-        poses = T_cam_world[None] @ scene.poses
+        poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):
-            hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(self._hulls, poses)]
-            sil = count_silhouettes(self.renderer, T_world_cam, self._nodes,
+            hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses)]
+            sil = count_silhouettes(self.renderer, T_world_cam, nodes,
                                     projected_boxes(K, hulls_cam))
         with self._timed("annotation"):
-            visible, bbox_visib = visible_counts(instance, len(self._nodes))
-        n = len(self._nodes)
+            visible, bbox_visib = visible_counts(instance, len(nodes))
+        n = len(nodes)
         table = {
             "instance_id": np.arange(1, n + 1, dtype=np.int32),
-            "class_id": np.array([a.class_id for a in scene.objects], np.int32),
+            "class_id": np.array([a.class_id for a in objects], np.int32),
             "pose": poses.astype(np.float32),
             "visible_px": visible.astype(np.int32),
             "full_px": sil.full_px.astype(np.int32),
@@ -119,7 +164,7 @@ class SceneViews:
             "occlusion_trunc": occlusion_factor(visible, sil.full_px_trunc),
             "bbox_visib": bbox_visib,
             "bbox_full": sil.bbox_full,
-            "is_target": scene.is_target.astype(bool),
+            "is_target": np.concatenate([scene.is_target, np.zeros(len(extra))]).astype(bool),
         }
         depth = np.clip(np.round(depth_m / DEPTH_SCALE), 0, 65535).astype(np.uint16)
         return View(colour, depth, instance, table, T_world_cam)

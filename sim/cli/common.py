@@ -25,10 +25,20 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
     add("--max-points", type=int, help="points stored per target segment (default 2048)")
     add("--backend", choices=["local", "ray"], help="process pool here, or a Ray cluster")
     add("--ray-address", metavar="ADDR", help="Ray cluster address (e.g. auto)")
+    add("--occlusion", metavar="LO:HI", help="every target's occlusion factor in [LO, HI]")
+    add("--occlusion-dist", metavar="uniform:LO:HI",
+        help="target occlusion spread evenly over [LO, HI] (stratified)")
+    add("--occlusion-tolerance", type=float,
+        help="half width of each uniform level's band (default 0.025)")
+    add("--occlusion-variant", choices=["inframe", "trunc"],
+        help="which O is controlled: in-frame (default) or truncation-aware")
+    add("--occluder", choices=["auto", "resting", "floating"],
+        help="occluders rest on the support, float, or auto: resting, else floating")
 
 
 def generate_options(args: argparse.Namespace) -> dict:
     keys = ("objects", "frames", "out", "seed", "workers", "frames_per_shard",
             "views_per_scene", "distractors", "assets", "modalities", "depth_noise", "shading",
-            "support", "max_points", "backend", "ray_address")
+            "support", "max_points", "backend", "ray_address", "occlusion", "occlusion_dist",
+            "occlusion_tolerance", "occlusion_variant", "occluder")
     return {k: getattr(args, k) for k in keys}

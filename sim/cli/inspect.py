@@ -3,6 +3,9 @@
 Writes DIR/inspect/ (or --out): report.md, histograms.png, contact_sheet.png. Exits 1 when a
 shard is damaged (each is named with the reason).
 
+``sim-inspect SWEEP`` (a sim-sweep folder): achieved occlusion per level, sweep.png and
+sweep.md in SWEEP/inspect/.
+
 ``sim-inspect --ycbv ROOT [--list keyframe] [DIR]``: per-object occlusion histograms of the real
 YCB-Video frames (O by rendering, cached), beside those of the synthetic dataset DIR if given:
 ycbv_occlusion.png and ycbv_occlusion.md.
@@ -20,6 +23,7 @@ from sim.inspect import (
     inspect_dataset,
     per_class_occlusion,
     plot_histograms,
+    plot_sweep,
     synthetic_class_occlusion,
 )
 
@@ -35,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.dataset is None and args.ycbv is None:
         parser.error("give a dataset folder DIR, --ycbv ROOT, or both")
+    if args.dataset is not None and (args.dataset / "sweep.json").exists():
+        return inspect_sweep(args.dataset, args.out or args.dataset / "inspect")
     if args.dataset is not None and not (args.dataset / "manifest.json").exists():
         print(f"sim-inspect: error: {args.dataset}: no manifest.json (not a sim-generate "
               "dataset)", file=sys.stderr)
@@ -81,3 +87,19 @@ def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) 
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def inspect_sweep(root: Path, out: Path) -> int:
+    from sim.cli.sweep import sweep_table
+    from sim.sweep import achieved, read_sweep
+
+    sweep = read_sweep(root)
+    for e in sweep["levels"]:
+        e["achieved"] = achieved(root / e["dir"], e["level"], sweep["tolerance"])
+    out.mkdir(parents=True, exist_ok=True)
+    table = sweep_table(sweep)
+    (out / "sweep.md").write_text(table + "\n")
+    plot_sweep(root, sweep, out / "sweep.png")
+    print(table)
+    print(f"\nwrote {out / 'sweep.md'}, {out / 'sweep.png'}")
+    return 0

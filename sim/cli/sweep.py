@@ -1,0 +1,109 @@
+"""``sim-sweep``: one dataset per occlusion level, for curves of error against occlusion.
+
+    sim-sweep --objects drill --levels 0,0.1,0.2,0.3,0.4,0.5,0.6 --frames-per-level 500 \\
+              --tolerance 0.025 --out data/drill_sweep
+
+Each level L becomes DIR/O_L.LL, a sim-generate dataset with --occlusion L-tol:L+tol (the other
+sim-generate flags apply to every level); DIR/sweep.json lists them with the occlusion achieved.
+Rerunning the same command resumes: complete levels and shards are kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sim.cli.common import add_generate_flags, generate_options
+from sim.cli.generate import main as generate_main
+from sim.sweep import SCHEMA, achieved, level_band, level_dir, read_sweep, write_sweep
+
+
+def generate_argv(options: dict) -> list[str]:
+    """sim-generate flags for the options that were given (None = not given)."""
+    argv = []
+    for key, value in options.items():
+        if value is None or key in ("frames", "out", "occlusion", "occlusion_dist"):
+            continue
+        flag = "--" + key.replace("_", "-")
+        argv += [flag] if value is True else [flag, str(value)]
+    return argv
+
+
+def parse_levels(text: str) -> list[float]:
+    try:
+        levels = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        levels = []
+    if not levels or any(not 0.0 <= v <= 1.0 for v in levels):
+        raise ValueError(f"--levels {text}: expected comma-separated values in [0, 1]")
+    return sorted(set(levels))
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(prog="sim-sweep", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_generate_flags(parser)
+    parser.add_argument("--levels", required=True, metavar="L1,L2,...")
+    parser.add_argument("--frames-per-level", type=int, required=True)
+    parser.add_argument("--tolerance", type=float, default=0.025,
+                        help="|O - level| allowed (default 0.025)")
+    args = parser.parse_args(argv)
+    try:
+        levels = parse_levels(args.levels)
+        if args.out is None:
+            raise ValueError("--out: give the sweep folder")
+        if args.frames is not None or args.occlusion or args.occlusion_dist:
+            raise ValueError("--frames, --occlusion, --occlusion-dist: sim-sweep sets them per "
+                             "level (use --frames-per-level and --levels)")
+        if args.frames_per_level < 1:
+            raise ValueError(f"--frames-per-level {args.frames_per_level}: expected >= 1")
+        if not 0.0 < args.tolerance <= 0.5:
+            raise ValueError(f"--tolerance {args.tolerance}: expected a value in (0, 0.5]")
+    except ValueError as exc:
+        print(f"sim-sweep: error: {exc}", file=sys.stderr)
+        return 2
+    root = Path(args.out)
+    previous = read_sweep(root) if (root / "sweep.json").exists() else None
+    if previous is not None and previous.get("tolerance") != args.tolerance:
+        print(f"sim-sweep: error: --out {root}: an existing sweep with tolerance "
+              f"{previous.get('tolerance')}; use another folder", file=sys.stderr)
+        return 2
+    sweep = {"schema": SCHEMA, "tolerance": args.tolerance, "command": ["sim-sweep", *argv],
+             "levels": [{"level": v, "dir": level_dir(v), "occlusion": list(level_band(
+                 v, args.tolerance)), "frames": args.frames_per_level, "status": "pending"}
+                 for v in levels]}
+    write_sweep(root, sweep)
+    common = generate_argv(generate_options(args)) + (
+        ["--config", args.config] if args.config else [])
+    for entry in sweep["levels"]:
+        lo, hi = entry["occlusion"]
+        print(f"sim-sweep: level {entry['level']:.2f} (O in [{lo:.3f}, {hi:.3f}]) -> "
+              f"{root / entry['dir']}")
+        code = generate_main([*common, "--occlusion", f"{lo}:{hi}", "--frames",
+                              str(args.frames_per_level), "--out", str(root / entry["dir"])])
+        if code != 0:
+            return code
+        entry["status"] = "complete"
+        entry["achieved"] = achieved(root / entry["dir"], entry["level"], args.tolerance)
+        write_sweep(root, sweep)
+    print(sweep_table(sweep))
+    return 0
+
+
+def sweep_table(sweep: dict) -> str:
+    lines = ["| level | targets | mean O | min | max | within tolerance |",
+             "|---|---|---|---|---|---|"]
+    for e in sweep["levels"]:
+        a = e.get("achieved", {"n": 0})
+        if a["n"] == 0:
+            lines.append(f"| {e['level']:.2f} | 0 | - | - | - | - |")
+            continue
+        lines.append(f"| {e['level']:.2f} | {a['n']} | {a['mean']:.3f} | {a['min']:.3f} | "
+                     f"{a['max']:.3f} | {a['within_tolerance']:.1%} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
