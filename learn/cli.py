@@ -17,15 +17,8 @@ from learn.data import DataError
 from learn.distributed import init_world
 from learn.train import Run, TrainConfig
 from sim.assets import AssetError
+from sim.config import ConfigError, parse_pair
 from sim.ycbv import YCBVError
-
-
-def parse_range(text: str, flag: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise DataError(f"{flag} {text}: expected LO:HI, e.g. 0:0.6") from None
-    return lo, hi
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     add("--seed", type=int, default=d.seed)
     add("--workers", type=int, default=d.workers, help="DataLoader processes per rank")
     add("--resume", action="store_true", help="continue the run in --out")
+    add("--device", default=d.device, help="auto (a GPU when there is one), cpu or cuda")
     return p
 
 
@@ -70,13 +64,13 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         options = vars(args)
-        options["occlusion"] = parse_range(args.occlusion, "--occlusion")
+        options["occlusion"] = parse_pair(args.occlusion, "--occlusion")
         for flag in ("epochs", "batch_size", "points", "k"):
             if options[flag] < 1:
                 raise DataError(f"--{flag.replace('_', '-')} {options[flag]}: expected >= 1")
-        world = init_world()
+        world = init_world(args.device)
         history = Run(TrainConfig(**options), world).fit()
-    except (DataError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+    except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
         print(f"learn-train: error: {exc}", file=sys.stderr)
         return 2
     if world.is_main and history:

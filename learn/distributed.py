@@ -28,12 +28,16 @@ class World:
         return self.rank == 0
 
 
-def init_world() -> World:
-    """Join the torchrun process group (gloo) when launched by torchrun, else a world of 1."""
+def init_world(device: str = "cpu") -> World:
+    """Join the torchrun process group when launched by torchrun (gloo on the CPU, nccl on
+    GPUs), else a world of 1."""
     if "WORLD_SIZE" not in os.environ or int(os.environ["WORLD_SIZE"]) == 1:
         return World()
     if not dist.is_initialized():
-        dist.init_process_group("gloo")
+        gpu = device == "cuda" or (device == "auto" and torch.cuda.is_available())
+        if gpu:
+            torch.cuda.set_device(int(os.environ.get("LOCAL_RANK", 0)))
+        dist.init_process_group("nccl" if gpu else "gloo")
     return World(dist.get_rank(), dist.get_world_size())
 
 
@@ -41,9 +45,10 @@ def sum_over_ranks(values: list[float], world: World) -> list[float]:
     """Element-wise sum of a few numbers over all ranks (float64)."""
     if world.size == 1:
         return list(values)
-    t = torch.tensor(values, dtype=torch.float64)
+    on = "cuda" if dist.get_backend() == "nccl" else "cpu"
+    t = torch.tensor(values, dtype=torch.float64, device=on)
     dist.all_reduce(t)
-    return t.tolist()
+    return t.cpu().tolist()
 
 
 class GlobalBatchSampler(torch.utils.data.Sampler):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -32,7 +33,7 @@ from learn.models import RotationNet, build_model
 from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
 
 #: Fields that may differ between a run and its resumption.
-RESUMABLE = {"epochs", "workers", "resume"}
+RESUMABLE = {"epochs", "workers", "resume", "device"}
 
 
 @dataclass
@@ -65,6 +66,7 @@ class TrainConfig:
     seed: int = 0
     workers: int = 1
     resume: bool = False
+    device: str = "auto"  # auto (cuda when available), cpu, cuda
 
     def __post_init__(self):
         self.occlusion = tuple(self.occlusion)
@@ -156,7 +158,9 @@ def validation_error_deg(model: RotationNet, dataset: SegmentDataset, batch_size
     model.eval()
     total = [0.0, 0.0, 0.0]
     symmetric = RotationLoss("symmetric", dataset.identity().symmetry)
+    device = next(model.parameters()).device
     for points, labels, _ in loader(dataset, sampler, workers):
+        points, labels = points.to(device), labels.to(device)
         R_pred, R_true = model.to_rotmat(model(points)), rotvec_to_rotmat(labels)
         total[0] += float(geodesic_distance(R_pred, R_true).sum())
         total[1] += float(symmetric(R_pred, R_true).sum())
@@ -178,7 +182,9 @@ class Run:
         self.train_set, self.val_set = build_datasets(config)
         self.identity: ObjectIdentity = self.train_set.identity()
         torch.manual_seed(config.seed)
-        self.model = build_model(config.arch, 3, config.rotation_output, config.width, config.k)
+        self.device = resolve_device(config.device, self.world)
+        self.model = build_model(config.arch, 3, config.rotation_output, config.width,
+                                 config.k).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
         self.loss = RotationLoss(config.loss, self.identity.symmetry)
         self.history: list[dict] = []
@@ -190,8 +196,12 @@ class Run:
                             "to continue it or choose another folder")
         self.net = self.model
         if self.world.size > 1:
-            convert_sync_batchnorm(self.model)
-            self.net = torch.nn.parallel.DistributedDataParallel(self.model)
+            if self.device.type == "cuda":
+                self.model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(self.model)
+            else:
+                convert_sync_batchnorm(self.model)
+            self.net = torch.nn.parallel.DistributedDataParallel(
+                self.model, device_ids=[self.device] if self.device.type == "cuda" else None)
 
     def _restore(self) -> None:
         ckpt = load_checkpoint(self.out / "last.pt")
@@ -202,7 +212,7 @@ class Run:
             raise CheckpointError(f"--resume {self.out / 'last.pt'}: the run was started with "
                                   f"other settings ({', '.join(changed)})")
         self.model.load_state_dict(ckpt["model"])
-        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])  # moved to the parameters' device
         self.history, self.best = list(ckpt["history"]), float(ckpt["best"])
 
     def payload(self) -> dict:
@@ -226,6 +236,7 @@ class Run:
                    desc=f"epoch {epoch + 1}/{c.epochs}", disable=not self.world.is_main,
                    unit="batch", leave=False)
         for points, labels, _ in bar:
+            points, labels = points.to(self.device), labels.to(self.device)
             angles = self.loss(self.model.to_rotmat(self.net(points)), rotvec_to_rotmat(labels))
             loss = angles.mean()
             self.optimizer.zero_grad(set_to_none=True)
@@ -282,6 +293,19 @@ class Run:
             w.writeheader()
             w.writerows(self.history)
         tmp.replace(self.out / "metrics.csv")
+
+
+def resolve_device(name: str, world: World) -> torch.device:
+    """``auto``: the GPU when there is one (this rank's, under torchrun), else the CPU."""
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise DataError("--device cuda: no CUDA device is available")
+    if name not in ("cpu", "cuda"):
+        raise DataError(f"--device {name}: expected auto, cpu or cuda")
+    if name == "cuda":
+        return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+    return torch.device("cpu")
 
 
 def _summary_writer(path: Path):

@@ -139,18 +139,19 @@ def build_config(file_options: dict, flag_options: dict) -> GenerateConfig:
         elif key in merged:
             merged[key] = tuple(merged[key])
     if isinstance(merged.get("occlusion"), str):
-        merged["occlusion"] = parse_band(merged["occlusion"], "--occlusion")
+        merged["occlusion"] = parse_pair(merged["occlusion"], "--occlusion")
     if isinstance(merged.get("occlusion_dist"), str):
         kind, _, band = merged["occlusion_dist"].partition(":")
         if kind != "uniform":
             raise ConfigError(f"--occlusion-dist: expected uniform:LO:HI, got "
                               f"{merged['occlusion_dist']!r}")
-        merged["occlusion_dist"] = parse_band(band, "--occlusion-dist uniform")
+        merged["occlusion_dist"] = parse_pair(band, "--occlusion-dist uniform")
     for key in ("occlusion", "occlusion_dist"):
         if isinstance(merged.get(key), list):
             merged[key] = tuple(float(x) for x in merged[key])
     if isinstance(merged.get("distractors"), str):
-        merged["distractors"] = parse_range(merged["distractors"], "--distractors")
+        merged["distractors"] = parse_pair(merged["distractors"], "--distractors", int,
+                                            "MIN:MAX (two integers)")
     elif "distractors" in merged:
         value = merged["distractors"]
         if not isinstance(value, (list, tuple)) or len(value) != 2:
@@ -160,17 +161,10 @@ def build_config(file_options: dict, flag_options: dict) -> GenerateConfig:
     return GenerateConfig(**merged)
 
 
-def parse_range(text: str, flag: str) -> tuple[int, int]:
+def parse_pair(text: str, flag: str, cast=float, expected: str = "LO:HI (two numbers)"):
+    """"A:B" -> (cast(A), cast(B)); ConfigError naming the flag otherwise."""
     try:
-        lo, hi = (int(x) for x in text.split(":"))
+        lo, hi = (cast(x) for x in text.split(":"))
     except ValueError:
-        raise ConfigError(f"{flag}: expected MIN:MAX (two integers), got {text!r}") from None
-    return lo, hi
-
-
-def parse_band(text: str, flag: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(x) for x in text.split(":"))
-    except ValueError:
-        raise ConfigError(f"{flag}: expected LO:HI (two numbers in [0, 1]), got {text!r}") from None
+        raise ConfigError(f"{flag}: expected {expected}, got {text!r}") from None
     return lo, hi

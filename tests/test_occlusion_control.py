@@ -82,7 +82,7 @@ def test_occluders_do_not_disturb_the_shared_scene(tmp_path):
         base = np.linalg.inv(poses[0])
         relative[f] = {int(c): base @ P for c, P in zip(t["class_id"][rows], poses)}
     first = relative[0]
-    for f, rel in relative.items():
+    for rel in relative.values():
         assert rel.keys() == first.keys()
         for c in rel:
             np.testing.assert_allclose(rel[c], first[c], atol=2e-4)

@@ -107,7 +107,7 @@ def test_refuses_to_overwrite_a_run_and_bad_flags(drill80, tmp_path, capsys):
     assert train_main([*args[:-1], str(tmp_path / "s"), "--batch-size", "4096"]) == 2
     assert "--batch-size 4096" in capsys.readouterr().err
     assert train_main([*args[:-1], str(tmp_path / "s"), "--occlusion", "x"]) == 2
-    assert "--occlusion x" in capsys.readouterr().err
+    assert "--occlusion: expected LO:HI" in capsys.readouterr().err
 
 
 def test_checkpoint_identity_and_prediction_api(drill80, tmp_path):
