@@ -84,7 +84,9 @@ def geodesic_distance(R1: torch.Tensor, R2: torch.Tensor) -> torch.Tensor:
     """(...,) angle in [0, pi] of R1 R2^T, for (..., 3, 3) rotations."""
     sq = ((R1 - R2) ** 2).sum((-1, -2))
     chord = sq.clamp_min(1e-18).sqrt() / (2 * math.sqrt(2))
-    return 2 * torch.asin(chord.clamp(0.0, 1.0 - 1e-12))
+    # the margin below 1 is the dtype's: 1 - 1e-12 rounds to 1 in float32, where asin's slope
+    # is infinite (the gradient at an error of exactly pi would be NaN)
+    return 2 * torch.asin(chord.clamp(0.0, 1.0 - torch.finfo(chord.dtype).eps))
 
 
 def symmetric_geodesic_distance(R_pred: torch.Tensor, R_true: torch.Tensor,

@@ -239,6 +239,9 @@ class Run:
             points, labels = points.to(self.device), labels.to(self.device)
             angles = self.loss(self.model.to_rotmat(self.net(points)), rotvec_to_rotmat(labels))
             loss = angles.mean()
+            if not torch.isfinite(loss):  # stop before a NaN reaches the weights and last.pt
+                raise DataError(f"training diverged in epoch {epoch + 1} (loss {loss.item()}); "
+                                "the checkpoints hold the last good epoch: lower --lr")
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()

@@ -111,3 +111,14 @@ def test_6d_output_gives_rotations():
     eye = torch.eye(3, dtype=torch.float64)
     assert torch.allclose(R.transpose(-1, -2) @ R, eye.expand_as(R), atol=1e-12)
     assert torch.allclose(torch.linalg.det(R), torch.ones(100, dtype=torch.float64))
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_geodesic_gradient_is_finite_at_exactly_pi(dtype):
+    """A prediction half a turn from the truth (training meets them) must not give NaN."""
+    for axis in np.eye(3):
+        r = torch.tensor(axis * np.pi, dtype=dtype, requires_grad=True)
+        d = geodesic_distance(rotvec_to_rotmat(r), torch.eye(3, dtype=dtype))
+        d.backward()
+        assert d.item() == pytest.approx(np.pi, abs=1e-3)
+        assert torch.isfinite(r.grad).all()
