@@ -104,7 +104,8 @@ def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
              "mean) and, in brackets, n; an empty bin shows `- (0)`. AUC 0-180°: area under "
              "the accuracy-vs-threshold curve of the rotation error; ADD / ADD-S AUC: up to "
              "10 cm, as the YCB-Video toolbox computes them (the translation is the case's "
-             "estimate, so with gt translation they score the rotation alone).", ""]
+             "estimate, so with gt translation they score the rotation alone). For scale: "
+             "uniformly random rotations give a mean error of 126.5° (AUC 0-180° 0.30).", ""]
     for key in keys:
         lines += markdown(test, metrics, key)
     lines += ["![accuracy curve](accuracy_curve.png)", "",
@@ -134,6 +135,9 @@ def plot_accuracy(methods: dict[str, list[dict]], key: str, path: Path) -> None:
         err = column(rows, key)
         ax.plot(THRESHOLDS, accuracy_curve(err, THRESHOLDS),
                 label=f"{method} (AUC {area_under_accuracy(err, 180.0):.3f})")
+    t = np.radians(THRESHOLDS)
+    ax.plot(THRESHOLDS, (t - np.sin(t)) / np.pi, "--", color="grey", lw=1,
+            label="random rotations")  # the angle's CDF for uniformly random rotations
     ax.set(xlabel="rotation error threshold (degrees)", ylabel="fraction of predictions below",
            xlim=(0, 180), ylim=(0, 1.01), title="accuracy vs threshold")
     ax.grid(alpha=0.3)
