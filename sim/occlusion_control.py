@@ -158,24 +158,25 @@ def solve_offset(measure, s_max: float, natural: float, request: OcclusionReques
 @dataclass
 class _ViewState:
     """One candidate view: camera pose T (4, 4), the targets' rows and full silhouette pixel
-    counts (of the controlled variant), the controlled target's position i in them, its
-    natural occlusion."""
+    counts (of the controlled variant), the controlled target's position i in them, the box
+    (x, y, w, h) that holds every target's full silhouette (all that is rendered and counted
+    while solving), and the controlled target's natural occlusion."""
 
     T: np.ndarray
     targets: np.ndarray
     full: np.ndarray
     i: int
+    box: tuple[int, int, int, int]
     natural: float = 0.0
-
-    visible: np.ndarray | None = None  # (H, W) bool, the target's visible pixels, no occluder
+    visible: np.ndarray | None = None  # the target's visible pixels in the box, no occluder
 
     def occlusion(self, views: SceneViews, extra=()) -> np.ndarray:
         """The targets' O with ``extra`` (asset, world pose) objects placed."""
         with views.placed(extra) as nodes:
-            instance = views.instance_pass(self.T, nodes)
+            crop = views.instance_crop(self.T, self.box, nodes)
         if self.visible is None:
-            self.visible = instance == self.targets[self.i] + 1
-        counts = np.bincount(instance.ravel(), minlength=256)
+            self.visible = crop == self.targets[self.i] + 1
+        counts = np.bincount(crop.ravel(), minlength=256)
         return occlusion_factor(counts[self.targets + 1], self.full)
 
     def max_cover(self, occluder: Asset, pose_world: np.ndarray, views: SceneViews) -> float:
@@ -187,10 +188,19 @@ class _ViewState:
         hull = np.asarray(occluder.mesh.convex_hull.vertices) @ T_cam[:3, :3].T + T_cam[:3, 3]
         if np.any(hull[:, 2] <= 1e-3):
             return 1.0
-        polygon = cv2.convexHull(np.round(K.project(hull)).astype(np.int32))
+        corner = np.array(self.box[:2])
+        polygon = cv2.convexHull(np.round(K.project(hull) - corner).astype(np.int32))
         canvas = np.zeros(self.visible.shape, np.uint8)
         cv2.fillConvexPoly(canvas, polygon, 1)
         return np.count_nonzero(self.visible & canvas.astype(bool)) / self.full[self.i]
+
+
+def union_box(boxes: np.ndarray) -> tuple[int, int, int, int]:
+    """(x, y, w, h) around the non-empty (x, y, w, h) boxes."""
+    boxes = boxes[boxes[:, 2] > 0]
+    x0, y0 = boxes[:, :2].min(axis=0)
+    x1, y1 = (boxes[:, :2] + boxes[:, 2:]).max(axis=0)
+    return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
 
 
 class OcclusionController:
@@ -237,7 +247,7 @@ class OcclusionController:
         i = list(targets).index(t)
         if full[i] == 0:
             return None
-        view = _ViewState(T, targets, full, i)
+        view = _ViewState(T, targets, full, i, union_box(sil.bbox_full))
         natural = view.occlusion(self.views)
         worst = max(request.distance(o) for o in natural)
         if worst == 0.0 or natural.max() > request.hi:

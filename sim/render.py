@@ -63,9 +63,15 @@ class _GLRenderer(pyrender.Renderer):
         super().__init__(width, height)
         self._program_cache = _StableProgramCache()
         self.union_mode = False
+        self.scissor: tuple[int, int, int, int] | None = None  # GL x, y (from bottom), w, h
 
     def _configure_forward_pass_viewport(self, flags):
         super()._configure_forward_pass_viewport(flags)
+        if self.scissor is not None:
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            GL.glScissor(*self.scissor)
+        else:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
         if self.union_mode:
             GL.glDisable(GL.GL_DEPTH_TEST)
             GL.glEnable(GL.GL_COLOR_LOGIC_OP)
@@ -171,6 +177,30 @@ class Renderer:
         seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
         colour, depth = self._gl.render(self.scene, pyrender.RenderFlags.SEG, seg)
         return np.ascontiguousarray(colour[:, :, 0]), np.ascontiguousarray(depth)
+
+    def instances_in(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
+                     support: Sequence[pyrender.Node], box: tuple[int, int, int, int]
+                     ) -> np.ndarray:
+        """The (h, w) uint8 crop ``box`` = (x, y, w, h) of ``instances``' instance image,
+        rasterised and read back for that box only (no depth): the same pixels, a fraction of
+        the cost, for occlusion control's repeated measurements."""
+        x, y, w, h = box
+        self._place_camera(T_world_cam)
+        seg = {n: (i + 1, 0, 0) for i, n in enumerate(nodes)}
+        seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
+        gl, renderer = self._gl, self._gl._renderer
+        gl._platform.make_current()
+        renderer.viewport_width, renderer.viewport_height = gl.viewport_width, gl.viewport_height
+        y_gl = self.intrinsics.height - y - h
+        renderer.scissor = (x, y_gl, w, h)
+        try:
+            renderer.render(self.scene, pyrender.RenderFlags.SEG, seg)
+            GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+            buf = GL.glReadPixels(x, y_gl, w, h, GL.GL_RED, GL.GL_UNSIGNED_BYTE)
+        finally:
+            renderer.scissor = None
+            gl._platform.make_uncurrent()
+        return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w), axis=0)
 
     def silhouettes(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
                     tile: tuple[int, int] = (0, 0)) -> np.ndarray:

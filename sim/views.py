@@ -98,13 +98,14 @@ class SceneViews:
             for node in nodes:
                 self.renderer.remove(node)
 
-    def instance_pass(self, T_world_cam: np.ndarray, extra_nodes: Sequence = ()) -> np.ndarray:
-        """(H, W) uint8 instance image with ``extra_nodes`` in the way (rows of the scene's
-        objects as in ``render``, extra objects after them): what occlusion control measures
-        while it moves an occluder."""
+    def instance_crop(self, T_world_cam: np.ndarray, box: tuple[int, int, int, int],
+                      extra_nodes: Sequence = ()) -> np.ndarray:
+        """The (h, w) crop ``box`` = (x, y, w, h) of the instance image with ``extra_nodes``
+        in the way (rows of the scene's objects as in ``render``, extra objects after them):
+        what occlusion control measures while it moves an occluder."""
         with self._timed("control"):
-            nodes = self._nodes + list(extra_nodes)
-            return self.renderer.instances(T_world_cam, nodes, self._support)[0]
+            return self.renderer.instances_in(T_world_cam, self._nodes + list(extra_nodes),
+                                              self._support, box)
 
     def full_px(self, T_world_cam: np.ndarray, rows: Sequence[int]) -> SilhouetteCounts:
         """Full silhouettes of some of the scene's objects (rows), in-frame and truncated."""

@@ -78,3 +78,20 @@ def test_memory_stays_flat_over_300_renders(renderer):
     finally:
         renderer.remove(node)
     assert growth < 30e6, f"resident memory grew by {growth / 1e6:.1f} MB over 300 renders"
+
+
+def test_instance_crop_equals_the_full_pass(renderer):
+    """Occlusion control renders only a box of the instance image: the same pixels."""
+    boxes = [trimesh.creation.box((0.08, 0.05, 0.04)), trimesh.creation.icosphere(3, 0.03)]
+    nodes = [renderer.add(to_render_mesh(m), translation(x, 0.01, z))
+             for m, x, z in zip(boxes, (-0.02, 0.01), (0.6, 0.5))]
+    try:
+        full, _ = renderer.instances(np.eye(4), nodes)
+        for box in [(0, 0, 640, 480), (250, 180, 140, 90), (301, 77, 123, 211)]:
+            x, y, w, h = box
+            crop = renderer.instances_in(np.eye(4), nodes, [], box)
+            assert np.array_equal(crop, full[y:y + h, x:x + w])
+        assert np.array_equal(renderer.instances(np.eye(4), nodes)[0], full)  # no scissor left
+    finally:
+        for node in nodes:
+            renderer.remove(node)
