@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole loop at small scale on the built-in assets (about 15 minutes on 2 cores):
+# The whole loop at small scale on the built-in assets (about 20 minutes on 2 cores):
 # the catalogue, a drill training set, a held-out test set and an occlusion sweep
 # (sim-generate, sim-sweep, sim-inspect), PN and DG trained for a few minutes (learn-train),
 # and both evaluated on the test set and on the sweep (eval-run).
