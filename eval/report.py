@@ -58,7 +58,7 @@ def _cell(d: dict) -> str:
     return f"{d['mean']:.1f}{ci} ({d['n']})"
 
 
-def markdown(test: TestSet, metrics: dict, error_key: str) -> list[str]:
+def markdown(metrics: dict, error_key: str) -> list[str]:
     title = "symmetry-aware rotation error" if error_key == "rot_err_sym_deg" else \
         "rotation error"
     lines = [f"### {title} (degrees)", "",
@@ -107,7 +107,7 @@ def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
              "estimate, so with gt translation they score the rotation alone). For scale: "
              "uniformly random rotations give a mean error of 126.5° (AUC 0-180° 0.30).", ""]
     for key in keys:
-        lines += markdown(test, metrics, key)
+        lines += markdown(metrics, key)
     lines += ["![accuracy curve](accuracy_curve.png)", "",
               "![error vs occlusion](error_vs_occlusion.png)", ""]
     for i, (method, rows) in enumerate(methods.items()):

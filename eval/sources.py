@@ -56,15 +56,11 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
     if translation not in ("gt", "centroid"):
         raise DataError(f"--translation {translation}: synthetic data has gt or centroid")
     ds = ShardSegments(root, object_name)
-    cases, files = [], {}
-    for k, _, a, b, pose, occ, frame, _ in ds.items:
-        if k not in files:
-            files[k] = open_shard(ds.paths[k])
-        pts = files[k]["instances/points"][a:b].astype(np.float64)
-        t = pose[:3, 3] if translation == "gt" else pts.mean(axis=0)
-        cases.append(Case(f"{ds.paths[k].name}:{frame}", occ, pts, t, pose, group))
-    for h5 in files.values():
-        h5.close()
+    cases = []
+    for index, item in enumerate(ds.items):
+        pts = ds.stored_points(index).astype(np.float64)
+        t = item.pose[:3, 3] if translation == "gt" else pts.mean(axis=0)
+        cases.append(Case(ds.source(index), item.occlusion, pts, t, item.pose, group))
 
     def image_of(case: Case):
         name, frame = case.frame_id.split(":")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import cv2
 import h5py
@@ -145,6 +146,19 @@ class SegmentDataset(torch.utils.data.Dataset):
         return ObjectIdentity.of_asset(self.asset, self.asset_source)
 
 
+class ShardItem(NamedTuple):
+    """One target segment of a shard: its points are ``instances/points[start:stop]``;
+    pose (4, 4) float64 object to camera."""
+
+    shard: int
+    start: int
+    stop: int
+    pose: np.ndarray
+    occlusion: float
+    frame: int
+    instance_id: int
+
+
 class ShardSegments(SegmentDataset):
     """Target segments of one object in a sim-generate dataset (``--data DIR``).
 
@@ -174,12 +188,12 @@ class ShardSegments(SegmentDataset):
                                       & t["is_target"][:] & (count >= options.min_points)
                                       & (occ >= lo) & (occ <= hi))
                 poses, frames, iids = t["pose"][:], t["frame"][:], t["instance_id"][:]
-                rows += [(k, int(r), int(off[r]), int(off[r + 1]), poses[r].astype(np.float64),
-                          float(occ[r]), int(frames[r]), int(iids[r])) for r in keep]
+                rows += [ShardItem(k, int(off[r]), int(off[r + 1]), poses[r].astype(np.float64),
+                                   float(occ[r]), int(frames[r]), int(iids[r])) for r in keep]
         if not rows:
             raise DataError(f"--data {self.root}: no segments of {self.asset.name} with at least "
                             f"{options.min_points} points and occlusion in [{lo}, {hi}]")
-        self.items = rows
+        self.items: list[ShardItem] = rows
         self._files: dict[int, h5py.File] = {}
 
     def __getstate__(self):
@@ -192,18 +206,28 @@ class ShardSegments(SegmentDataset):
             self._files[k] = open_shard(self.paths[k])
         return self._files[k]
 
+    def stored_points(self, index: int) -> np.ndarray:
+        """(P, 3) float32 camera-frame points stored for item ``index`` (all of them)."""
+        item = self.items[index]
+        return self._file(item.shard)["instances/points"][item.start:item.stop]
+
+    def source(self, index: int) -> str:
+        """``shard-NNNNN.h5:frame`` of item ``index``."""
+        item = self.items[index]
+        return f"{self.paths[item.shard].name}:{item.frame}"
+
     def read(self, index: int, rng: np.random.Generator):
-        k, row, a, b, pose, occ, frame, iid = self.items[index]
-        h5 = self._file(k)
+        item = self.items[index]
         if self.augment.needs_images:
-            mask = h5["instance"][frame] == iid
-            depth = h5["depth"][frame] * float(h5.attrs["depth_scale"])
+            h5 = self._file(item.shard)
+            mask = h5["instance"][item.frame] == item.instance_id
+            depth = h5["depth"][item.frame] * float(h5.attrs["depth_scale"])
             pts = image_segment(mask, depth, np.asarray(h5.attrs["K"]), self.augment, rng,
                                 self.options.points)
         else:
-            pts = h5["instances/points"][a:b]
-        points, label = finish(pts, pose, self.options, self.augment, rng)
-        meta = {"source": f"{self.paths[k].name}:{frame}", "occlusion": occ, "index": index}
+            pts = self.stored_points(index)
+        points, label = finish(pts, item.pose, self.options, self.augment, rng)
+        meta = {"source": self.source(index), "occlusion": item.occlusion, "index": index}
         return points, label, meta
 
 

@@ -99,23 +99,25 @@ def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset 
         n_shards = len(read_manifest(config.data)["shards"])
         train_ids, val_ids = split_by_group(list(range(n_shards)), config.val_fraction,
                                             config.seed)
-        make = lambda ids: ShardSegments(config.data, config.object, config.options,  # noqa: E731
-                                         config.augment if ids is train_ids else Augment(), ids)
+
+        def make(ids, augment: Augment) -> SegmentDataset:
+            return ShardSegments(config.data, config.object, config.options, augment, ids)
     else:
         from sim.ycbv import YCBVideo
 
-        frames = YCBVideo(config.ycbv).frame_list(config.split)
+        data = YCBVideo(config.ycbv)
+        frames = data.frame_list(config.split)
         sequences = sorted({f.split("/")[0] for f in frames})
         train_seq, val_seq = split_by_group(sequences, config.val_fraction, config.seed)
-        syn = YCBVideo(config.ycbv).frame_list("data_syn") if config.with_syn else []
+        syn = data.frame_list("data_syn") if config.with_syn else []
         train_ids = [f for f in frames if f.split("/")[0] in train_seq] + syn
         val_ids = [f for f in frames if f.split("/")[0] in val_seq]
-        make = lambda ids: YCBVSegments(config.ycbv, config.object, ids,  # noqa: E731
-                                        config.options,
-                                        config.augment if ids is train_ids else Augment())
-    train_set = make(train_ids)
+
+        def make(ids, augment: Augment) -> SegmentDataset:
+            return YCBVSegments(config.ycbv, config.object, ids, config.options, augment)
+    train_set = make(train_ids, config.augment)  # augmentations for training only
     train_set.limit(config.limit)
-    val_set = make(val_ids) if val_ids else None
+    val_set = make(val_ids, Augment()) if val_ids else None
     return train_set, val_set
 
 
@@ -181,6 +183,13 @@ class Run:
         self.out = Path(config.out)
         self.train_set, self.val_set = build_datasets(config)
         self.identity: ObjectIdentity = self.train_set.identity()
+        self.sampler = GlobalBatchSampler(len(self.train_set), config.batch_size, config.seed,
+                                          self.world)
+        if len(self.sampler) == 0:
+            raise DataError(f"--batch-size {config.batch_size}: larger than the "
+                            f"{len(self.train_set)} training segments")
+        # one loader for the run: its worker processes (spawned) persist across epochs
+        self.train_loader = loader(self.train_set, self.sampler, config.workers)
         torch.manual_seed(config.seed)
         self.device = resolve_device(config.device, self.world)
         self.model = build_model(config.arch, 3, config.rotation_output, config.width,
@@ -225,14 +234,10 @@ class Run:
         """Mean training loss (degrees), samples seen by all ranks, and samples per second of
         one epoch."""
         c = self.config
-        sampler = GlobalBatchSampler(len(self.train_set), c.batch_size, c.seed, self.world)
-        if len(sampler) == 0:
-            raise DataError(f"--batch-size {c.batch_size}: larger than the "
-                            f"{len(self.train_set)} training segments")
-        sampler.set_epoch(epoch)
+        self.sampler.set_epoch(epoch)
         self.net.train()
         total, count, start = 0.0, 0, time.perf_counter()
-        bar = tqdm(loader(self.train_set, sampler, c.workers), total=len(sampler),
+        bar = tqdm(self.train_loader, total=len(self.sampler),
                    desc=f"epoch {epoch + 1}/{c.epochs}", disable=not self.world.is_main,
                    unit="batch", leave=False)
         for points, labels, _ in bar:

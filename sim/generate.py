@@ -120,21 +120,23 @@ def generate_shard(config: GenerateConfig, k: int,
             render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,
                       "realistic": config.shading == "realistic"}
 
+            control = OcclusionController(state.views, physics, state.catalog)
+
             def new_scene():
                 scene = build_scene(state.catalog, scene_config, rng, physics)
                 state.views.load(scene)
-                return scene, OcclusionController(state.views, physics, state.catalog)
+                return scene
 
             for i in range(frames):
                 if i % config.views_per_scene == 0:
-                    scene, control = new_scene()
+                    scene = new_scene()
                 if requests is None:
                     view = _view_with_a_target(state.views, scene, sampler, render)
                     view.instances.update(control_columns(view, None, None))
                 else:
                     view, record = control.view(scene, requests[i], **render)
                     if not record.reached:  # its target may be buried: a fresh scene
-                        scene, control = new_scene()
+                        scene = new_scene()
                         view, again = control.view(scene, requests[i], **render)
                         record = ControlRecord(record.attempts + again.attempts,
                                                again.occluder, again.reached)

@@ -14,9 +14,12 @@ Per frame, a closed loop:
      views: bins, whose walls and clutter leave little room): at a depth between camera and
      target, slid across the line of sight in the image plane.
    O(s) falls from O(0), the occluder centred on the line of sight, towards the natural O as
-   s grows: bisection on s (one instance pass per step, the exact pixel count) finds a
-   placement in the band. A placement that interpenetrates the scene (pybullet) or does not
-   stand on the support is rejected.
+   s grows: regula falsi on s finds a placement in the band, aiming at its level. Each step is
+   one instance pass, rasterised and read back only in the box of the targets' full
+   silhouettes (the exact pixel counts at a fraction of the cost). Candidates whose projected
+   hull cannot cover enough of the target's visible pixels are skipped without rendering; a
+   placement that interpenetrates the scene (pybullet) or does not stand on the support is
+   rejected.
 4. At most ``MAX_VIEWS`` views; when none reaches the band the frame keeps the closest one
    (the generator then settles a new scene: the target may be buried in this one).
 """
@@ -82,6 +85,14 @@ def frame_requests(frames: int, rng: np.random.Generator, band: tuple[float, flo
     levels = lo + (hi - lo) * (rng.permutation(frames) + rng.uniform(size=frames)) / frames
     return [OcclusionRequest(max(0.0, v - tolerance), min(1.0, v + tolerance), float(v),
                              variant, occluder) for v in levels]
+
+
+def placement_modes(occluder: str, attempt: int) -> tuple[str, ...]:
+    """Occluder placements tried in view ``attempt`` (from 1): ``auto`` tries resting ones
+    alone for the first RESTING_FIRST views, then floating ones after them."""
+    if occluder != "auto":
+        return (occluder,)
+    return ("resting",) if attempt <= RESTING_FIRST else ("resting", "floating")
 
 
 @dataclass
@@ -221,10 +232,8 @@ class OcclusionController:
             attempts += 1
             t = int(rng.choice(targets))
             T = samplers[attempts % len(samplers)].sample(rng, scene.poses[t, :3, 3])
-            modes = ("resting",) if request.occluder == "resting" else ("floating",) \
-                if request.occluder == "floating" else ("resting",) \
-                if attempts <= RESTING_FIRST else ("resting", "floating")
-            found = self._solve(scene, T, t, targets, request, modes, rng)
+            found = self._solve(scene, T, t, targets, request,
+                                placement_modes(request.occluder, attempts), rng)
             if found is None:
                 continue
             distance, extra, mode = found

@@ -113,6 +113,14 @@ def to_render_mesh(mesh, smooth: bool = False) -> pyrender.Mesh:
     return pyrender.Mesh.from_trimesh(mesh, smooth=smooth)
 
 
+def instance_colours(nodes: Sequence[pyrender.Node], support: Sequence[pyrender.Node]) -> dict:
+    """pyrender's segmentation map of an instance pass: red = i + 1 for ``nodes[i]``,
+    SUPPORT_LABEL for the support, nothing drawn for other nodes."""
+    seg = {n: (i + 1, 0, 0) for i, n in enumerate(nodes)}
+    seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
+    return seg
+
+
 class Renderer:
     """A scene of posed meshes rendered from OpenCV camera poses at fixed intrinsics."""
 
@@ -173,9 +181,8 @@ class Renderer:
         if len(nodes) >= SUPPORT_LABEL:
             raise ValueError(f"at most {SUPPORT_LABEL - 1} instances per frame, got {len(nodes)}")
         self._place_camera(T_world_cam)
-        seg = {n: (i + 1, 0, 0) for i, n in enumerate(nodes)}
-        seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
-        colour, depth = self._gl.render(self.scene, pyrender.RenderFlags.SEG, seg)
+        colour, depth = self._gl.render(self.scene, pyrender.RenderFlags.SEG,
+                                        instance_colours(nodes, support))
         return np.ascontiguousarray(colour[:, :, 0]), np.ascontiguousarray(depth)
 
     def instances_in(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
@@ -186,15 +193,13 @@ class Renderer:
         the cost, for occlusion control's repeated measurements."""
         x, y, w, h = box
         self._place_camera(T_world_cam)
-        seg = {n: (i + 1, 0, 0) for i, n in enumerate(nodes)}
-        seg.update({n: (SUPPORT_LABEL, 0, 0) for n in support})
         gl, renderer = self._gl, self._gl._renderer
         gl._platform.make_current()
         renderer.viewport_width, renderer.viewport_height = gl.viewport_width, gl.viewport_height
         y_gl = self.intrinsics.height - y - h
         renderer.scissor = (x, y_gl, w, h)
         try:
-            renderer.render(self.scene, pyrender.RenderFlags.SEG, seg)
+            renderer.render(self.scene, pyrender.RenderFlags.SEG, instance_colours(nodes, support))
             GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
             buf = GL.glReadPixels(x, y_gl, w, h, GL.GL_RED, GL.GL_UNSIGNED_BYTE)
         finally:

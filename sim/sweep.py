@@ -60,3 +60,17 @@ def write_sweep(root: Path, sweep: dict) -> None:
 
 def read_sweep(root: Path) -> dict:
     return json.loads((root / "sweep.json").read_text())
+
+
+def sweep_table(sweep: dict) -> str:
+    """Markdown: per level, the targets' achieved occlusion."""
+    lines = ["| level | targets | mean O | min | max | within tolerance |",
+             "|---|---|---|---|---|---|"]
+    for e in sweep["levels"]:
+        a = e.get("achieved", {"n": 0})
+        if a["n"] == 0:
+            lines.append(f"| {e['level']:.2f} | 0 | - | - | - | - |")
+            continue
+        lines.append(f"| {e['level']:.2f} | {a['n']} | {a['mean']:.3f} | {a['min']:.3f} | "
+                     f"{a['max']:.3f} | {a['within_tolerance']:.1%} |")
+    return "\n".join(lines)

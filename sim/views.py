@@ -110,12 +110,15 @@ class SceneViews:
     def full_px(self, T_world_cam: np.ndarray, rows: Sequence[int]) -> SilhouetteCounts:
         """Full silhouettes of some of the scene's objects (rows), in-frame and truncated."""
         with self._timed("control"):
-            T_cam_world = np.linalg.inv(T_world_cam)
-            hulls = [self._hulls[i] @ (T_cam_world @ self.scene.poses[i])[:3, :3].T
-                     + (T_cam_world @ self.scene.poses[i])[:3, 3] for i in rows]
-            return count_silhouettes(self.renderer, T_world_cam,
-                                     [self._nodes[i] for i in rows],
-                                     projected_boxes(self.renderer.intrinsics, hulls))
+            poses = np.linalg.inv(T_world_cam)[None] @ self.scene.poses[list(rows)]
+            return self._silhouettes(T_world_cam, [self._nodes[i] for i in rows],
+                                     [self._hulls[i] for i in rows], poses)
+
+    def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam) -> SilhouetteCounts:
+        """count_silhouettes for nodes whose object-frame hulls are at (N, 4, 4) camera poses."""
+        hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses_cam)]
+        return count_silhouettes(self.renderer, T_world_cam, nodes,
+                                 projected_boxes(self.renderer.intrinsics, hulls_cam))
 
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
                depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,
@@ -148,9 +151,7 @@ class SceneViews:
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):
-            hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses)]
-            sil = count_silhouettes(self.renderer, T_world_cam, nodes,
-                                    projected_boxes(K, hulls_cam))
+            sil = self._silhouettes(T_world_cam, nodes, hulls, poses)
         with self._timed("annotation"):
             visible, bbox_visib = visible_counts(instance, len(nodes))
         n = len(nodes)

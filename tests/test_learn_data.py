@@ -37,7 +37,7 @@ def test_items_are_segment_points_minus_translation_with_axis_angle_label(drill8
     for index in (0, len(ds) // 2, len(ds) - 1):
         points, label, meta = ds[index]
         assert points.shape == (256, 3) and points.dtype == torch.float32
-        pose = ds.items[index][4]
+        pose = ds.items[index].pose
         np.testing.assert_allclose(Rotation.from_rotvec(label.numpy()).as_matrix(), pose[:3, :3],
                                    atol=1e-5)
         segment = stored_segment(drill80, meta["source"], pose)
@@ -54,7 +54,7 @@ def test_sampling_is_seeded_by_epoch_and_index(drill80):
 
 def test_filters_and_centroid_translation(drill80):
     ds = ShardSegments(drill80, "drill", SegmentOptions(occlusion=(0.0, 0.3), min_points=200))
-    assert all(row[5] <= 0.3 for row in ds.items)
+    assert all(item.occlusion <= 0.3 for item in ds.items)
     full = ShardSegments(drill80, "drill")
     assert len(ds) < len(full)
     centred = ShardSegments(drill80, "drill", SegmentOptions(translation="centroid", points=4096))
@@ -72,7 +72,7 @@ def test_augmentations_change_points_deterministically(drill80):
     mask = ShardSegments(drill80, "drill", augment=Augment(mask_px=3))
     shifted = ShardSegments(drill80, "drill", augment=Augment(centroid_sigma=0.01))
     index = 0
-    pose = plain.items[index][4]
+    pose = plain.items[index].pose
     segment = stored_segment(drill80, plain[index][2]["source"], pose)
     tree = cKDTree(segment)
     far = tree.query(bleed[index][0].numpy() + pose[:3, 3])[0] > 0.003

@@ -42,6 +42,7 @@ def test_overfits_64_segments_in_eval_mode(drill80, tmp_path, arch, steps, lr):
     history = run.fit()
     assert history[0]["train_loss_deg"] > 60
     geodesic, _ = validation_error_deg(run.model, run.train_set, 64, run.world)
+    print(f"\n{arch}: {geodesic:.2f} deg after {steps} steps (eval mode)")  # pytest -s shows it
     assert geodesic < 5.0
 
 
@@ -120,8 +121,7 @@ def test_checkpoint_identity_and_prediction_api(drill80, tmp_path):
     assert ckpt["object"]["name"] == "035_power_drill" and ckpt["arch"] == "pn"
     assert ckpt["config"]["batch_size"] == 16 and ckpt["version"] == "0.1.0"
     predictor = Predictor.load(out / "best.pt")
-    segments = [ds._file(k)["instances/points"][a:b] - pose[:3, 3]
-                for k, _, a, b, pose, *_ in ds.items[:4]]
+    segments = [ds.stored_points(i) - ds.items[i].pose[:3, 3] for i in range(4)]
     R1, R2 = predictor.predict(segments, seed=1), predictor.predict(segments, seed=1)
     assert R1.shape == (4, 3, 3) and np.array_equal(R1, R2)
     assert not np.array_equal(R1, predictor.predict(segments, seed=2))

@@ -85,13 +85,8 @@ def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) 
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def inspect_sweep(root: Path, out: Path) -> int:
-    from sim.cli.sweep import sweep_table
-    from sim.sweep import achieved, read_sweep
+    from sim.sweep import achieved, read_sweep, sweep_table
 
     sweep = read_sweep(root)
     for e in sweep["levels"]:
@@ -103,3 +98,7 @@ def inspect_sweep(root: Path, out: Path) -> int:
     print(table)
     print(f"\nwrote {out / 'sweep.md'}, {out / 'sweep.png'}")
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -16,7 +16,15 @@ from pathlib import Path
 
 from sim.cli.common import add_generate_flags, generate_options
 from sim.cli.generate import main as generate_main
-from sim.sweep import SCHEMA, achieved, level_band, level_dir, read_sweep, write_sweep
+from sim.sweep import (
+    SCHEMA,
+    achieved,
+    level_band,
+    level_dir,
+    read_sweep,
+    sweep_table,
+    write_sweep,
+)
 
 
 def generate_argv(options: dict) -> list[str]:
@@ -90,19 +98,6 @@ def main(argv: list[str] | None = None) -> int:
         write_sweep(root, sweep)
     print(sweep_table(sweep))
     return 0
-
-
-def sweep_table(sweep: dict) -> str:
-    lines = ["| level | targets | mean O | min | max | within tolerance |",
-             "|---|---|---|---|---|---|"]
-    for e in sweep["levels"]:
-        a = e.get("achieved", {"n": 0})
-        if a["n"] == 0:
-            lines.append(f"| {e['level']:.2f} | 0 | - | - | - | - |")
-            continue
-        lines.append(f"| {e['level']:.2f} | {a['n']} | {a['mean']:.3f} | {a['min']:.3f} | "
-                     f"{a['max']:.3f} | {a['within_tolerance']:.1%} |")
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":
