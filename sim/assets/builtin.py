@@ -2,7 +2,8 @@
 
 Sizes (metres) are the real objects': measured on the scans in ``shared/ycb_sample`` (drill,
 banana, mustard bottle, soup can, cracker box: oriented bounding box) and otherwise the published
-YCB dimensions (Calli et al., "The YCB object and model set", 2015). Masses are the published
+YCB dimensions (Calli et al., "The YCB object and model set", 2015; scissors 87 x 200 x 14 mm,
+82 g). Masses are the published
 ones. Each object is built in its own frame (z up, bounding-box centre at the origin); the
 frames are not YCB-Video's (design.md, "Synthetic to real").
 """
@@ -27,6 +28,7 @@ from sim.assets.symmetry import (
     CYLINDER_FLIP,
     IDENTITY,
     ROT_Y_180,
+    ROT_Z_180,
     SQUARE_PRISM_GROUP,
 )
 
@@ -200,6 +202,33 @@ def marker() -> list[Part]:
             Part(cylinder(0.009, 0.031, (0.045, 0, 0), "x"), BLACK)]
 
 
+def scissors() -> list[Part]:
+    """037: closed scissors in the x-y plane, blades along +x, thickness along z.
+
+    Two blades stacked in z, a round thumb loop (+y) and a longer finger loop (-y) of
+    different sizes: no rotation maps it onto itself.
+    """
+    import manifold3d as m3
+
+    t = 0.014
+    upper = extrude_xy([(-0.012, 0.007), (0.100, 0.0015), (0.100, -0.001), (-0.012, -0.003)],
+                       0.0028).translate((0, 0, 0.0014))
+    lower = extrude_xy([(-0.012, 0.003), (0.094, 0.0025), (0.088, -0.0045), (-0.012, -0.007)],
+                       0.0028).translate((0, 0, -0.0014))
+    thumb = m3.Manifold.batch_boolean(
+        [cylinder(0.0185, t, (-0.052, 0.0250, 0)), cylinder(0.0125, 2 * t, (-0.052, 0.0250, 0))],
+        m3.OpType.Subtract)
+    finger = m3.Manifold.batch_boolean(
+        [cylinder(0.020, t).scale((1.6, 1.0, 1.0)), cylinder(0.013, 2 * t).scale((1.9, 1.0, 1.0))],
+        m3.OpType.Subtract).translate((-0.068, -0.0235, 0))
+    arms = [tube(np.array([[-0.038, 0.016, 0.0], [-0.004, 0.002, 0.0]]), np.full(2, 0.0045)),
+            tube(np.array([[-0.041, -0.016, 0.0], [-0.004, -0.003, 0.0]]), np.full(2, 0.0045))]
+    handle = (0.10, 0.25, 0.75)
+    return [Part(upper, GREY), Part(lower, GREY), Part(thumb, handle), Part(finger, handle),
+            *[Part(a, handle) for a in arms],
+            Part(cylinder(0.004, 0.008, (0, 0, 0)), BLACK)]
+
+
 def potted_meat_can() -> list[Part]:
     """010: a rounded rectangular tin with a lid rim."""
     return [Part(rounded_box((0.05, 0.097, 0.076), 0.01, (0, 0, -0.003)), (0.2, 0.35, 0.7)),
@@ -225,7 +254,7 @@ BUILTIN_SPECS: dict[str, tuple[Callable[[], list[Part]], float, tuple]] = {
                         (BOX_GROUP, None)),
     "009_gelatin_box": (lambda: plain_box((0.085, 0.028, 0.073), (0.9, 0.3, 0.5)), 0.097,
                         (BOX_GROUP, None)),
-    "010_potted_meat_can": (potted_meat_can, 0.370, (BOX_GROUP, None)),
+    "010_potted_meat_can": (potted_meat_can, 0.370, (np.stack([np.eye(3), ROT_Z_180]), None)),
     "011_banana": (banana, 0.066, (IDENTITY, None)),
     "019_pitcher_base": (pitcher_base, 0.178, (IDENTITY, None)),
     "021_bleach_cleanser": (bleach_bottle, 1.131, (IDENTITY, None)),
@@ -234,6 +263,7 @@ BUILTIN_SPECS: dict[str, tuple[Callable[[], list[Part]], float, tuple]] = {
     "035_power_drill": (power_drill, 0.895, (IDENTITY, None)),
     "036_wood_block": (lambda: [Part(box((0.085, 0.085, 0.200)), (0.8, 0.65, 0.4))], 0.729,
                        (SQUARE_PRISM_GROUP, None)),
+    "037_scissors": (scissors, 0.082, (IDENTITY, None)),
     "040_large_marker": (marker, 0.016, (IDENTITY, _X)),
     "051_large_clamp": (lambda: spring_clamp((0.125, 0.165, 0.032)), 0.125,
                         (np.stack([np.eye(3), ROT_Y_180]), None)),

@@ -5,6 +5,12 @@ on the surface), collision pieces from ``collision_vhacd.obj`` beside the mesh (
 piece per ``o`` group) or else from ``pybullet.vhacd`` (cached). BOP: ``obj_NNNNNN.ply`` in
 millimetres with ``models_info.json`` giving the symmetries. The model's own frame is kept:
 it is the frame its pose annotations refer to.
+
+Symmetry of a model: the entry of ``models_info.json`` in the models folder when it has BOP's
+``symmetries_discrete`` / ``symmetries_continuous`` (keyed by object name or class id), else the
+YCB-Video declaration of its name (``sim.assets.ycbv_symmetry``), else none. Either is checked
+against the mesh being loaded (``sim.assets.symmetry.check_symmetry``); one that does not map
+the model onto itself is dropped with a warning.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ import trimesh
 
 from sim.assets.asset import Asset, Symmetry
 from sim.assets.builtin import BUILTIN_SPECS
+from sim.assets.symmetry import check_symmetry
+from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
 from sim.catalog import FIRST_EXTRA_ID, YCBV_IDS
 
 DENSITY = 500.0  # kg/m^3: an unknown model weighs its hull volume x density; known ones as YCB
@@ -36,7 +44,7 @@ def load_models_folder(root: str | Path) -> list[Asset]:
     root = Path(root)
     if not root.is_dir():
         raise AssetError(f"--assets {root}: not a folder")
-    if (root / "models_info.json").exists() or list(root.glob("obj_*.ply")):
+    if list(root.glob("obj_*.ply")):
         return _load_bop(root)
     folders = sorted(p.parent for p in root.glob("*/textured.obj"))
     if not folders:
@@ -64,13 +72,53 @@ def load_ycbv_model(folder: Path, class_id: int) -> Asset:
         points, _ = trimesh.sample.sample_surface(mesh, POINTS, seed=class_id)
     collision = _collision_pieces(folder / "collision_vhacd.obj", mesh, path)
     mass = BUILTIN_SPECS[folder.name][1] if folder.name in BUILTIN_SPECS else _mass(collision)
-    return Asset(folder.name, class_id, mesh, collision, mass, Symmetry(),
+    symmetry = model_symmetry(folder.name, class_id, mesh, read_models_info(folder.parent), path)
+    return Asset(folder.name, class_id, mesh, collision, mass, symmetry,
                  np.asarray(points, float), source=str(folder))
 
 
+def read_models_info(models_dir: Path) -> dict:
+    """``models_dir/models_info.json`` as a dict ({} when absent); AssetError when unreadable."""
+    path = models_dir / "models_info.json"
+    if not path.exists():
+        return {}
+    try:
+        info = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise AssetError(f"{path}: not a JSON file ({exc})") from exc
+    if not isinstance(info, dict):
+        raise AssetError(f"{path}: expected an object keyed by object id or name")
+    return info
+
+
+def model_symmetry(name: str, class_id: int, mesh: trimesh.Trimesh, info: dict,
+                   path: Path) -> Symmetry:
+    """The symmetry of a loaded model (module docstring), checked against ``mesh``."""
+    entry = info.get(name, info.get(str(class_id), {}))
+    if "symmetries_discrete" in entry or "symmetries_continuous" in entry:
+        try:
+            symmetry, origin = _bop_symmetry(entry), "models_info.json"
+        except (KeyError, TypeError, ValueError) as exc:
+            raise AssetError(f"{path.parent / 'models_info.json'}: bad symmetry entry of "
+                             f"{name} ({exc.__class__.__name__}: {exc})") from exc
+    elif name in YCBV_SYMMETRIES:
+        symmetry, origin = YCBV_SYMMETRIES[name].resolve(mesh), "YCB-Video declaration"
+    else:
+        return Symmetry()
+    if symmetry.kind == "none":
+        return symmetry
+    check = check_symmetry(mesh, symmetry.discrete, symmetry.axis)
+    if not check.passed:
+        warnings.warn(f"{path}: the {origin} of {name} ({symmetry.describe()}) does not map "
+                      f"the model onto itself (mean surface distance {check.error * 1e3:.2f} mm"
+                      f" > {check.tolerance * 1e3:.2f} mm); loading it without symmetry",
+                      stacklevel=3)
+        return Symmetry()
+    return symmetry
+
+
 def _load_bop(root: Path) -> list[Asset]:
-    info_path = root / "models_info.json"
-    info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    info = read_models_info(root)
     assets = []
     for path in sorted(root.glob("obj_*.ply")):
         obj_id = int(re.findall(r"\d+", path.stem)[0])
@@ -78,7 +126,7 @@ def _load_bop(root: Path) -> list[Asset]:
         mesh.apply_scale(1e-3)  # BOP models are in millimetres
         points, _ = trimesh.sample.sample_surface(mesh, POINTS, seed=obj_id)
         collision = _collision_pieces(root / f"{path.stem}_vhacd.obj", mesh, path)
-        symmetry = _bop_symmetry(info.get(str(obj_id), {}))
+        symmetry = model_symmetry(path.stem, obj_id, mesh, info, path)
         assets.append(Asset(f"obj_{obj_id:06d}", obj_id, mesh, collision, _mass(collision),
                             symmetry, points, source=str(root)))
     return assets
@@ -92,7 +140,7 @@ def _bop_symmetry(entry: dict) -> Symmetry:
             discrete.append(R)
     continuous = entry.get("symmetries_continuous", [])
     axis = np.asarray(continuous[0]["axis"], float) if continuous else None
-    return Symmetry(np.stack(discrete), axis)
+    return Symmetry(np.stack(discrete), None if axis is None else axis / np.linalg.norm(axis))
 
 
 def _load_mesh(path: Path) -> trimesh.Trimesh:

@@ -13,8 +13,10 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 import trimesh
+from scipy.spatial import cKDTree
 
 SEGMENTS = 48  # circular segments of round parts
+WELD_DISTANCE = 1e-6  # metres: vertices closer than this are one vertex
 
 
 @dataclass
@@ -84,12 +86,36 @@ def assemble(parts: Sequence[Part]) -> tuple[trimesh.Trimesh, list[np.ndarray]]:
     # Vertices that differ only in colour are one vertex of the solid: manifold3d lists them.
     same = np.arange(len(props))
     same[np.asarray(out.merge_from_vert, np.int64)] = np.asarray(out.merge_to_vert, np.int64)
-    mesh = trimesh.Trimesh(props[:, :3], same[tris], face_colors=rgba, process=False)
+    vertices, faces, kept = weld(props[:, :3], same[tris], WELD_DISTANCE)
+    mesh = trimesh.Trimesh(vertices, faces, face_colors=rgba[kept], process=False)
     mesh.remove_unreferenced_vertices()
     centre = mesh.bounds.mean(axis=0)
     mesh.apply_translation(-centre)
     collision = [_hull_vertices(p.solid) - centre for p in parts]
     return mesh, collision
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray, distance: float
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Merge vertices closer than ``distance`` and drop the faces that collapse.
+
+    Boolean unions can leave vertices nanometres apart; a loader that welds on load (trimesh
+    does by default) would otherwise find the mesh open. Returns (V', 3) vertices, (F', 3)
+    faces and the (F',) indices of the input faces kept.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    pairs = cKDTree(vertices).query_pairs(distance, output_type="ndarray")
+    n = len(vertices)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, cluster = connected_components(graph, directed=False)
+    faces = cluster[faces]
+    kept = np.flatnonzero((faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
+                          & (faces[:, 0] != faces[:, 2]))
+    first = np.full(cluster.max() + 1, -1)
+    first[cluster[::-1]] = np.arange(n)[::-1]  # each cluster keeps its first vertex
+    return vertices[first], faces[kept], kept
 
 
 def _cross_section(polygon) -> m3.CrossSection:

@@ -15,19 +15,23 @@ from sim.catalog import ALIAS_OF
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="sim-assets", description=__doc__)
-    parser.add_argument("--assets", metavar="DIR",
+    # --assets is accepted before and after the command (the later one wins)
+    assets = argparse.ArgumentParser(add_help=False)
+    assets.add_argument("--assets", metavar="DIR", default=argparse.SUPPRESS,
                         help="a YCB-Video or BOP models folder, beside the built-ins")
+    parser = argparse.ArgumentParser(prog="sim-assets", description=__doc__, parents=[assets])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="a table of the objects")
-    export = sub.add_parser("export", help="write the catalogue as a YCB-Video models/ folder")
+    sub.add_parser("list", help="a table of the objects", parents=[assets])
+    export = sub.add_parser("export", help="write the catalogue as a YCB-Video models/ folder",
+                            parents=[assets])
     export.add_argument("--out", required=True, metavar="DIR")
-    show = sub.add_parser("show", help="render a 4-view turntable PNG of one object")
+    show = sub.add_parser("show", help="render a 4-view turntable PNG of one object",
+                          parents=[assets])
     show.add_argument("name")
     show.add_argument("--out", required=True, metavar="PNG")
     args = parser.parse_args(argv)
     try:
-        catalog = load_catalog(args.assets)
+        catalog = load_catalog(getattr(args, "assets", None))
         if args.command == "list":
             print(list_table(catalog))
         elif args.command == "export":
@@ -52,7 +56,9 @@ def list_table(catalog) -> str:
 
 
 def export_models(catalog, out: Path) -> None:
-    """``out/<name>/textured.obj`` + ``points.xyz`` per object, and ``out/models_info.json``."""
+    """``out/<name>/textured.obj`` + ``points.xyz`` per object, and ``out/models_info.json``
+    (keyed by name, with BOP's ``symmetries_discrete`` and ``symmetries_continuous``, so that
+    loading the folder again keeps each object's symmetry)."""
     out.mkdir(parents=True, exist_ok=True)
     info = {}
     for a in catalog:
@@ -66,9 +72,23 @@ def export_models(catalog, out: Path) -> None:
         tmp.replace(folder)
         info[a.name] = {"class_id": a.class_id, "mass_kg": a.mass,
                         "extents_m": np.round(a.extents, 6).tolist(),
-                        "symmetry": a.symmetry.to_json(), "source": catalog.source(a.name)}
+                        "symmetry": a.symmetry.to_json(), "source": catalog.source(a.name),
+                        **bop_symmetries(a.symmetry)}
     (out / "models_info.json").write_text(json.dumps(info, indent=1))
     print(f"wrote {len(info)} models to {out}")
+
+
+def bop_symmetries(symmetry) -> dict:
+    """BOP's ``symmetries_discrete`` (flattened 4x4, mm, identity left out) and
+    ``symmetries_continuous`` (axis, offset in mm) of a symmetry about the origin."""
+    discrete = []
+    for R in symmetry.discrete[1:]:
+        T = np.eye(4)
+        T[:3, :3] = R
+        discrete.append(np.round(T, 9).ravel().tolist())
+    continuous = [] if symmetry.axis is None else [
+        {"axis": np.asarray(symmetry.axis, float).tolist(), "offset": [0.0, 0.0, 0.0]}]
+    return {"symmetries_discrete": discrete, "symmetries_continuous": continuous}
 
 
 def show_png(catalog, name: str, out: Path) -> None:
