@@ -107,7 +107,7 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
     ``posecnn`` or ``centroid`` (of the segment). PoseCNN inputs need ``posecnn_results``
     and the keyframe list (its results are numbered by keyframe line); with results, PoseCNN's
     poses with and without ICP become baseline methods."""
-    from learn.data import YCBVSegments
+    from learn.data import SegmentOptions, YCBVSegments
 
     data = YCBVideo(root)
     ids = data.frame_list(frame_list)
@@ -120,10 +120,11 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         raise DataError("--segmentation/--translation posecnn: give --posecnn-results DIR")
     keyframe_index = ({f: i for i, f in enumerate(data.frame_list("keyframe"))}
                       if posecnn_results is not None else {})
-    segments = YCBVSegments(root, object_name, ids)
+    segments = YCBVSegments(root, object_name, ids, SegmentOptions(min_points=1))
     cid = segments.class_id
     occ = occlusion_table(data, segments.items, progress=progress)
-    skipped = {"target absent": segments.skipped, "not segmented": 0, "no PoseCNN result": 0}
+    skipped = {"target absent": segments.skipped, "not segmented": sum(segments.dropped.values()),
+               "no PoseCNN result": 0}
     cases = []
     for fid in segments.items:
         frame = data.read_frame(fid)

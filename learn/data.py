@@ -234,8 +234,12 @@ class ShardSegments(SegmentDataset):
 class YCBVSegments(SegmentDataset):
     """Ground-truth segments of one object in YCB-Video frames (``--ycbv ROOT``).
 
-    ``frame_ids``: frames to use (e.g. a split's list, optionally plus ``data_syn``); frames
-    without the object are skipped and counted in ``skipped``.
+    ``frame_ids``: frames to use (e.g. a split's list, optionally plus ``data_syn``). Frames
+    without the object are skipped and counted in ``skipped``. The options' filters apply when
+    the dataset is built, from cached per-frame counts (``sim.ycbv_occlusion``): a segment
+    (label pixels with depth) of fewer than ``max(1, min_points)`` points is dropped, so no
+    item is ever empty, and with an occlusion range other than [0, 1] so is a segment whose O,
+    clipped to [0, 1], lies outside it. ``dropped`` counts both, by reason.
     """
 
     def __init__(self, root: str | Path, object_name: str, frame_ids: list[str],
@@ -250,11 +254,35 @@ class YCBVSegments(SegmentDataset):
             raise DataError(f"--object {object_name}: not a YCB-Video object")
         self.class_id = YCBV_IDS[name]
         self.data.check_frames(frame_ids)
-        self.items, self.skipped = self.data.frames_with(frame_ids, self.class_id)
-        if not self.items:
+        shown, self.skipped = self.data.frames_with(frame_ids, self.class_id)
+        if not shown:
             raise DataError(f"--ycbv {root}: no frame of the list shows {name}")
+        self.items, self.dropped = self._filter(shown)
+        if not self.items:
+            lo, hi = options.occlusion
+            raise DataError(f"--ycbv {root}: no segment of {name} with at least "
+                            f"{max(1, options.min_points)} points and occlusion in [{lo}, {hi}] "
+                            f"({', '.join(f'{n} {r}' for r, n in self.dropped.items())})")
         self.asset = load_ycbv_model(self.data.models_dir() / name, self.class_id)
         self.asset_source = f"ycbv:{self.data.root}"
+
+    def _filter(self, frame_ids: list[str]) -> tuple[list[str], dict[str, int]]:
+        """The frames whose segment passes the options' filters, and the dropped counts."""
+        from sim.ycbv_occlusion import occlusion_table, segment_pixel_table
+
+        cid, (lo, hi) = self.class_id, self.options.occlusion
+        min_points = max(1, self.options.min_points)
+        pixels = segment_pixel_table(self.data, frame_ids, progress=False)
+        small = {f for f in frame_ids if pixels[f][str(cid)] < min_points}
+        outside: set[str] = set()
+        if (lo, hi) != (0.0, 1.0):
+            occ = occlusion_table(self.data, [f for f in frame_ids if f not in small],
+                                  progress=False)
+            outside = {f for f, rows in occ.items()
+                       if not lo <= np.clip(_occlusion_of(rows, cid), 0.0, 1.0) <= hi}
+        dropped = {f"fewer than {min_points} points": len(small),
+                   f"occlusion outside [{lo}, {hi}]": len(outside)}
+        return [f for f in frame_ids if f not in small | outside], dropped
 
     def read(self, index: int, rng: np.random.Generator):
         frame = self.data.read_frame(self.items[index])
@@ -262,13 +290,15 @@ class YCBVSegments(SegmentDataset):
         if self.augment.needs_images:
             pts = image_segment(frame.label == self.class_id, frame.depth, frame.K,
                                 self.augment, rng, self.options.points)
-        else:
+        if not self.augment.needs_images or len(pts) == 0:  # eroded away: the segment itself
             pts = frame.segment(self.class_id)
-        if len(pts) == 0:
-            pts = np.zeros((1, 3), np.float32) + pose[:3, 3]
         points, label = finish(pts, pose, self.options, self.augment, rng)
         return points, label, {"source": frame.frame_id, "occlusion": float("nan"),
                                "index": index}
+
+
+def _occlusion_of(rows: list[dict], class_id: int) -> float:
+    return next(r["occlusion"] for r in rows if r["class_id"] == class_id)
 
 
 def split_by_group(groups: list, val_fraction: float, seed: int) -> tuple[list, list]:

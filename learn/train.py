@@ -183,6 +183,9 @@ class Run:
         self.out = Path(config.out)
         self.train_set, self.val_set = build_datasets(config)
         self.identity: ObjectIdentity = self.train_set.identity()
+        if config.loss == "symmetric" and self.identity.symmetry["kind"] == "none":
+            raise DataError(f"--loss symmetric: {self.identity.name} has no symmetry in "
+                            f"{self.identity.asset_source}; use --loss geodesic")
         self.sampler = GlobalBatchSampler(len(self.train_set), config.batch_size, config.seed,
                                           self.world)
         if len(self.sampler) == 0:

@@ -83,19 +83,43 @@ def cache_path(root: Path) -> Path:
 
 def occlusion_table(dataset: YCBVideo, frame_ids: list[str], progress: bool = True) -> dict:
     """frame id -> per-object occlusion records; computed once, then read from the cache."""
-    path = cache_path(dataset.root)
+    calc = OcclusionCalculator(dataset)
+    try:
+        return _cached(cache_path(dataset.root), frame_ids, "occlusion", progress, 200,
+                       lambda fid: calc.frame(dataset.read_frame(fid)))
+    finally:
+        calc.close()
+
+
+def segment_pixels(frame: YCBVFrame) -> dict[str, int]:
+    """Class id (as a string) -> pixels labelled with it that have a depth value (the points
+    of its segment), for every object the frame's meta lists."""
+    valid = frame.depth > 0
+    return {str(int(c)): int(np.count_nonzero((frame.label == c) & valid))
+            for c in frame.class_ids}
+
+
+def segment_pixel_table(dataset: YCBVideo, frame_ids: list[str],
+                        progress: bool = True) -> dict[str, dict[str, int]]:
+    """frame id -> ``segment_pixels``; computed once, cached beside the occlusion cache."""
+    path = cache_path(dataset.root).with_name("segment_px.json")
+    return _cached(path, frame_ids, "segment pixels", progress, 2000,
+                   lambda fid: segment_pixels(dataset.read_frame(fid)))
+
+
+def _cached(path: Path, frame_ids: list[str], desc: str, progress: bool, every: int,
+            compute) -> dict:
+    """frame id -> compute(frame id) for ``frame_ids``, from and into the JSON cache ``path``
+    (written every ``every`` new frames and at the end)."""
     cache = json.loads(path.read_text()) if path.exists() else {}
     todo = [f for f in frame_ids if f not in cache]
     if todo:
-        calc = OcclusionCalculator(dataset)
         try:
-            for i, fid in enumerate(tqdm(todo, desc="occlusion", unit="frame",
-                                         disable=not progress)):
-                cache[fid] = calc.frame(dataset.read_frame(fid))
-                if (i + 1) % 200 == 0:
+            for i, fid in enumerate(tqdm(todo, desc=desc, unit="frame", disable=not progress)):
+                cache[fid] = compute(fid)
+                if (i + 1) % every == 0:
                     _write(path, cache)
         finally:
-            calc.close()
             _write(path, cache)
     return {f: cache[f] for f in frame_ids}
 

@@ -12,10 +12,12 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from sim.assets import AssetError, builtin_asset, load_catalog
-from sim.catalog import PAPER_TARGETS, YCBV_IDS
+from sim.assets.symmetry import check_symmetry, rotation_about
+from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
+from sim.catalog import PAPER_TARGETS, YCBV_CLASSES, YCBV_IDS
 
 # Published YCB dimensions (Calli et al. 2015), metres, for objects not in tests/data.
-PUBLISHED = {"052_extra_large_clamp": (0.037, 0.165, 0.213)}
+PUBLISHED = {"052_extra_large_clamp": (0.037, 0.165, 0.213), "037_scissors": (0.014, 0.087, 0.200)}
 PITCHER_DIAMETER_HEIGHT = (0.108, 0.235)
 
 
@@ -41,6 +43,7 @@ class SurfaceDistance:
 
 def test_catalogue_has_targets_and_distractors():
     names = load_catalog().names
+    assert set(names) == set(YCBV_CLASSES.values())  # all 21 YCB-Video objects
     assert set(PAPER_TARGETS) <= set(names)
     assert len(set(names) - set(PAPER_TARGETS)) >= 8
     assert all(YCBV_IDS[n] == builtin_asset(n).class_id for n in names)
@@ -69,7 +72,7 @@ def real_extents(ycb_sample, name) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ["035_power_drill", "011_banana", "006_mustard_bottle",
                                   "005_tomato_soup_can", "003_cracker_box",
-                                  "052_extra_large_clamp"])
+                                  "052_extra_large_clamp", "037_scissors"])
 def test_builtin_size_matches_real_object(name, ycb_sample):
     ours = np.sort(builtin_asset(name).extents)
     real = np.array(PUBLISHED[name]) if name in PUBLISHED else real_extents(ycb_sample, name)
@@ -100,7 +103,7 @@ def near_threshold_rotations(count: int, rng) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", ["035_power_drill", "011_banana", "019_pitcher_base",
-                                  "052_extra_large_clamp"])
+                                  "052_extra_large_clamp", "037_scissors"])
 def test_no_rotational_self_symmetry_beyond_the_declared_group(name):
     rng = np.random.default_rng(1)
     distance = SurfaceDistance(name)
@@ -168,3 +171,79 @@ def test_bop_folder_in_millimetres_with_symmetries(tmp_path):
     obj = load_catalog(tmp_path).get("obj_000007")
     np.testing.assert_allclose(np.sort(obj.extents), [0.04, 0.06, 0.1], atol=1e-9)
     assert obj.symmetry.kind == "discrete" and len(obj.symmetry.discrete) == 2
+
+
+@pytest.mark.parametrize("name", sorted(YCBV_CLASSES.values()))
+def test_builtin_declared_symmetry_maps_the_mesh_onto_itself(name):
+    a = builtin_asset(name)
+    check = check_symmetry(a.mesh, a.symmetry.discrete, a.symmetry.axis)
+    assert check.passed, (check.error, check.tolerance)
+
+
+@pytest.mark.parametrize("name", ["019_pitcher_base", "051_large_clamp", "037_scissors"])
+def test_builtin_mesh_reloads_watertight_with_trimesh_defaults(name, tmp_path):
+    """Vertices nanometres apart used to be welded on load, opening the mesh."""
+    builtin_asset(name).mesh.export(tmp_path / "textured.obj")
+    reloaded = trimesh.load(tmp_path / "textured.obj", force="mesh")  # process=True welds
+    assert reloaded.is_watertight and reloaded.is_winding_consistent
+    tree = cKDTree(builtin_asset(name).mesh.vertices)
+    assert not tree.query_pairs(1e-6)
+
+
+def test_symmetry_check_rejects_what_is_not_a_symmetry(ycb_sample):
+    """On the real scans: the soup can turns freely about its axis, the drill not at all."""
+    can = trimesh.load(ycb_sample / "005_tomato_soup_can" / "textured.obj", force="mesh")
+    assert check_symmetry(can, np.eye(3)[None], np.array([0.0, 0.0, 1.0])).passed
+    assert not check_symmetry(can, np.eye(3)[None], np.array([1.0, 0.0, 0.0])).passed
+    drill = trimesh.load(ycb_sample / "035_power_drill" / "textured.obj", force="mesh")
+    for axis in np.eye(3):
+        half_turn = np.stack([np.eye(3), rotation_about(axis, np.pi)])
+        assert not check_symmetry(drill, half_turn, None).passed
+
+
+def test_all_21_ycbv_objects_have_a_declaration():
+    assert set(YCBV_SYMMETRIES) == set(YCBV_CLASSES.values())
+    kinds = {n: d.resolve(builtin_asset(n).mesh).kind for n, d in YCBV_SYMMETRIES.items()}
+    assert kinds["052_extra_large_clamp"] == "discrete" and kinds["024_bowl"] == "continuous"
+    assert kinds["035_power_drill"] == kinds["011_banana"] == kinds["037_scissors"] == "none"
+    group = YCBV_SYMMETRIES["036_wood_block"].resolve(builtin_asset("036_wood_block").mesh)
+    assert len(group.discrete) == 8  # quarter turns about its long axis, and the end flip
+
+
+def test_real_ycb_models_load_with_their_declared_symmetry(ycb_sample):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the sample's missing textures
+        catalog = load_catalog(ycb_sample)
+    can = catalog.get("soup_can")
+    assert can.source.endswith("005_tomato_soup_can") and can.symmetry.kind == "continuous"
+    assert abs(can.symmetry.axis[2]) > 0.99  # the can's axis, refined to the scan
+    box = catalog.get("cracker_box")
+    assert box.symmetry.kind == "discrete" and len(box.symmetry.discrete) == 4
+    assert catalog.get("drill").symmetry.kind == "none"
+
+
+def ycbv_models_folder(root, name: str, mesh: trimesh.Trimesh):
+    folder = root / name
+    folder.mkdir(parents=True)
+    mesh.export(folder / "textured.obj")
+    (folder / "collision_vhacd.obj").write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in mesh.convex_hull.vertices))
+    return root
+
+
+def test_failing_declaration_warns_and_models_info_overrides(tmp_path):
+    marker = builtin_asset("040_large_marker").mesh  # along x; YCB-Video's marker is along y
+    root = ycbv_models_folder(tmp_path / "models", "040_large_marker", marker)
+    with pytest.warns(UserWarning, match=r"YCB-Video declaration of 040_large_marker .* does not "
+                                         r"map the model onto itself.*without symmetry"):
+        assert load_catalog(root).get("marker").symmetry.kind == "none"
+    (root / "models_info.json").write_text(json.dumps(
+        {"18": {"symmetries_continuous": [{"axis": [1, 0, 0], "offset": [0, 0, 0]}]}}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        marker_sym = load_catalog(root).get("marker").symmetry
+    assert marker_sym.kind == "continuous" and np.allclose(marker_sym.axis, [1, 0, 0])
+    (root / "models_info.json").write_text(json.dumps({"040_large_marker": {
+        "symmetries_continuous": [{"axis": [0, 1, 0], "offset": [0, 0, 0]}]}}))
+    with pytest.warns(UserWarning, match=r"models_info.json of 040_large_marker"):
+        assert load_catalog(root).get("marker").symmetry.kind == "none"

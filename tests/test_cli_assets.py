@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 
+import warnings
+
 import cv2
 import numpy as np
+import pytest
 import trimesh
 
-from sim.assets import builtin_asset
+from sim.assets import builtin_asset, load_catalog
+from sim.assets.loader import model_symmetry, read_models_info
 from sim.cli.assets import main
 
 
@@ -18,6 +22,18 @@ def test_list_shows_the_catalogue(capsys):
     assert len(rows) >= 12
     drill = next(r for r in rows if "035_power_drill" in r)
     assert "| drill | 15 |" in drill and "none" in drill and "builtin" in drill
+    assert len(rows) == 21 and any("| 037_scissors | scissors | 17 |" in r for r in rows)
+
+
+@pytest.mark.parametrize("order", ["before", "after"])
+def test_assets_flag_before_or_after_the_command(order, ycb_sample, capsys):
+    flag = ["--assets", str(ycb_sample)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the sample's missing textures
+        assert main([*flag, "list"] if order == "before" else ["list", *flag]) == 0
+    drill = next(r for r in capsys.readouterr().out.splitlines() if "035_power_drill" in r)
+    assert str(ycb_sample / "models" / "035_power_drill") not in drill  # source is the folder
+    assert drill.rstrip(" |").endswith(str(ycb_sample))
 
 
 def test_export_writes_a_ycbv_models_folder(tmp_path, capsys):
@@ -30,6 +46,16 @@ def test_export_writes_a_ycbv_models_folder(tmp_path, capsys):
                                np.sort(builtin_asset("035_power_drill").extents), atol=1e-5)
     points = np.loadtxt(tmp_path / "011_banana" / "points.xyz")
     np.testing.assert_allclose(points, builtin_asset("011_banana").model_points, atol=1e-6)
+    info = read_models_info(tmp_path)
+    for name in load_catalog().names:  # every exported mesh survives trimesh's welding load
+        mesh = trimesh.load(tmp_path / name / "textured.obj", force="mesh")
+        assert mesh.is_watertight, name
+        # models_info.json carries BOP's symmetry keys: loading the folder keeps each symmetry
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            sym = model_symmetry(name, 0, mesh, info, tmp_path / name / "textured.obj")
+        assert sym.kind == builtin_asset(name).symmetry.kind, name
+        assert len(sym.discrete) == len(builtin_asset(name).symmetry.discrete), name
 
 
 def test_show_renders_the_object(tmp_path):

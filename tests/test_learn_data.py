@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -115,3 +117,80 @@ def test_ycbv_segments_read_the_fixture(ycbv_fixture):
                                    truth["poses"][fid][15][:3, :3], atol=1e-5)
     with pytest.raises(DataError, match="--object tuna"):
         YCBVSegments(root, "tuna", ids)
+
+
+def ycbv_copy_with_small_segments(ycbv_fixture, tmp_path):
+    """A copy of the fixture root plus two drill frames in YCB-Video's exact format: 0048/000003
+    lists the drill in its meta but its label has no drill pixel; 0048/000004 keeps 10."""
+    import shutil
+
+    import cv2
+
+    src, _ = ycbv_fixture
+    root = tmp_path / "YCB_Video_Dataset"
+    shutil.copytree(src, root)
+    seq = root / "data" / "0048"
+    for frame, keep in (("000003", 0), ("000004", 10)):
+        for suffix in ("-color.png", "-depth.png", "-meta.mat"):
+            shutil.copy(seq / f"000002{suffix}", seq / f"{frame}{suffix}")
+        label = cv2.imread(str(seq / "000002-label.png"), cv2.IMREAD_UNCHANGED)
+        rows, cols = np.nonzero(label == 15)
+        label[rows[keep:], cols[keep:]] = 0
+        cv2.imwrite(str(seq / f"{frame}-label.png"), label)
+    return root
+
+
+def test_ycbv_segments_drop_small_and_empty_segments(ycbv_fixture, tmp_path, monkeypatch):
+    import cv2
+
+    from sim.ycbv_occlusion import cache_path
+
+    monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path / "cache"))
+    root = ycbv_copy_with_small_segments(ycbv_fixture, tmp_path)
+    ids = ["0048/000001", "0048/000002", "0048/000003", "0048/000004"]
+    ds = YCBVSegments(root, "drill", ids)  # default --min-points 32
+    assert ds.items == ["0048/000001", "0048/000002"]
+    assert ds.dropped == {"fewer than 32 points": 2, "occlusion outside [0.0, 1.0]": 0}
+    few = YCBVSegments(root, "drill", ids, SegmentOptions(min_points=1))
+    assert few.items == ["0048/000001", "0048/000002", "0048/000004"]
+    points, _, meta = few[2]
+    assert meta["source"] == "0048/000004"
+    assert len(np.unique(points.numpy(), axis=0)) == 10  # its 10 points, nothing invented
+    # --min-points 0 still never yields an empty segment
+    assert "0048/000003" not in YCBVSegments(root, "drill", ids, SegmentOptions(min_points=0)).items
+    # the counts are cached beside the occlusion cache, and agree with the PNGs
+    cached = json.loads((cache_path(root).with_name("segment_px.json")).read_text())
+    for fid in ids:
+        label = cv2.imread(str(root / "data" / f"{fid}-label.png"), cv2.IMREAD_UNCHANGED)
+        depth = cv2.imread(str(root / "data" / f"{fid}-depth.png"), cv2.IMREAD_UNCHANGED)
+        assert cached[fid]["15"] == np.count_nonzero((label == 15) & (depth > 0))
+    with pytest.raises(DataError, match=r"no segment of 035_power_drill with at least 32 points"):
+        YCBVSegments(root, "drill", ["0048/000003", "0048/000004"])
+
+
+def test_ycbv_segments_filter_by_occlusion(ycbv_fixture, tmp_path, monkeypatch):
+    monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path / "cache"))
+    root, truth = ycbv_fixture
+    assert 0.3 < truth["drill_occlusion"] < 0.7  # half the drill's pixels were cleared
+    ids = ["0048/000001", "0048/000002"]
+    low = YCBVSegments(root, "drill", ids, SegmentOptions(occlusion=(0.0, 0.2)))
+    assert low.items == ["0048/000002"]
+    assert low.dropped["occlusion outside [0.0, 0.2]"] == 1
+    high = YCBVSegments(root, "drill", ids, SegmentOptions(occlusion=(0.3, 1.0)))
+    assert high.items == ["0048/000001"]
+
+
+def test_symmetric_loss_needs_a_symmetric_object(ycbv_fixture, tmp_path, capsys):
+    from learn.cli import main as train_main
+
+    root, _ = ycbv_fixture
+    args = ["--ycbv", str(root), "--with-syn", "--batch-size", "1", "--points", "32",
+            "--width", "0.25", "--val-fraction", "0", "--epochs", "1", "--workers", "0",
+            "--min-points", "1", "--loss", "symmetric"]
+    assert train_main([*args, "--object", "banana", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--loss symmetric" in err and "011_banana" in err
+    assert not (tmp_path / "b" / "last.pt").exists()
+    # the cracker box has the YCB-Video box symmetry, checked against the fixture's mesh
+    assert YCBVSegments(root, "cracker_box", ["0060/000001"]).identity().symmetry[
+        "kind"] == "discrete"
