@@ -43,6 +43,19 @@ class Symmetry:
             "axis": None if self.axis is None else np.asarray(self.axis).tolist(),
         }
 
+    def to_bop(self) -> dict:
+        """BOP's ``symmetries_discrete`` (flattened 4x4, identity left out) and
+        ``symmetries_continuous`` (axis, offset in mm) for ``models_info.json``; the rotations
+        act about the origin."""
+        discrete = []
+        for R in self.discrete[1:]:
+            T = np.eye(4)
+            T[:3, :3] = R
+            discrete.append(np.round(T, 9).ravel().tolist())
+        continuous = [] if self.axis is None else [
+            {"axis": np.asarray(self.axis, float).tolist(), "offset": [0.0, 0.0, 0.0]}]
+        return {"symmetries_discrete": discrete, "symmetries_continuous": continuous}
+
     @classmethod
     def from_json(cls, d: dict) -> Symmetry:
         axis = d.get("axis")

@@ -73,22 +73,9 @@ def export_models(catalog, out: Path) -> None:
         info[a.name] = {"class_id": a.class_id, "mass_kg": a.mass,
                         "extents_m": np.round(a.extents, 6).tolist(),
                         "symmetry": a.symmetry.to_json(), "source": catalog.source(a.name),
-                        **bop_symmetries(a.symmetry)}
+                        **a.symmetry.to_bop()}
     (out / "models_info.json").write_text(json.dumps(info, indent=1))
     print(f"wrote {len(info)} models to {out}")
-
-
-def bop_symmetries(symmetry) -> dict:
-    """BOP's ``symmetries_discrete`` (flattened 4x4, mm, identity left out) and
-    ``symmetries_continuous`` (axis, offset in mm) of a symmetry about the origin."""
-    discrete = []
-    for R in symmetry.discrete[1:]:
-        T = np.eye(4)
-        T[:3, :3] = R
-        discrete.append(np.round(T, 9).ravel().tolist())
-    continuous = [] if symmetry.axis is None else [
-        {"axis": np.asarray(symmetry.axis, float).tolist(), "offset": [0.0, 0.0, 0.0]}]
-    return {"symmetries_discrete": discrete, "symmetries_continuous": continuous}
 
 
 def show_png(catalog, name: str, out: Path) -> None:
