@@ -10,6 +10,7 @@ HDF5 files are opened lazily in each DataLoader worker (handles do not survive p
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -272,12 +273,13 @@ class YCBVSegments(SegmentDataset):
 
         cid, (lo, hi) = self.class_id, self.options.occlusion
         min_points = max(1, self.options.min_points)
-        pixels = segment_pixel_table(self.data, frame_ids, progress=False)
+        progress = sys.stderr.isatty()  # a bar for a long first pass, never in a captured log
+        pixels = segment_pixel_table(self.data, frame_ids, progress=progress)
         small = {f for f in frame_ids if pixels[f][str(cid)] < min_points}
         outside: set[str] = set()
         if (lo, hi) != (0.0, 1.0):
             occ = occlusion_table(self.data, [f for f in frame_ids if f not in small],
-                                  progress=False)
+                                  progress=progress)
             outside = {f for f, rows in occ.items()
                        if not lo <= np.clip(_occlusion_of(rows, cid), 0.0, 1.0) <= hi}
         dropped = {f"fewer than {min_points} points": len(small),
