@@ -43,11 +43,7 @@ class _WorkerState:
         self.views = SceneViews(self.renderer)
 
     def gl_renderer(self) -> str:
-        from OpenGL import GL
-
-        self.renderer._gl._platform.make_current()
-        name = GL.glGetString(GL.GL_RENDERER)
-        return name.decode() if isinstance(name, bytes) else str(name)
+        return self.renderer.renderer_name()
 
 
 _STATE: _WorkerState | None = None

@@ -9,7 +9,8 @@ pixels when rendered alone at the same pose and camera. Two variants:
 
 An instance with mu = 0 (nothing of it in view) has O = 1. All silhouettes of a frame come from
 one pass (``Renderer.silhouettes``: depth test off, one bit per instance), plus one pass per
-border tile that a truncated instance reaches.
+border tile that a truncated instance reaches; each pass is rasterised and read back only in
+the union of its instances' projected boxes (in that tile).
 """
 
 from __future__ import annotations
@@ -80,11 +81,16 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
         for (tx, ty), members in tiles.items():
             if not members:
                 continue
-            bits = renderer.silhouettes(T_world_cam, [nodes[i] for i in members], (tx, ty))
+            # the members' boxes in the tile's pixels; rasterised only in their union
+            t_lo = np.maximum(lo[members] - (tx * W, ty * H), 0)
+            t_hi = np.minimum(hi[members] - (tx * W, ty * H), (W, H))
+            (x0, y0), (x1, y1) = t_lo.min(axis=0), t_hi.max(axis=0)
+            bits = renderer.silhouettes(T_world_cam, [nodes[i] for i in members], (tx, ty),
+                                        box=(int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
             for b, i in enumerate(members):
-                u0, v0 = np.maximum(lo[i] - (tx * W, ty * H), 0)
-                u1, v1 = np.minimum(hi[i] - (tx * W, ty * H), (W, H))
-                mask = (bits[v0:v1, u0:u1] >> b) & 1
+                u0, v0 = t_lo[b]
+                u1, v1 = t_hi[b]
+                mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] >> b) & 1
                 count = int(np.count_nonzero(mask))
                 trunc[i] += count
                 if (tx, ty) == (0, 0):

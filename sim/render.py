@@ -7,7 +7,13 @@ posed meshes. Its passes:
 - ``rgb``: flat shading (base colours, fast) or realistic shading (PBR with lights);
 - ``instances``: instance index image and z-depth, in one pass (pyrender's SEG flag);
 - ``silhouettes``: the full, unoccluded silhouettes of up to 24 meshes in one pass: depth test
-  off, each mesh drawn in its own bit of the 24-bit colour, combined with a logical OR.
+  off, each mesh drawn in its own bit of the 24-bit colour, combined with a logical OR;
+- ``instances_in`` and ``silhouettes`` with a box: region passes, rasterised inside a scissor
+  box and read back for that box only (no depth), into pyrender's own framebuffer on every
+  platform (EGL has no framebuffer 0).
+
+pyrender's private parts (the shader cache fix, the scissor, the OR mode, region passes) are
+used only through ``sim/pyrender_adapter.py``.
 
 The camera is given as an OpenCV pose and converted to OpenGL here and nowhere else. pyrender
 puts pixel centres half a pixel off OpenCV's convention; the principal point is shifted by half
@@ -20,70 +26,14 @@ from collections.abc import Sequence
 
 import numpy as np
 import pyrender  # the OpenGL platform was chosen when ``sim`` was imported (sim/gl.py)
-from OpenGL import GL
-from pyrender.shader_program import ShaderProgramCache
 from scipy.spatial.transform import Rotation
 
 from sim.camera import Intrinsics, opencv_to_opengl_pose
+from sim.pyrender_adapter import Offscreen
 
 SILHOUETTE_BITS = 24
 SUPPORT_LABEL = 255
 Z_NEAR, Z_FAR = 0.05, 20.0
-
-
-class _StableProgramCache(ShaderProgramCache):
-    """pyrender's shader cache without the leak.
-
-    pyrender keys programs by ``OpenGL.contextdata.getContext()``, which under OSMesa is a new
-    object on every call: every render compiled a new shader program (about 3 MB each). One
-    renderer owns one context, so the key leaves the context out.
-    """
-
-    def __init__(self):
-        super().__init__()
-        self._stable = {}
-
-    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
-        key = (vertex_shader, fragment_shader, geometry_shader,
-               tuple(sorted((defines or {}).items())))
-        if key not in self._stable:
-            self._stable[key] = super().get_program(
-                vertex_shader, fragment_shader, geometry_shader, defines)
-        return self._stable[key]
-
-    def clear(self):
-        super().clear()
-        self._stable = {}
-
-
-class _GLRenderer(pyrender.Renderer):
-    """pyrender's renderer with the stable shader cache and an OR-combining silhouette mode."""
-
-    def __init__(self, width, height):
-        super().__init__(width, height)
-        self._program_cache = _StableProgramCache()
-        self.union_mode = False
-        self.scissor: tuple[int, int, int, int] | None = None  # GL x, y (from bottom), w, h
-
-    def _configure_forward_pass_viewport(self, flags):
-        super()._configure_forward_pass_viewport(flags)
-        if self.scissor is not None:
-            GL.glEnable(GL.GL_SCISSOR_TEST)
-            GL.glScissor(*self.scissor)
-        else:
-            GL.glDisable(GL.GL_SCISSOR_TEST)
-        if self.union_mode:
-            GL.glDisable(GL.GL_DEPTH_TEST)
-            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
-            GL.glLogicOp(GL.GL_OR)
-        else:
-            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
-
-
-class _Offscreen(pyrender.OffscreenRenderer):
-    def _create(self):
-        super()._create()
-        self._renderer = _GLRenderer(self.viewport_width, self.viewport_height)
 
 
 def key_lights(T_world_cam: np.ndarray, intensity: float = 3.0,
@@ -126,7 +76,7 @@ class Renderer:
 
     def __init__(self, intrinsics: Intrinsics):
         self.intrinsics = intrinsics
-        self._gl = _Offscreen(intrinsics.width, intrinsics.height)
+        self._gl = Offscreen(intrinsics.width, intrinsics.height)
         self.scene = pyrender.Scene(bg_color=(0.0, 0.0, 0.0, 1.0), ambient_light=(0.3,) * 3)
         self._camera_node = self.scene.add(self._camera(), pose=np.eye(4))
         self._lights: list[pyrender.Node] = []
@@ -191,45 +141,41 @@ class Renderer:
         """The (h, w) uint8 crop ``box`` = (x, y, w, h) of ``instances``' instance image,
         rasterised and read back for that box only (no depth): the same pixels, a fraction of
         the cost, for occlusion control's repeated measurements."""
-        x, y, w, h = box
         self._place_camera(T_world_cam)
-        gl, renderer = self._gl, self._gl._renderer
-        gl._platform.make_current()
-        renderer.viewport_width, renderer.viewport_height = gl.viewport_width, gl.viewport_height
-        y_gl = self.intrinsics.height - y - h
-        renderer.scissor = (x, y_gl, w, h)
-        try:
-            renderer.render(self.scene, pyrender.RenderFlags.SEG, instance_colours(nodes, support))
-            GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
-            buf = GL.glReadPixels(x, y_gl, w, h, GL.GL_RED, GL.GL_UNSIGNED_BYTE)
-        finally:
-            renderer.scissor = None
-            gl._platform.make_uncurrent()
-        return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w), axis=0)
+        crop = self._gl.render_region(self.scene, pyrender.RenderFlags.SEG,
+                                      instance_colours(nodes, support), box, channels=1)
+        return np.ascontiguousarray(crop[:, :, 0])
 
     def silhouettes(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
-                    tile: tuple[int, int] = (0, 0)) -> np.ndarray:
+                    tile: tuple[int, int] = (0, 0),
+                    box: tuple[int, int, int, int] | None = None) -> np.ndarray:
         """Full silhouettes of up to 24 meshes, each alone, in one pass.
 
         ``tile`` = (tx, ty) renders the image-sized tile tx widths right and ty heights down of
-        the image (same pixel grid), for silhouettes that extend past the border.
+        the image (same pixel grid), for silhouettes that extend past the border. ``box`` =
+        (x, y, w, h) in the tile's pixels rasterises and reads back that crop only (the same
+        pixels as the crop of the whole tile); the whole tile when None.
 
         Returns
         -------
-        bits : (H, W) uint32, bit i set where ``nodes[i]`` covers the pixel.
+        bits : (h, w) uint32 (the box; (H, W) without one), bit i set where ``nodes[i]``
+            covers the pixel.
         """
         if len(nodes) > SILHOUETTE_BITS:
             raise ValueError(f"at most {SILHOUETTE_BITS} silhouettes per pass, got {len(nodes)}")
+        k = self.intrinsics
         self._place_camera(T_world_cam, tile)
         seg = {n: ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255)
                for i, n in enumerate(nodes)}
-        self._gl._renderer.union_mode = True
-        try:
-            colour, _ = self._gl.render(self.scene, pyrender.RenderFlags.SEG, seg)
-        finally:
-            self._gl._renderer.union_mode = False
+        with self._gl.union():
+            colour = self._gl.render_region(self.scene, pyrender.RenderFlags.SEG, seg,
+                                            box or (0, 0, k.width, k.height), channels=3)
         c = colour.astype(np.uint32)
         return c[:, :, 0] | (c[:, :, 1] << 8) | (c[:, :, 2] << 16)
+
+    def renderer_name(self) -> str:
+        """The OpenGL renderer string (for the manifest)."""
+        return self._gl.renderer_name()
 
     # -- camera -----------------------------------------------------------------------------
     def _camera(self) -> pyrender.IntrinsicsCamera:

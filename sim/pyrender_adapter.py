@@ -1,0 +1,210 @@
+"""Every use of pyrender's private parts, in one place.
+
+Written against pyrender-maintained 1.0.1 (``TESTED_VERSION``; pyproject.toml pins the range).
+The rest of the project talks to ``Offscreen``'s public methods only. What is overridden or
+read, and why:
+
+- ``Renderer._program_cache`` is replaced by ``StableProgramCache`` (the OSMesa leak);
+- ``Renderer._configure_forward_pass_viewport`` is extended: it sets or clears a scissor box
+  and the OR logic operation, and for a region pass binds the single-sample main framebuffer
+  (``_configure_main_framebuffer``, ``_main_fb``) on every platform;
+- ``OffscreenRenderer._create`` builds ``RegionRenderer`` instead of pyrender's renderer;
+- ``OffscreenRenderer._platform`` / ``_renderer`` are used to make the context current and to
+  run region passes.
+
+``missing_internals`` lists what of that is gone; ``Offscreen`` refuses to start without it,
+so a pyrender release that renames an internal fails loudly instead of rendering wrongly.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+import pyrender
+from OpenGL import GL
+from pyrender.shader_program import ShaderProgramCache
+
+TESTED_VERSION = "1.0.1"
+
+#: (class, method) pairs the adapter overrides or calls.
+CLASS_INTERNALS = (
+    (pyrender.Renderer, "_configure_forward_pass_viewport"),
+    (pyrender.Renderer, "_configure_main_framebuffer"),
+    (pyrender.Renderer, "_forward_pass"),
+    (pyrender.OffscreenRenderer, "_create"),
+    (ShaderProgramCache, "get_program"),
+    (ShaderProgramCache, "clear"),
+)
+#: attributes of a ``pyrender.Renderer`` (set in its ``__init__``, no context needed).
+RENDERER_INTERNALS = ("_program_cache", "_main_fb")
+#: attributes of an ``OffscreenRenderer`` and methods of its ``_platform``.
+OFFSCREEN_INTERNALS = ("_platform", "_renderer")
+PLATFORM_INTERNALS = ("make_current", "make_uncurrent", "supports_framebuffers")
+GET_PROGRAM_PARAMETERS = ["self", "vertex_shader", "fragment_shader", "geometry_shader",
+                          "defines"]
+
+
+class PyrenderInternalsError(RuntimeError):
+    """The installed pyrender lacks an internal this adapter overrides or reads."""
+
+
+def missing_internals(offscreen: pyrender.OffscreenRenderer | None = None) -> list[str]:
+    """Names of the pyrender internals the adapter needs that are gone (empty when all are
+    there); with ``offscreen``, its instance attributes and its platform are checked too."""
+    missing = [f"{cls.__name__}.{name}" for cls, name in CLASS_INTERNALS
+               if not callable(getattr(cls, name, None))]
+    get_program = getattr(ShaderProgramCache, "get_program", None)
+    if callable(get_program) and \
+            list(inspect.signature(get_program).parameters) != GET_PROGRAM_PARAMETERS:
+        missing.append(f"ShaderProgramCache.get_program({', '.join(GET_PROGRAM_PARAMETERS[1:])})")
+    plain = pyrender.Renderer(1, 1)
+    missing += [f"Renderer.{n}" for n in RENDERER_INTERNALS if not hasattr(plain, n)]
+    if hasattr(plain, "_program_cache") and \
+            not isinstance(plain._program_cache, ShaderProgramCache):
+        missing.append("Renderer._program_cache (a ShaderProgramCache)")
+    if offscreen is not None:
+        missing += [f"OffscreenRenderer.{n}" for n in OFFSCREEN_INTERNALS
+                    if not hasattr(offscreen, n)]
+        platform = getattr(offscreen, "_platform", None)
+        missing += [f"Platform.{n}" for n in PLATFORM_INTERNALS
+                    if not callable(getattr(platform, n, None))]
+    return sorted(set(missing))
+
+
+def _require(missing: list[str]) -> None:
+    if missing:
+        raise PyrenderInternalsError(
+            f"pyrender-maintained {_installed_version()} lacks {', '.join(missing)}: "
+            f"sim/pyrender_adapter.py was written against {TESTED_VERSION}; install that "
+            "version (pip install 'pyrender-maintained==1.0.1')")
+
+
+def _installed_version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("pyrender-maintained")
+    except metadata.PackageNotFoundError:
+        return "(not installed)"
+
+
+class StableProgramCache(ShaderProgramCache):
+    """pyrender's shader cache without the leak (pyrender-maintained 1.0.1).
+
+    pyrender keys programs by ``OpenGL.contextdata.getContext()``, which under OSMesa is a new
+    object on every call: every render compiled a new shader program (about 3 MB each). One
+    renderer owns one context, so the key leaves the context out. Overrides ``get_program``
+    and ``clear`` with 1.0.1's signatures.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._stable = {}
+
+    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
+        key = (vertex_shader, fragment_shader, geometry_shader,
+               tuple(sorted((defines or {}).items())))
+        if key not in self._stable:
+            self._stable[key] = super().get_program(
+                vertex_shader, fragment_shader, geometry_shader, defines)
+        return self._stable[key]
+
+    def clear(self):
+        super().clear()
+        self._stable = {}
+
+
+class RegionRenderer(pyrender.Renderer):
+    """pyrender's renderer with the stable shader cache, an OR-combining mode and region
+    passes (a scissor box drawn into and read back from pyrender's own framebuffer)."""
+
+    def __init__(self, width, height):
+        super().__init__(width, height)
+        # 1.0.1 builds its cache in __init__ and reads self._program_cache everywhere after.
+        self._program_cache = StableProgramCache()
+        self.union_mode = False
+        self.region: tuple[int, int, int, int] | None = None  # GL x, y (from bottom), w, h
+
+    def _configure_forward_pass_viewport(self, flags):
+        # 1.0.1: called by _forward_pass before it clears and draws; it binds the draw
+        # framebuffer (the multisample one offscreen, else 0) and sets viewport and depth
+        # state. Extended here, after pyrender's own setup, so that the clear and the draw
+        # see the scissor and the logic operation.
+        super()._configure_forward_pass_viewport(flags)
+        if self.region is not None:
+            # Region passes draw into the single-sample main framebuffer on every platform:
+            # framebuffer 0 does not exist under EGL (no window surface), and a single-sample
+            # target needs no resolve before reading.
+            self._configure_main_framebuffer()
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            GL.glScissor(*self.region)
+        else:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
+        if self.union_mode:
+            GL.glDisable(GL.GL_DEPTH_TEST)
+            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
+            GL.glLogicOp(GL.GL_OR)
+        else:
+            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
+
+
+class Offscreen(pyrender.OffscreenRenderer):
+    """pyrender's offscreen renderer (any platform) with region passes and the OR mode."""
+
+    def __init__(self, width: int, height: int):
+        _require(missing_internals())
+        super().__init__(width, height)
+        _require(missing_internals(self))
+
+    def _create(self):
+        # 1.0.1: _create makes the platform's context current and builds self._renderer;
+        # the renderer is swapped for ours while the context is current.
+        super()._create()
+        self._renderer = RegionRenderer(self.viewport_width, self.viewport_height)
+
+    @contextmanager
+    def union(self) -> Iterator[None]:
+        """Passes inside draw with the depth test off and colours OR-combined."""
+        self._renderer.union_mode = True
+        try:
+            yield
+        finally:
+            self._renderer.union_mode = False
+
+    def render_region(self, scene: pyrender.Scene, flags: int, seg_node_map: dict,
+                      box: tuple[int, int, int, int], channels: int) -> np.ndarray:
+        """Rasterise only the image box ``box`` = (x, y, w, h) (pixels, y down from the top)
+        and read back that box's colour: (h, w, channels) uint8, channels 1 (red) or 3.
+        No depth is read."""
+        x, y, w, h = box
+        formats = {1: GL.GL_RED, 3: GL.GL_RGB}
+        if channels not in formats:
+            raise ValueError(f"channels: expected 1 or 3, got {channels}")
+        renderer = self._renderer
+        y_gl = self.viewport_height - y - h
+        self._platform.make_current()
+        renderer.viewport_width, renderer.viewport_height = (self.viewport_width,
+                                                             self.viewport_height)
+        renderer.region = (x, y_gl, w, h)
+        try:
+            renderer.render(scene, flags & ~pyrender.RenderFlags.OFFSCREEN, seg_node_map)
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, renderer._main_fb)
+            GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+            buf = GL.glReadPixels(x, y_gl, w, h, formats[channels], GL.GL_UNSIGNED_BYTE)
+        finally:
+            renderer.region = None
+            self._platform.make_uncurrent()
+        return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w, channels), axis=0)
+
+    def renderer_name(self) -> str:
+        """The OpenGL renderer string of this context (e.g. "llvmpipe (LLVM 19.1.7, 256 bits)")."""
+        self._platform.make_current()
+        try:
+            name = GL.glGetString(GL.GL_RENDERER)
+        finally:
+            self._platform.make_uncurrent()
+        return name.decode() if isinstance(name, bytes) else str(name)
