@@ -1,20 +1,27 @@
 #!/usr/bin/env bash
-# Install rotsim and everything it needs: system OpenGL (OSMesa), a virtual environment in .venv,
-# the CPU build of PyTorch, then the package in editable mode with its dev extras.
+# Install rotsim and everything it needs: system OpenGL (OSMesa, EGL), a virtual environment in
+# .venv, the CPU build of PyTorch, then the package in editable mode with its dev extras.
 # Idempotent: rerunning it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 TORCH_SPEC="torch==2.13.0"   # the CPU build on local disk; an open range pulls a multi-GB CUDA build
 
-have_osmesa() { ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so'; }
-if ! have_osmesa; then
+# OSMesa (the default platform) and Mesa's EGL (PYOPENGL_PLATFORM=egl, the GPU code path, which
+# also runs on the CPU): installed where missing.
+have_lib() { ldconfig -p 2>/dev/null | grep "$1" >/dev/null; }  # not -q: SIGPIPE + pipefail
+missing=()
+have_lib 'libOSMesa\.so' || missing+=(libosmesa6)
+have_lib 'libEGL\.so' || missing+=(libegl1)
+have_lib 'libEGL_mesa\.so' || missing+=(libegl-mesa0)
+have_lib 'libgbm\.so' || missing+=(libgbm1)
+if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" -eq 0 ]; then
-    echo "setup: installing libosmesa6 (OSMesa, offscreen OpenGL on the CPU)"
+    echo "setup: installing ${missing[*]} (offscreen OpenGL on the CPU: OSMesa, EGL)"
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   else
-    echo "setup: libOSMesa is missing; run as root: apt-get install -y libosmesa6" >&2
+    echo "setup: missing ${missing[*]}; run as root: apt-get install -y ${missing[*]}" >&2
     exit 1
   fi
 fi

@@ -14,6 +14,7 @@ import os
 import platform
 import subprocess
 import time
+import traceback
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
@@ -29,6 +30,46 @@ PACKAGES = ("numpy", "pybullet", "pyrender-maintained", "PyOpenGL", "trimesh", "
 
 class GenerateError(RuntimeError):
     """A run that cannot go on (disk full, a worker failed): the message says what to do."""
+
+
+class ShardError(Exception):
+    """A worker's failure on one shard, as plain text: picklable whatever the original error
+    held (an OpenGL error carries ctypes pointers, which cannot cross a process boundary)."""
+
+    def __init__(self, shard: int, message: str):
+        super().__init__(shard, message)
+        self.shard, self.message = shard, message
+
+    def __str__(self) -> str:
+        return f"shard {self.shard}: {self.message}"
+
+
+MESSAGE_CHARS = 400  # a worker's error message is cut to this many characters
+
+
+def run_shard(config: GenerateConfig, k: int,
+              progress: Callable[[int], None] | None = None) -> dict:
+    """``generate_shard(config, k)`` as a backend's worker runs it: any error comes back as a
+    ShardError naming the shard, the error's type, its message on one line and where it was
+    raised."""
+    from sim.generate import generate_shard
+
+    try:
+        return generate_shard(config, k, progress)
+    except Exception as exc:
+        raise ShardError(k, describe_error(exc)) from None
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line: "Type: message (at file:line in function)", the message's whitespace
+    collapsed and cut to MESSAGE_CHARS."""
+    message = " ".join(str(exc).split())
+    if len(message) > MESSAGE_CHARS:
+        message = message[:MESSAGE_CHARS] + "..."
+    where = traceback.extract_tb(exc.__traceback__)
+    at = f" (at {Path(where[-1].filename).name}:{where[-1].lineno} in {where[-1].name})" \
+        if where else ""
+    return f"{type(exc).__name__}: {message}{at}"
 
 
 def plan(config: GenerateConfig) -> tuple[list[int], dict[int, str]]:
@@ -113,6 +154,10 @@ def run(config: GenerateConfig, command: list[str],
             from sim.backends.local import run_local
 
             run_local(config, todo, on_frames)
+    except ShardError as exc:
+        done = config.num_shards - len(plan(config)[0])
+        raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
+                            "command to resume") from None
     except OSError as exc:
         if exc.errno == errno.ENOSPC or "No space left" in str(exc):
             done = config.num_shards - len(plan(config)[0])

@@ -200,6 +200,12 @@ class Offscreen(pyrender.OffscreenRenderer):
             self._platform.make_uncurrent()
         return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w, channels), axis=0)
 
+    @property
+    def platform_name(self) -> str:
+        """The OpenGL platform of this context: the name of pyrender's platform module ("egl",
+        "osmesa")."""
+        return type(self._platform).__module__.rsplit(".", 1)[-1]
+
     def renderer_name(self) -> str:
         """The OpenGL renderer string of this context (e.g. "llvmpipe (LLVM 19.1.7, 256 bits)")."""
         self._platform.make_current()

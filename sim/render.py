@@ -177,6 +177,11 @@ class Renderer:
         """The OpenGL renderer string (for the manifest)."""
         return self._gl.renderer_name()
 
+    @property
+    def platform(self) -> str:
+        """The OpenGL platform of this renderer's context ("osmesa" or "egl")."""
+        return self._gl.platform_name
+
     # -- camera -----------------------------------------------------------------------------
     def _camera(self) -> pyrender.IntrinsicsCamera:
         k = self.intrinsics

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import psutil
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from sim.camera import Intrinsics, look_at
+from sim.occlusion import count_silhouettes, projected_boxes
 from sim.render import Renderer, to_render_mesh
 from tests.helpers import translation
 
@@ -80,18 +84,79 @@ def test_memory_stays_flat_over_300_renders(renderer):
     assert growth < 30e6, f"resident memory grew by {growth / 1e6:.1f} MB over 300 renders"
 
 
-def test_instance_crop_equals_the_full_pass(renderer):
-    """Occlusion control renders only a box of the instance image: the same pixels."""
-    boxes = [trimesh.creation.box((0.08, 0.05, 0.04)), trimesh.creation.icosphere(3, 0.03)]
+def test_renderer_runs_on_the_platform_asked_for(renderer):
+    """The EGL run of these tests (tests/test_egl.py) really runs under EGL."""
+    assert renderer.platform == os.environ["PYOPENGL_PLATFORM"]
+
+
+def test_instance_crop_equals_the_full_pass_after_a_move(renderer):
+    """Occlusion control renders only a box of the instance image: the same pixels as a full
+    pass of the scene as it is now (a node is moved first, so a crop that read a stale
+    framebuffer, e.g. the last full pass's, would differ)."""
+    meshes = [trimesh.creation.box((0.08, 0.05, 0.04)), trimesh.creation.icosphere(3, 0.03)]
     nodes = [renderer.add(to_render_mesh(m), translation(x, 0.01, z))
-             for m, x, z in zip(boxes, (-0.02, 0.01), (0.6, 0.5))]
+             for m, x, z in zip(meshes, (-0.02, 0.01), (0.6, 0.5))]
     try:
-        full, _ = renderer.instances(np.eye(4), nodes)
-        for box in [(0, 0, 640, 480), (250, 180, 140, 90), (301, 77, 123, 211)]:
-            x, y, w, h = box
-            crop = renderer.instances_in(np.eye(4), nodes, [], box)
-            assert np.array_equal(crop, full[y:y + h, x:x + w])
-        assert np.array_equal(renderer.instances(np.eye(4), nodes)[0], full)  # no scissor left
+        before, _ = renderer.instances(np.eye(4), nodes)
+        renderer.set_pose(nodes[1], translation(-0.03, 0.02, 0.45))  # now in front of box 0
+        boxes = [(0, 0, 640, 480), (250, 180, 140, 90), (301, 77, 123, 211)]
+        crops = [renderer.instances_in(np.eye(4), nodes, [], box) for box in boxes]
+        after, _ = renderer.instances(np.eye(4), nodes)
+        assert np.count_nonzero(before != after) > 1000  # the move changed the image
+        for (x, y, w, h), crop in zip(boxes, crops):
+            np.testing.assert_array_equal(crop, after[y:y + h, x:x + w])
+        assert np.array_equal(renderer.instances(np.eye(4), nodes)[0], after)  # no scissor left
     finally:
         for node in nodes:
             renderer.remove(node)
+
+
+def reference_silhouettes(renderer, nodes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Today's counts before the crops, rebuilt without boxes: full_px, full_px_trunc and
+    bbox_full of each node rendered alone, on each of the 9 image-sized tiles of the 3x canvas,
+    every tile whole."""
+    full, trunc, bbox = [], [], []
+    for node in nodes:
+        tiles = {(tx, ty): renderer.silhouettes(np.eye(4), [node], (tx, ty)) == 1
+                 for tx in (-1, 0, 1) for ty in (-1, 0, 1)}
+        v, u = np.nonzero(tiles[0, 0])
+        full.append(len(u))
+        trunc.append(sum(np.count_nonzero(t) for t in tiles.values()))
+        bbox.append((u.min(), v.min(), u.max() - u.min() + 1, v.max() - v.min() + 1)
+                    if len(u) else (-1, -1, 0, 0))
+    return np.array(full), np.array(trunc), np.array(bbox)
+
+
+def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
+    """count_silhouettes (one pass per tile, rasterised in the union of the boxes) gives the
+    pixel counts of each object rendered alone on whole tiles, for objects cut by every
+    border and corner, one wholly outside the image and one inside. (Whole-tile silhouettes
+    equal solo instance passes: test_silhouette_pass_equals_each_object_rendered_alone.)"""
+    rng = np.random.default_rng(5)
+    z = 0.7
+    edge_u = [(0 - K.cx) / K.fx * z, (K.width - K.cx) / K.fx * z]
+    edge_v = [(0 - K.cy) / K.fy * z, (K.height - K.cy) / K.fy * z]
+    centres = [(edge_u[0], 0.0), (edge_u[1], 0.02), (0.0, edge_v[0]), (0.01, edge_v[1]),
+               (edge_u[0], edge_v[0]), (edge_u[1], edge_v[1]), (edge_u[1] + 0.08, 0.0),
+               (0.02, -0.01)]
+    meshes, poses = [], []
+    for i, (x, y) in enumerate(centres):
+        mesh = (trimesh.creation.box((0.09, 0.05, 0.04)) if i % 2 else
+                trimesh.creation.icosphere(3, 0.035))
+        T = translation(x, y, z + 0.02 * i)
+        T[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+        meshes.append(mesh)
+        poses.append(T)
+    nodes = [renderer.add(to_render_mesh(m), T) for m, T in zip(meshes, poses)]
+    try:
+        hulls = [np.asarray(m.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
+                 for m, T in zip(meshes, poses)]
+        counts = count_silhouettes(renderer, np.eye(4), nodes, projected_boxes(K, hulls))
+        full, trunc, bbox = reference_silhouettes(renderer, nodes)
+    finally:
+        for node in nodes:
+            renderer.remove(node)
+    np.testing.assert_array_equal(counts.full_px, full)
+    np.testing.assert_array_equal(counts.full_px_trunc, trunc)
+    np.testing.assert_array_equal(counts.bbox_full, bbox)
+    assert np.all(trunc[:7] > full[:7]) and full[6] == 0 and trunc[7] == full[7] > 0

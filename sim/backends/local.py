@@ -4,6 +4,7 @@ Workers start with ``spawn`` (a process forked after it made an OSMesa context h
 keeps one renderer. They are recycled by running the shards in batches of ``TASKS_PER_WORKER``
 per worker, each batch on a fresh pool (``ProcessPoolExecutor``'s own ``max_tasks_per_child``
 deadlocks on Python 3.11 when a worker retires: seen here, the run stalled after 8 shards).
+A worker's error comes back as a ShardError naming the shard (``sim.driver.run_shard``).
 Workers stay in the driver's process group and die with the driver: the kernel kills them when
 it exits (``PR_SET_PDEATHSIG``), and a watchdog thread exits when the parent changes.
 """
@@ -19,8 +20,10 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
 from sim.config import GenerateConfig
+from sim.driver import ShardError, run_shard
 
 TASKS_PER_WORKER = 8
 _PROGRESS = None
@@ -43,9 +46,7 @@ def _init_worker(progress_queue, parent_pid: int) -> None:
 
 
 def _task(config: GenerateConfig, k: int) -> dict:
-    from sim.generate import generate_shard
-
-    return generate_shard(config, k, progress=_PROGRESS.put)
+    return run_shard(config, k, progress=_PROGRESS.put)
 
 
 def run_local(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], None]) -> None:
@@ -61,13 +62,18 @@ def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
     progress = ctx.Queue()
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(progress, os.getpid())) as pool:
-        pending = {pool.submit(_task, config, k) for k in shards}
+        shard_of = {pool.submit(_task, config, k): k for k in shards}
+        pending = set(shard_of)
         try:
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 _drain(progress, on_frames)
                 for future in done:
-                    future.result()  # raises the worker's error
+                    try:
+                        future.result()  # raises the worker's ShardError
+                    except BrokenProcessPool:
+                        raise ShardError(shard_of[future], "its worker process died (killed, "
+                                         "out of memory or crashed)") from None
         except BaseException:
             for future in pending:
                 future.cancel()

@@ -10,15 +10,14 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from sim.config import GenerateConfig
+from sim.driver import ShardError, describe_error, run_shard
 
 MAX_RETRIES = 3
 MAX_CALLS = 8
 
 
 def _task(config: GenerateConfig, k: int) -> dict:
-    from sim.generate import generate_shard
-
-    return generate_shard(config, k)
+    return run_shard(config, k)
 
 
 def run_ray(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], None]) -> None:
@@ -39,7 +38,12 @@ def run_ray(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], 
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
             for ref in ready:
-                sidecar = ray.get(ref)
+                try:
+                    sidecar = ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:  # the worker's ShardError inside
+                    cause = exc.cause
+                    raise (cause if isinstance(cause, ShardError) else
+                           ShardError(pending[ref], describe_error(cause))) from None
                 on_frames(sidecar["frames"])
                 del pending[ref]
     finally:
