@@ -6,8 +6,10 @@ read, and why:
 
 - ``Renderer._program_cache`` is replaced by ``StableProgramCache`` (the OSMesa leak);
 - ``Renderer._configure_forward_pass_viewport`` is extended: it sets or clears a scissor box
-  and the OR logic operation, and for a region pass binds the single-sample main framebuffer
-  (``_configure_main_framebuffer``, ``_main_fb``) on every platform;
+  and the OR logic operation;
+- ``Renderer._read_main_framebuffer`` (offscreen platforms such as EGL) resolves only a region
+  pass's box from ``_main_fb_ms`` into ``_main_fb``, where ``Offscreen.render_region`` reads
+  it (framebuffer 0 on OSMesa, which has no offscreen framebuffer in pyrender);
 - ``OffscreenRenderer._create`` builds ``RegionRenderer`` instead of pyrender's renderer;
 - ``OffscreenRenderer._platform`` / ``_renderer`` are used to make the context current and to
   run region passes.
@@ -32,14 +34,14 @@ TESTED_VERSION = "1.0.1"
 #: (class, method) pairs the adapter overrides or calls.
 CLASS_INTERNALS = (
     (pyrender.Renderer, "_configure_forward_pass_viewport"),
-    (pyrender.Renderer, "_configure_main_framebuffer"),
     (pyrender.Renderer, "_forward_pass"),
+    (pyrender.Renderer, "_read_main_framebuffer"),
     (pyrender.OffscreenRenderer, "_create"),
     (ShaderProgramCache, "get_program"),
     (ShaderProgramCache, "clear"),
 )
 #: attributes of a ``pyrender.Renderer`` (set in its ``__init__``, no context needed).
-RENDERER_INTERNALS = ("_program_cache", "_main_fb")
+RENDERER_INTERNALS = ("_program_cache", "_main_fb", "_main_fb_ms")
 #: attributes of an ``OffscreenRenderer`` and methods of its ``_platform``.
 OFFSCREEN_INTERNALS = ("_platform", "_renderer")
 PLATFORM_INTERNALS = ("make_current", "make_uncurrent", "supports_framebuffers")
@@ -119,7 +121,7 @@ class StableProgramCache(ShaderProgramCache):
 
 class RegionRenderer(pyrender.Renderer):
     """pyrender's renderer with the stable shader cache, an OR-combining mode and region
-    passes (a scissor box drawn into and read back from pyrender's own framebuffer)."""
+    passes (drawn inside a scissor box, into the framebuffer pyrender's whole passes use)."""
 
     def __init__(self, width, height):
         super().__init__(width, height)
@@ -132,14 +134,11 @@ class RegionRenderer(pyrender.Renderer):
         # 1.0.1: called by _forward_pass before it clears and draws; it binds the draw
         # framebuffer (the multisample one offscreen, else 0) and sets viewport and depth
         # state. Extended here, after pyrender's own setup, so that the clear and the draw
-        # see the scissor and the logic operation.
+        # see the scissor and the logic operation. A region pass draws into the same
+        # framebuffer as a whole pass: framebuffer 0 and a framebuffer object may break
+        # rasterisation ties differently (seen under OSMesa: one pixel in ~500 silhouettes).
         super()._configure_forward_pass_viewport(flags)
         if self.region is not None:
-            # Region passes draw into the single-sample main framebuffer on every platform:
-            # framebuffer 0 does not exist under EGL (no window surface), and a single-sample
-            # target needs no resolve before reading.
-            self._configure_main_framebuffer()
-            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
             GL.glEnable(GL.GL_SCISSOR_TEST)
             GL.glScissor(*self.region)
         else:
@@ -150,6 +149,20 @@ class RegionRenderer(pyrender.Renderer):
             GL.glLogicOp(GL.GL_OR)
         else:
             GL.glDisable(GL.GL_COLOR_LOGIC_OP)
+
+    def _read_main_framebuffer(self, scene, flags):
+        # 1.0.1: called at the end of an offscreen _forward_pass; it resolves the multisample
+        # framebuffer (_main_fb_ms) into _main_fb and reads all of colour and depth. A region
+        # pass resolves its box only, as pyrender does (colour, GL_LINEAR), and leaves the
+        # reading to Offscreen.render_region.
+        if self.region is None:
+            return super()._read_main_framebuffer(scene, flags)
+        x, y, w, h = self.region
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb_ms)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+        GL.glBlitFramebuffer(x, y, x + w, y + h, x, y, x + w, y + h, GL.GL_COLOR_BUFFER_BIT,
+                             GL.GL_LINEAR)
+        return None
 
 
 class Offscreen(pyrender.OffscreenRenderer):
@@ -190,9 +203,14 @@ class Offscreen(pyrender.OffscreenRenderer):
         renderer.viewport_width, renderer.viewport_height = (self.viewport_width,
                                                              self.viewport_height)
         renderer.region = (x, y_gl, w, h)
+        # the framebuffer pyrender's own pass would use: its framebuffer object where the
+        # platform supports one (EGL), else framebuffer 0 (OSMesa), as in OffscreenRenderer.render
+        offscreen = self._platform.supports_framebuffers()
+        flags = flags | pyrender.RenderFlags.OFFSCREEN if offscreen else \
+            flags & ~pyrender.RenderFlags.OFFSCREEN
         try:
-            renderer.render(scene, flags & ~pyrender.RenderFlags.OFFSCREEN, seg_node_map)
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, renderer._main_fb)
+            renderer.render(scene, flags, seg_node_map)
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, renderer._main_fb if offscreen else 0)
             GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
             buf = GL.glReadPixels(x, y_gl, w, h, formats[channels], GL.GL_UNSIGNED_BYTE)
         finally:

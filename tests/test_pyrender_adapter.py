@@ -29,7 +29,7 @@ def test_every_internal_the_adapter_needs_is_there():
 
 @pytest.mark.parametrize("cls, name", [
     (pyrender.Renderer, "_configure_forward_pass_viewport"),
-    (pyrender.Renderer, "_configure_main_framebuffer"),
+    (pyrender.Renderer, "_read_main_framebuffer"),
     (pyrender.OffscreenRenderer, "_create"),
     (ShaderProgramCache, "get_program"),
 ])

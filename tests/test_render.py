@@ -160,3 +160,37 @@ def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
     np.testing.assert_array_equal(counts.full_px_trunc, trunc)
     np.testing.assert_array_equal(counts.bbox_full, bbox)
     assert np.all(trunc[:7] > full[:7]) and full[6] == 0 and trunc[7] == full[7] > 0
+
+
+def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
+    """``n`` small random triangles (both sides) spread over the view at about 0.6 m: many
+    silhouette edges, so many pixel centres close to an edge."""
+    centres = np.column_stack([rng.uniform(-0.25, 0.25, n), rng.uniform(-0.2, 0.2, n),
+                               np.full(n, 0.6)])
+    vertices = (centres[:, None, :] + rng.normal(scale=0.006, size=(n, 3, 3)) * [1, 1, 0]
+                + rng.uniform(0, 0.01, (n, 3, 1)) * [0, 0, 1]).reshape(-1, 3)
+    faces = np.arange(3 * n).reshape(-1, 3)
+    return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)
+
+
+def test_region_passes_break_rasterisation_ties_like_whole_passes(renderer):
+    """Where an edge passes within rounding of a pixel centre, framebuffer 0 and a framebuffer
+    object can disagree (seen under OSMesa: a few pixels in these ten renders, about one
+    silhouette in 250 of the benchmark scenes). Region passes draw into the framebuffer of
+    whole passes, so silhouettes and crops equal the whole instance pass pixel for pixel."""
+    rng = np.random.default_rng(0)
+    mesh = to_render_mesh(triangle_soup(4000, rng))
+    box = (120, 90, 400, 300)
+    x, y, w, h = box
+    for _ in range(10):
+        node = renderer.add(mesh, translation(*rng.uniform(-0.01, 0.01, 3)))
+        try:
+            whole = renderer.instances(np.eye(4), [node])[0] == 1
+            bits = renderer.silhouettes(np.eye(4), [node])
+            bits_in_box = renderer.silhouettes(np.eye(4), [node], box=box)
+            crop = renderer.instances_in(np.eye(4), [node], [], box)
+        finally:
+            renderer.remove(node)
+        np.testing.assert_array_equal(bits, whole)
+        np.testing.assert_array_equal(bits_in_box, whole[y:y + h, x:x + w])
+        np.testing.assert_array_equal(crop == 1, whole[y:y + h, x:x + w])
