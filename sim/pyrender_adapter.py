@@ -194,7 +194,7 @@ class Offscreen(pyrender.OffscreenRenderer):
         and read back that box's colour: (h, w, channels) uint8, channels 1 (red) or 3.
         No depth is read."""
         x, y, w, h = box
-        formats = {1: GL.GL_RED, 3: GL.GL_RGB}
+        formats = {1: GL.GL_RED, 3: GL.GL_RGB}  # PyOpenGL reads no GL_RG
         if channels not in formats:
             raise ValueError(f"channels: expected 1 or 3, got {channels}")
         renderer = self._renderer

@@ -167,11 +167,14 @@ class Renderer:
         self._place_camera(T_world_cam, tile)
         seg = {n: ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255)
                for i, n in enumerate(nodes)}
+        channels = 1 if len(nodes) <= 8 else 3  # colour channels holding the bits
         with self._gl.union():
             colour = self._gl.render_region(self.scene, pyrender.RenderFlags.SEG, seg,
-                                            box or (0, 0, k.width, k.height), channels=3)
-        c = colour.astype(np.uint32)
-        return c[:, :, 0] | (c[:, :, 1] << 8) | (c[:, :, 2] << 16)
+                                            box or (0, 0, k.width, k.height), channels)
+        bits = colour[:, :, 0].astype(np.uint32)
+        for c in range(1, channels):
+            bits |= colour[:, :, c].astype(np.uint32) << (8 * c)
+        return bits
 
     def renderer_name(self) -> str:
         """The OpenGL renderer string (for the manifest)."""
