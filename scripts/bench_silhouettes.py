@@ -3,10 +3,10 @@
 The bench_render scene (ten objects: one target, nine distractors, 640x480, llvmpipe on one
 thread): per view, the instance pass (instance image and depth in one pass) and all
 silhouettes (``count_silhouettes``: the OR pass plus the border tiles of instances that reach
-past the image), as ``SceneViews.render`` times them. With ``--baseline DIR`` (a checkout of
-an earlier revision, e.g. the main branch) the same views are measured with that tree's
-``sim`` in a subprocess, so before and after come from one run on the same machine state, and
-their pixel counts are compared. Prints a table and writes JSON (--json).
+past the image), as ``SceneViews.render`` times them (in CPU time unless --clock wall). With
+``--baseline DIR`` (a checkout of an earlier revision, e.g. the main branch) the same views
+are measured with that tree's ``sim`` in a subprocess, so before and after come from one run,
+and their pixel counts are compared. Prints a table and writes JSON (--json).
 
     .venv/bin/python scripts/bench_silhouettes.py [--views 100] [--baseline /work/main]
 """
@@ -19,6 +19,8 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
+import types
 from pathlib import Path
 
 os.environ["LP_NUM_THREADS"] = "1"
@@ -28,10 +30,13 @@ import numpy as np  # noqa: E402
 STAGES = ("instances+depth", "silhouettes")
 
 
-def measure(views: int, views_per_scene: int, seed: int) -> dict:
+def measure(views: int, views_per_scene: int, seed: int, clock: str) -> dict:
     """ms per view of each stage in STAGES, the instances reaching past the image per view,
-    and the silhouette pixel counts (for comparing trees), with the ``sim`` on sys.path."""
+    and the silhouette pixel counts (for comparing trees), with the ``sim`` on sys.path.
+    ``clock``: "cpu" (this process's CPU time, all its threads, llvmpipe's included) or
+    "wall"."""
     import sim
+    import sim.views
     from sim.assets import load_catalog
     from sim.camera import Intrinsics, ViewSampler
     from sim.physics import Physics
@@ -39,6 +44,8 @@ def measure(views: int, views_per_scene: int, seed: int) -> dict:
     from sim.scene import SceneConfig, build_scene
     from sim.views import SceneViews
 
+    if clock == "cpu":  # SceneViews times its stages with time.perf_counter
+        sim.views.time = types.SimpleNamespace(perf_counter=time.process_time)
     catalog = load_catalog()
     config = SceneConfig(distractors=(9, 9))
     rng = np.random.default_rng(seed)
@@ -65,7 +72,8 @@ def measure_in(tree: str, args: argparse.Namespace) -> dict:
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
                 "from bench_silhouettes import measure; "
-                f"json.dump(measure({args.views}, {args.views_per_scene}, {args.seed}), "
+                f"json.dump(measure({args.views}, {args.views_per_scene}, {args.seed}, "
+                f"{args.clock!r}), "
                 f"open({out.name!r}, 'w'))")
         env = {**os.environ, "PYTHONPATH": str(Path(tree).resolve())}
         subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, check=True)
@@ -80,14 +88,18 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--baseline", metavar="DIR",
                         help="a checkout of an earlier revision, measured in the same run")
+    parser.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                        help="cpu (default): CPU time of the measuring process, which other "
+                        "processes on a shared machine disturb less than wall time")
     parser.add_argument("--json", default="bench_silhouettes.json")
     args = parser.parse_args()
     if args.baseline and not (Path(args.baseline) / "sim" / "occlusion.py").is_file():
         parser.error(f"--baseline {args.baseline}: expected a rotsim checkout (sim/occlusion.py)")
 
-    runs = {"this tree": measure(args.views, args.views_per_scene, args.seed)}
+    runs = {"this tree": measure(args.views, args.views_per_scene, args.seed, args.clock)}
     if args.baseline:
         runs = {"baseline": measure_in(args.baseline, args), **runs}
+    print(f"{args.views} views, {args.clock} time")
     print("| tree | instance pass (ms/view) | silhouettes (ms/view) | silhouettes / instance "
           "pass | instances past the border per view |\n|---|---|---|---|---|")
     for name, r in runs.items():
@@ -96,6 +108,7 @@ def main() -> None:
         print(f"| {name} ({r['sim']}) | {ms['instances+depth']:.1f} | {ms['silhouettes']:.1f} | "
               f"{r['ratio']:.2f} | {r['truncated_per_view']:.1f} |")
     result = {"views": args.views, "views_per_scene": args.views_per_scene, "seed": args.seed,
+              "clock": args.clock,
               "runs": {name: {k: v for k, v in r.items() if not k.startswith("full_px")}
                        for name, r in runs.items()}}
     if args.baseline:

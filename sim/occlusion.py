@@ -9,8 +9,9 @@ pixels when rendered alone at the same pose and camera. Two variants:
 
 An instance with mu = 0 (nothing of it in view) has O = 1. All silhouettes of a frame come from
 one pass (``Renderer.silhouettes``: depth test off, one bit per instance), plus one pass per
-border tile that a truncated instance reaches; each pass is rasterised and read back only in
-the union of its instances' projected boxes (in that tile).
+border tile that a truncated instance's projected convex hull reaches; each pass is rasterised
+and read back only in the union of its instances' boxes (their projected hulls clipped to that
+tile).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from sim.camera import Intrinsics
@@ -43,27 +45,57 @@ def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
     return (1.0 - ratio).astype(np.float32)
 
 
-def projected_boxes(K: Intrinsics, hulls_cam: Sequence[np.ndarray]) -> np.ndarray:
-    """(N, 4) float pixel boxes (u0, v0, u1, v1) of convex hull vertices in the camera frame.
-
-    A hull that reaches behind the near plane gets an unbounded box (it may cover anything).
-    """
-    boxes = np.empty((len(hulls_cam), 4))
-    for i, pts in enumerate(hulls_cam):
+def projected_outlines(K: Intrinsics, hulls_cam: Sequence[np.ndarray]) -> list:
+    """Per hull (camera-frame convex hull vertices): the (M, 2) float32 convex polygon, in
+    pixels, that holds its projection, or None for a hull that reaches behind the near plane
+    (it may cover anything)."""
+    outlines = []
+    for pts in hulls_cam:
         if np.any(pts[:, 2] <= 1e-3):
-            boxes[i] = (-np.inf, -np.inf, np.inf, np.inf)
+            outlines.append(None)
             continue
-        uv = K.project(pts)
-        boxes[i] = (*uv.min(axis=0), *uv.max(axis=0))
-    return boxes
+        outlines.append(cv2.convexHull(K.project(pts).astype(np.float32))[:, 0, :])
+    return outlines
+
+
+def tile_boxes(outline: np.ndarray | None, W: int, H: int) -> dict[tuple[int, int], tuple]:
+    """The tiles (tx, ty) of the 3x canvas (tile (0, 0) = the W x H image) that a projected
+    outline may cover, each with a pixel box (u0, v0, u1, v1), half-open, in the tile's own
+    pixels, holding every pixel centre the outline covers there (with a margin of a pixel).
+
+    The box is that of the outline clipped to the tile: tighter than the outline's box, and a
+    corner tile that only the box reaches is left out. A degenerate outline (area under a
+    square pixel) keeps its plain box. None (behind the near plane) reaches everything.
+    """
+    if outline is None:
+        return {(tx, ty): (0, 0, W, H) for tx in (-1, 0, 1) for ty in (-1, 0, 1)}
+    exact = cv2.contourArea(outline) >= 1.0
+    out = {}
+    for tx in (-1, 0, 1):
+        for ty in (-1, 0, 1):
+            x0, y0 = tx * W - 1.0, ty * H - 1.0  # the tile, one pixel larger on every side
+            points = outline
+            if exact:
+                rect = np.array([[x0, y0], [x0 + W + 2, y0], [x0 + W + 2, y0 + H + 2],
+                                 [x0, y0 + H + 2]], np.float32)
+                area, clipped = cv2.intersectConvexConvex(outline, rect)
+                if area <= 0.0:
+                    continue
+                points = clipped[:, 0, :]
+            lo = np.floor(points.min(axis=0) - 0.5).astype(int) - (tx * W, ty * H)
+            hi = np.ceil(points.max(axis=0) + 0.5).astype(int) - (tx * W, ty * H)
+            lo, hi = np.maximum(lo, 0), np.minimum(hi, (W, H))
+            if np.all(hi > lo):
+                out[tx, ty] = (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
+    return out
 
 
 def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequence,
-                      boxes: np.ndarray) -> SilhouetteCounts:
+                      hulls_cam: Sequence[np.ndarray]) -> SilhouetteCounts:
     """Full silhouette pixel counts of every node, in-frame and truncation-aware.
 
-    ``boxes`` are the nodes' projected boxes (``projected_boxes``): they bound the pixels to
-    look at and tell which instances reach past the image border.
+    ``hulls_cam`` are the nodes' convex hull vertices in the camera frame: their projections
+    bound the pixels to look at and tell which instances reach past the image border.
     """
     K = renderer.intrinsics
     W, H = K.width, K.height
@@ -71,38 +103,27 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
     full = np.zeros(n, np.int64)
     trunc = np.zeros(n, np.int64)
     bbox = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
-    # pixel boxes on the 3x canvas, in tile-local coordinates of the image tile
-    lo = np.floor(np.clip(boxes[:, :2] - 0.5, [-W, -H], [2 * W, 2 * H])).astype(int)
-    hi = np.ceil(np.clip(boxes[:, 2:] + 0.5, [-W, -H], [2 * W, 2 * H])).astype(int)
+    boxes = [tile_boxes(o, W, H) for o in projected_outlines(K, hulls_cam)]
     for start in range(0, n, SILHOUETTE_BITS):
-        group = list(range(start, min(start + SILHOUETTE_BITS, n)))
-        tiles = {(tx, ty): [i for i in group if _reaches(lo[i], hi[i], tx, ty, W, H)]
-                 for tx in (-1, 0, 1) for ty in (-1, 0, 1)}
-        for (tx, ty), members in tiles.items():
+        group = range(start, min(start + SILHOUETTE_BITS, n))
+        for tile in [(tx, ty) for tx in (-1, 0, 1) for ty in (-1, 0, 1)]:
+            members = [i for i in group if tile in boxes[i]]
             if not members:
                 continue
-            # the members' boxes in the tile's pixels; rasterised only in their union
-            t_lo = np.maximum(lo[members] - (tx * W, ty * H), 0)
-            t_hi = np.minimum(hi[members] - (tx * W, ty * H), (W, H))
-            (x0, y0), (x1, y1) = t_lo.min(axis=0), t_hi.max(axis=0)
-            bits = renderer.silhouettes(T_world_cam, [nodes[i] for i in members], (tx, ty),
+            # rasterised only in the union of the members' boxes
+            member_boxes = np.array([boxes[i][tile] for i in members])
+            x0, y0 = member_boxes[:, :2].min(axis=0)
+            x1, y1 = member_boxes[:, 2:].max(axis=0)
+            bits = renderer.silhouettes(T_world_cam, [nodes[i] for i in members], tile,
                                         box=(int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
-            for b, i in enumerate(members):
-                u0, v0 = t_lo[b]
-                u1, v1 = t_hi[b]
-                mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] >> b) & 1
+            for b, (i, (u0, v0, u1, v1)) in enumerate(zip(members, member_boxes)):
+                mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] & (1 << b)) != 0
                 count = int(np.count_nonzero(mask))
                 trunc[i] += count
-                if (tx, ty) == (0, 0):
+                if tile == (0, 0):
                     full[i] = count
                     bbox[i] = mask_box(mask, (u0, v0))
     return SilhouetteCounts(full, trunc, bbox)
-
-
-def _reaches(lo, hi, tx: int, ty: int, W: int, H: int) -> bool:
-    """Whether the pixel box [lo, hi) overlaps tile (tx, ty) of the 3x canvas."""
-    return bool(lo[0] < (tx + 1) * W and hi[0] > tx * W and lo[1] < (ty + 1) * H
-                and hi[1] > ty * H)
 
 
 def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, int, int, int]:

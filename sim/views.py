@@ -24,7 +24,6 @@ from sim.occlusion import (
     SilhouetteCounts,
     count_silhouettes,
     occlusion_factor,
-    projected_boxes,
     visible_counts,
 )
 from sim.render import Renderer, key_lights, to_render_mesh
@@ -117,8 +116,7 @@ class SceneViews:
     def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam) -> SilhouetteCounts:
         """count_silhouettes for nodes whose object-frame hulls are at (N, 4, 4) camera poses."""
         hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses_cam)]
-        return count_silhouettes(self.renderer, T_world_cam, nodes,
-                                 projected_boxes(self.renderer.intrinsics, hulls_cam))
+        return count_silhouettes(self.renderer, T_world_cam, nodes, hulls_cam)
 
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
                depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,

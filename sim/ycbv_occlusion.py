@@ -19,7 +19,7 @@ from tqdm import tqdm
 from sim.assets import Asset
 from sim.assets.loader import load_ycbv_model
 from sim.camera import Intrinsics
-from sim.occlusion import count_silhouettes, occlusion_factor, projected_boxes
+from sim.occlusion import count_silhouettes, occlusion_factor
 from sim.render import Renderer, to_render_mesh
 from sim.shards import temporary_path
 from sim.ycbv import YCBVFrame, YCBVideo
@@ -62,7 +62,7 @@ class OcclusionCalculator:
             hull = np.asarray(asset.mesh.convex_hull.vertices)
             hulls.append(hull @ pose[:3, :3].T + pose[:3, 3])
         try:
-            sil = count_silhouettes(renderer, np.eye(4), nodes, projected_boxes(K, hulls))
+            sil = count_silhouettes(renderer, np.eye(4), nodes, hulls)
         finally:
             for node in nodes:
                 renderer.remove(node)

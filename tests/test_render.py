@@ -11,7 +11,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from sim.camera import Intrinsics, look_at
-from sim.occlusion import count_silhouettes, projected_boxes
+from sim.occlusion import count_silhouettes
 from sim.render import Renderer, to_render_mesh
 from tests.helpers import translation
 
@@ -151,7 +151,7 @@ def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
     try:
         hulls = [np.asarray(m.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
                  for m, T in zip(meshes, poses)]
-        counts = count_silhouettes(renderer, np.eye(4), nodes, projected_boxes(K, hulls))
+        counts = count_silhouettes(renderer, np.eye(4), nodes, hulls)
         full, trunc, bbox = reference_silhouettes(renderer, nodes)
     finally:
         for node in nodes:
