@@ -191,12 +191,12 @@ class Offscreen(pyrender.OffscreenRenderer):
     def render_region(self, scene: pyrender.Scene, flags: int, seg_node_map: dict,
                       box: tuple[int, int, int, int], channels: int) -> np.ndarray:
         """Rasterise only the image box ``box`` = (x, y, w, h) (pixels, y down from the top)
-        and read back that box's colour: (h, w, channels) uint8, channels 1 (red) or 3.
-        No depth is read."""
+        and read back that box's colour: (h, w, channels) uint8, channels 1 (red), 3 (rgb)
+        or 4 (rgba). No depth is read."""
         x, y, w, h = box
-        formats = {1: GL.GL_RED, 3: GL.GL_RGB}  # PyOpenGL reads no GL_RG
+        formats = {1: GL.GL_RED, 3: GL.GL_RGB, 4: GL.GL_RGBA}
         if channels not in formats:
-            raise ValueError(f"channels: expected 1 or 3, got {channels}")
+            raise ValueError(f"channels: expected 1, 3 or 4, got {channels}")
         renderer = self._renderer
         y_gl = self.viewport_height - y - h
         self._platform.make_current()

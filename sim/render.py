@@ -167,14 +167,13 @@ class Renderer:
         self._place_camera(T_world_cam, tile)
         seg = {n: ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255)
                for i, n in enumerate(nodes)}
-        channels = 1 if len(nodes) <= 8 else 3  # colour channels holding the bits
+        channels = 1 if len(nodes) <= 8 else 4  # red only, or rgba read as one uint32
         with self._gl.union():
             colour = self._gl.render_region(self.scene, pyrender.RenderFlags.SEG, seg,
                                             box or (0, 0, k.width, k.height), channels)
-        bits = colour[:, :, 0].astype(np.uint32)
-        for c in range(1, channels):
-            bits |= colour[:, :, c].astype(np.uint32) << (8 * c)
-        return bits
+        if channels == 1:
+            return colour[:, :, 0].astype(np.uint32)
+        return np.ascontiguousarray(colour).view("<u4")[:, :, 0] & 0xFFFFFF  # alpha dropped
 
     def renderer_name(self) -> str:
         """The OpenGL renderer string (for the manifest)."""

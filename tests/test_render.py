@@ -130,20 +130,18 @@ def reference_silhouettes(renderer, nodes) -> tuple[np.ndarray, np.ndarray, np.n
 def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
     """count_silhouettes (one pass per tile, rasterised in the union of the boxes) gives the
     pixel counts of each object rendered alone on whole tiles, for objects cut by every
-    border and corner, one wholly outside the image and one inside. (Whole-tile silhouettes
+    border and corner, one wholly outside the image and three inside. (Whole-tile silhouettes
     equal solo instance passes: test_silhouette_pass_equals_each_object_rendered_alone.)"""
     rng = np.random.default_rng(5)
-    z = 0.7
-    edge_u = [(0 - K.cx) / K.fx * z, (K.width - K.cx) / K.fx * z]
-    edge_v = [(0 - K.cy) / K.fy * z, (K.height - K.cy) / K.fy * z]
-    centres = [(edge_u[0], 0.0), (edge_u[1], 0.02), (0.0, edge_v[0]), (0.01, edge_v[1]),
-               (edge_u[0], edge_v[0]), (edge_u[1], edge_v[1]), (edge_u[1] + 0.08, 0.0),
-               (0.02, -0.01)]
+    W, H = K.width, K.height
+    pixels = [(0, 240), (W, 250), (320, 0), (330, H), (0, 0), (W, H), (W + 90, 240),
+              (340, 230), (200, 150), (450, 330), (0, H), (W, 0)]  # 12: bits past one byte
     meshes, poses = [], []
-    for i, (x, y) in enumerate(centres):
+    for i, (u, v) in enumerate(pixels):
         mesh = (trimesh.creation.box((0.09, 0.05, 0.04)) if i % 2 else
                 trimesh.creation.icosphere(3, 0.035))
-        T = translation(x, y, z + 0.02 * i)
+        z = 0.7 + 0.02 * i
+        T = translation((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z)
         T[:3, :3] = Rotation.random(random_state=rng).as_matrix()
         meshes.append(mesh)
         poses.append(T)
@@ -159,7 +157,9 @@ def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
     np.testing.assert_array_equal(counts.full_px, full)
     np.testing.assert_array_equal(counts.full_px_trunc, trunc)
     np.testing.assert_array_equal(counts.bbox_full, bbox)
-    assert np.all(trunc[:7] > full[:7]) and full[6] == 0 and trunc[7] == full[7] > 0
+    cut = [0, 1, 2, 3, 4, 5, 6, 10, 11]
+    assert np.all(trunc[cut] > full[cut]) and full[6] == 0
+    assert np.all(trunc[7:10] == full[7:10]) and np.all(full[7:10] > 0)
 
 
 def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
