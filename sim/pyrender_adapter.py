@@ -145,6 +145,7 @@ class RegionRenderer(pyrender.Renderer):
             GL.glDisable(GL.GL_SCISSOR_TEST)
         if self.union_mode:
             GL.glDisable(GL.GL_DEPTH_TEST)
+            GL.glDepthMask(GL.GL_FALSE)  # no depth: the clear leaves it alone too
             GL.glEnable(GL.GL_COLOR_LOGIC_OP)
             GL.glLogicOp(GL.GL_OR)
         else:
