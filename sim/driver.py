@@ -36,9 +36,10 @@ class ShardError(Exception):
     """A worker's failure on one shard, as plain text: picklable whatever the original error
     held (an OpenGL error carries ctypes pointers, which cannot cross a process boundary)."""
 
-    def __init__(self, shard: int, message: str):
-        super().__init__(shard, message)
+    def __init__(self, shard: int, message: str, errno: int | None = None):
+        super().__init__(shard, message, errno)
         self.shard, self.message = shard, message
+        self.errno = errno  # the original error's, for an OSError (e.g. ENOSPC: disk full)
 
     def __str__(self) -> str:
         return f"shard {self.shard}: {self.message}"
@@ -57,7 +58,8 @@ def run_shard(config: GenerateConfig, k: int,
     try:
         return generate_shard(config, k, progress)
     except Exception as exc:
-        raise ShardError(k, describe_error(exc)) from None
+        raise ShardError(k, describe_error(exc),
+                         exc.errno if isinstance(exc, OSError) else None) from None
 
 
 def describe_error(exc: BaseException) -> str:
@@ -154,15 +156,14 @@ def run(config: GenerateConfig, command: list[str],
             from sim.backends.local import run_local
 
             run_local(config, todo, on_frames)
-    except ShardError as exc:
+    except (ShardError, OSError) as exc:
         done = config.num_shards - len(plan(config)[0])
-        raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
-                            "command to resume") from None
-    except OSError as exc:
         if exc.errno == errno.ENOSPC or "No space left" in str(exc):
-            done = config.num_shards - len(plan(config)[0])
             raise GenerateError(f"disk full writing to {config.out}: {done} complete shards are "
-                                "intact; free space and rerun the same command to resume") from exc
+                                "intact; free space and rerun the same command to resume") from None
+        if isinstance(exc, ShardError):
+            raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
+                                "command to resume") from None
         raise
     write_manifest(config, command, "complete")
     return todo
