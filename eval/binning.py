@@ -1,8 +1,14 @@
 """Statistics of errors binned by occlusion factor: the paper's low (O < 0.2) and moderate
 (O >= 0.2) bins, and fine bins of width 0.1.
 
-Each bin reports n, mean with a 95% confidence interval (Student's t-interval on the mean:
-mean +- t(0.975, n - 1) s / sqrt(n); none for n < 2) and median. An empty bin is reported with
+The bin rule: a case is binned on its O clipped to [0, 1] (O from real labels can fall slightly
+below 0, or from rounding above 1); bins are lo <= O < hi, the last one including O = 1, so
+every case lands in exactly one bin of each table. How many were clipped is reported.
+
+A case whose method produced no pose (a miss) has an infinite error. Each bin reports n (every
+case in it, misses included), how many of them are misses, and, over the cases with a pose:
+mean with a 95% confidence interval (Student's t-interval on the mean:
+mean +- t(0.975, k - 1) s / sqrt(k); none for k < 2) and median. An empty bin is reported with
 n = 0 and NaN statistics, never dropped.
 """
 
@@ -21,29 +27,42 @@ FINE_BINS = [(f"{lo:.1f}-{lo + 0.1:.1f}", lo, lo + 0.1) for lo in np.round(np.ar
 
 @dataclass
 class BinStats:
+    """n: cases; no_output: of them, misses (infinite error); mean, ci95 (half width of the
+    95% interval), median: over the n - no_output cases with a pose."""
+
     label: str
     lo: float
     hi: float
     n: int
+    no_output: int
     mean: float
-    ci95: float  # half width of the 95% interval
+    ci95: float
     median: float
 
 
 def describe(values: np.ndarray, label: str = "all", lo: float = 0.0, hi: float = 1.0
              ) -> BinStats:
+    """Statistics of errors, ``inf`` for a miss."""
     v = np.asarray(values, float)
-    n = len(v)
-    if n == 0:
-        return BinStats(label, lo, hi, 0, math.nan, math.nan, math.nan)
-    mean = float(v.mean())
-    ci = (float(stats.t.ppf(0.975, n - 1) * v.std(ddof=1) / math.sqrt(n)) if n > 1
+    produced = v[np.isfinite(v)]
+    n, k = len(v), len(produced)
+    if k == 0:
+        return BinStats(label, lo, hi, n, n, math.nan, math.nan, math.nan)
+    mean = float(produced.mean())
+    ci = (float(stats.t.ppf(0.975, k - 1) * produced.std(ddof=1) / math.sqrt(k)) if k > 1
           else math.nan)
-    return BinStats(label, lo, hi, n, mean, ci, float(np.median(v)))
+    return BinStats(label, lo, hi, n, n - k, mean, ci, float(np.median(produced)))
+
+
+def clip_occlusion(occlusion: np.ndarray) -> tuple[np.ndarray, int]:
+    """O clipped to [0, 1] (the value cases are binned on), and how many were outside."""
+    o = np.asarray(occlusion, float)
+    return np.clip(o, 0.0, 1.0), int(np.count_nonzero((o < 0.0) | (o > 1.0)))
 
 
 def in_bin(occlusion: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    o = np.asarray(occlusion, float)
+    """Which cases fall in [lo, hi) (up to and including 1 for the last bin), on clipped O."""
+    o = clip_occlusion(occlusion)[0]
     return (o >= lo) & ((o < hi) | ((hi >= 1.0) & (o <= hi)))
 
 

@@ -1,6 +1,6 @@
-"""Pose error metrics: rotation error (plain and symmetry-aware), ADD and ADD-S with their
-areas under the accuracy curve up to 10 cm (as the YCB-Video toolbox reports them), translation
-error, and accuracy-versus-threshold curves.
+"""Pose error metrics: rotation error (plain and symmetry-aware), ADD and ADD-S with the
+YCB-Video toolbox's area under the accuracy curve (VOCap, up to 10 cm), translation error, and
+accuracy-versus-threshold curves. A miss (no pose) is an infinite error: below no threshold.
 
 Poses are (4, 4) object-to-camera, metres; angles in degrees.
 """
@@ -50,18 +50,34 @@ def adds(points: np.ndarray, T_pred: np.ndarray, T_true: np.ndarray) -> float:
     return float(tree.query(transform(points, T_true))[0].mean())
 
 
-def area_under_accuracy(errors: np.ndarray, max_threshold: float) -> float:
-    """Area under the curve "fraction of errors below t" for t in [0, max_threshold],
-    normalised to [0, 1]. Since the integral of [e < t] over t is max(0, max - e), this is
-    mean(max(0, max - e)) / max: the same area the YCB-Video toolbox's VOCap computes from its
-    sorted distances (NaN for no errors)."""
-    errors = np.asarray(errors, float)
-    if len(errors) == 0:
+def vocap_auc(errors: np.ndarray, max_threshold: float) -> float:
+    """The YCB-Video toolbox's area under the accuracy curve up to ``max_threshold``
+    (``VOCap`` in YCB_Video_toolbox/plot_accuracy_keyframe.m; a miss is ``inf`` there, in
+    evaluate_poses_keyframe.m), normalised to [0, 1].
+
+    As the toolbox computes it: errors above the cap (and misses, given as ``inf``) become
+    infinite; the rest are sorted, d_1 <= ... <= d_m, with accuracy k / n at d_k (n counts
+    every error, misses included); the steps are padded, ``mrec = [0, d, cap]``,
+    ``mpre = [0, k / n, m / n]`` (made non-decreasing) and summed over the points where
+    ``mrec`` changes: sum((mrec[i] - mrec[i-1]) * mpre[i]) / cap. Each step (d_{k-1}, d_k]
+    is credited with the accuracy k / n reached at its right end, so the result exceeds the
+    exact integral, mean(max(0, cap - e)) / cap, by d_m / (n cap) <= 1 / n. NaN for no errors;
+    0 when every error is above the cap (where the toolbox's unguarded version fails)."""
+    e = np.asarray(errors, float)
+    n = len(e)
+    if n == 0:
         return math.nan
-    return float(np.mean(np.clip(max_threshold - errors, 0, None)) / max_threshold)
+    d = np.sort(e[np.isfinite(e) & (e <= max_threshold)])
+    if len(d) == 0:
+        return 0.0
+    mrec = np.concatenate([[0.0], d, [max_threshold]])
+    accuracy = np.arange(1, len(d) + 1) / n
+    mpre = np.maximum.accumulate(np.concatenate([[0.0], accuracy, accuracy[-1:]]))
+    i = np.flatnonzero(mrec[1:] != mrec[:-1]) + 1
+    return float(np.sum((mrec[i] - mrec[i - 1]) * mpre[i]) / max_threshold)
 
 
 def accuracy_curve(errors: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
-    """Fraction of ``errors`` below each threshold (same units)."""
+    """Fraction of ``errors`` below each threshold (same units; ``inf`` = a miss, below none)."""
     errors = np.sort(np.asarray(errors, float))
     return np.searchsorted(errors, thresholds, side="left") / max(1, len(errors))

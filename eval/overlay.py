@@ -21,7 +21,9 @@ def project(points: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 
 def pick_cases(records: list[dict]) -> list[tuple[str, str, dict]]:
-    """(bin label, best|median|worst, record) for every non-empty fine bin."""
+    """(bin label, best|median|worst, record) for every fine bin with a pose to draw (misses
+    have none)."""
+    records = [r for r in records if r["output"]]
     picks = []
     occ = np.array([r["occlusion"] for r in records])
     for label, lo, hi in FINE_BINS:

@@ -15,14 +15,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from eval.binning import FINE_BINS, PAPER_BINS, bin_errors, describe  # noqa: E402
-from eval.metrics import ADD_MAX, accuracy_curve, area_under_accuracy  # noqa: E402
+from eval.binning import FINE_BINS, PAPER_BINS, bin_errors, clip_occlusion, describe  # noqa: E402
+from eval.metrics import ADD_MAX, accuracy_curve, vocap_auc  # noqa: E402
 from eval.overlay import overlay_figure  # noqa: E402
 from eval.sources import TestSet  # noqa: E402
 
 THRESHOLDS = np.arange(0, 181)  # degrees
-CSV_FIELDS = ["method", "frame_id", "group", "object", "occlusion", "rot_err_deg",
-              "rot_err_sym_deg", "add_m", "adds_m", "t_err_m"]
+CSV_FIELDS = ["method", "frame_id", "group", "occluder", "object", "occlusion", "output",
+              "rot_err_deg", "rot_err_sym_deg", "add_m", "adds_m", "t_err_m"]
+OCCLUDERS = ("none", "resting", "floating")
 
 
 def by_method(records: list[dict]) -> dict[str, list[dict]]:
@@ -37,53 +38,88 @@ def column(rows: list[dict], key: str) -> np.ndarray:
 
 
 def summarise(rows: list[dict], error_key: str) -> dict:
+    """Statistics of one method's errors (misses are ``inf``): overall, per paper and fine
+    bin of clipped O, per sweep level, the same split by occluder, and the VOCap AUCs."""
+    out = binned(rows, error_key)
+    out["all"] = asdict(describe(column(rows, error_key)))
+    out["paper_bins"] = [asdict(b) for b in bin_errors(column(rows, error_key),
+                                                        column(rows, "occlusion"), PAPER_BINS)]
+    out["occluders"] = {m: binned([r for r in rows if r["occluder"] == m], error_key)
+                        for m in OCCLUDERS if any(r["occluder"] == m for r in rows)}
+    out["vocap_auc_rotation_180"] = vocap_auc(column(rows, error_key), 180.0)
+    out["vocap_auc_add"] = vocap_auc(column(rows, "add_m"), ADD_MAX)
+    out["vocap_auc_adds"] = vocap_auc(column(rows, "adds_m"), ADD_MAX)
+    return out
+
+
+def binned(rows: list[dict], error_key: str) -> dict:
+    """Fine bins of clipped O and sweep levels (``group``) of some records."""
     err, occ = column(rows, error_key), column(rows, "occlusion")
     groups = sorted({r["group"] for r in rows if r["group"]})
-    return {
-        "all": asdict(describe(err)),
-        "paper_bins": [asdict(b) for b in bin_errors(err, occ, PAPER_BINS)],
-        "fine_bins": [asdict(b) for b in bin_errors(err, occ, FINE_BINS)],
-        "groups": {g: asdict(describe(err[[r["group"] == g for r in rows]], g))
-                   for g in groups},
-        "auc_rotation_180": area_under_accuracy(err, 180.0),
-        "auc_add": area_under_accuracy(column(rows, "add_m"), ADD_MAX),
-        "auc_adds": area_under_accuracy(column(rows, "adds_m"), ADD_MAX),
-    }
+    return {"fine_bins": [asdict(b) for b in bin_errors(err, occ, FINE_BINS)],
+            "groups": {g: asdict(describe(err[[r["group"] == g for r in rows]], g))
+                       for g in groups}}
 
 
 def _cell(d: dict) -> str:
-    if d["n"] == 0:
-        return "- (0)"
+    missed = f"; {d['no_output']} no output" if d["no_output"] else ""
+    if d["n"] == d["no_output"]:
+        return f"- ({d['n']}{missed})"
     ci = "" if math.isnan(d["ci95"]) else f" ± {d['ci95']:.1f}"
-    return f"{d['mean']:.1f}{ci} ({d['n']})"
+    return f"{d['mean']:.1f}{ci} ({d['n']}{missed})"
+
+
+def _table(header: str, labels: list[str], rows: list[tuple[str, list[dict]]]) -> list[str]:
+    return ["", header, "", "| method | " + " | ".join(labels) + " |",
+            "|---|" + "---|" * len(labels),
+            *(f"| {name} | " + " | ".join(_cell(c) for c in cells) + " |" for name, cells in rows)]
 
 
 def markdown(metrics: dict, error_key: str) -> list[str]:
     title = "symmetry-aware rotation error" if error_key == "rot_err_sym_deg" else \
         "rotation error"
     lines = [f"### {title} (degrees)", "",
-             "| method | low (O < 0.2) | moderate (O ≥ 0.2) | all | median | AUC 0-180° | "
-             "ADD AUC | ADD-S AUC |", "|---|---|---|---|---|---|---|---|"]
+             "| method | low (O < 0.2) | moderate (O ≥ 0.2) | all | median | no output | "
+             "VOCap AUC 0-180° | ADD VOCap AUC | ADD-S VOCap AUC |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for method, m in metrics.items():
         s = m[error_key]
         low, moderate = s["paper_bins"]
         lines.append(f"| {method} | {_cell(low)} | {_cell(moderate)} | {_cell(s['all'])} | "
-                     f"{s['all']['median']:.1f} | {s['auc_rotation_180']:.3f} | "
-                     f"{s['auc_add']:.3f} | {s['auc_adds']:.3f} |")
-    lines += ["", "By occlusion factor, bins of 0.1:", "",
-              "| method | " + " | ".join(label for label, _, _ in FINE_BINS) + " |",
-              "|---|" + "---|" * len(FINE_BINS)]
-    for method, m in metrics.items():
-        lines.append(f"| {method} | " + " | ".join(_cell(b) for b in m[error_key]["fine_bins"])
-                     + " |")
+                     f"{s['all']['median']:.1f} | {s['all']['no_output']} | "
+                     f"{s['vocap_auc_rotation_180']:.3f} | {s['vocap_auc_add']:.3f} | "
+                     f"{s['vocap_auc_adds']:.3f} |")
+    fine = [label for label, _, _ in FINE_BINS]
+    lines += _table("By occlusion factor (achieved O), bins of 0.1:", fine,
+                    [(method, m[error_key]["fine_bins"]) for method, m in metrics.items()])
     groups = sorted({g for m in metrics.values() for g in m[error_key]["groups"]})
     if groups:
-        lines += ["", "By sweep level (target occlusion):", "",
-                  "| method | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
-        for method, m in metrics.items():
-            lines.append(f"| {method} | " + " | ".join(
-                _cell(m[error_key]["groups"].get(g, {"n": 0})) for g in groups) + " |")
+        def cells(d: dict) -> list[dict]:
+            return [d.get(g, {"n": 0, "no_output": 0}) for g in groups]
+
+        lines += _table("By sweep level (nominal, the target occlusion asked for):", groups,
+                        [(method, cells(m[error_key]["groups"])) for method, m in metrics.items()])
+        split = [(f"{method} ({mode})", s) for method, m in metrics.items()
+                 for mode, s in m[error_key]["occluders"].items()]
+        if split:
+            lines += _table("By sweep level and occluder (how each frame reached its level):",
+                            groups, [(name, cells(s["groups"])) for name, s in split])
+            lines += _table("By achieved O and occluder, bins of 0.1:", fine,
+                            [(name, s["fine_bins"]) for name, s in split])
     return lines + [""]
+
+
+def occluder_counts(test: TestSet) -> str:
+    """Which frames used which occluder, per sweep level (empty when not recorded)."""
+    parts = []
+    for g in sorted({c.group for c in test.cases}):
+        cases = [c for c in test.cases if c.group == g and c.occluder]
+        counts = [f"{sum(c.occluder == m for c in cases)} {m}" for m in OCCLUDERS
+                  if any(c.occluder == m for c in cases)]
+        if counts:
+            parts.append(f"{g or 'all'}: {', '.join(counts)}")
+    return ("Occluders placed by occlusion control (target instances): " + "; ".join(parts)
+            + " (per frame in samples.csv, column occluder).") if parts else ""
 
 
 def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
@@ -94,18 +130,31 @@ def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
     keys = ["rot_err_deg"] + (["rot_err_sym_deg"] if symmetric else [])
     metrics = {m: {k: summarise(rows, k) for k in keys} for m, rows in methods.items()}
     skipped = {k: v for k, v in test.skipped.items() if v}
+    clipped = clip_occlusion([c.occlusion for c in test.cases])[1]
+    below = sum(c.occlusion < 0 for c in test.cases)
     lines = [f"# Rotation error by occlusion: {test.identity.name}", "",
              f"Test data: {test.description}; {len(test.cases)} target instances"
              + (f"; skipped: {', '.join(f'{v} {k}' for k, v in skipped.items())}" if skipped
                 else "; none skipped") + ".",
              f"Object frame: {test.identity.asset_source} (symmetry: "
-             f"{test.identity.symmetry['kind']}).", "",
-             "Cells are mean ± half width of the 95% confidence interval (Student's t on the "
-             "mean) and, in brackets, n; an empty bin shows `- (0)`. AUC 0-180°: area under "
-             "the accuracy-vs-threshold curve of the rotation error; ADD / ADD-S AUC: up to "
-             "10 cm, as the YCB-Video toolbox computes them (the translation is the case's "
-             "estimate, so with gt translation they score the rotation alone). For scale: "
-             "uniformly random rotations give a mean error of 126.5° (AUC 0-180° 0.30).", ""]
+             f"{test.identity.symmetry['kind']}).",
+             f"Occlusion bins use O clipped to [0, 1]: {clipped} cases clipped ({below} below "
+             f"0, {clipped - below} above 1); every case is in exactly one bin of each table.",
+             occluder_counts(test), "",
+             "Every method is scored on every case. A method that produced no pose for a case "
+             "(no segment points or translation estimate, or PoseCNN missed the object) scores "
+             "it as a miss, an infinite error, as the YCB-Video toolbox does: it counts in n "
+             "and in the no-output column, fails every accuracy threshold and lowers every "
+             "AUC, but stays out of the mean, the interval and the median, which are over the "
+             "cases with a pose. Cells are mean ± half width of the 95% confidence interval "
+             "(Student's t on the mean) and, in brackets, n (and the misses among them); an "
+             "empty bin shows `- (0)`. VOCap AUC: the YCB-Video toolbox's area under the "
+             "accuracy-vs-threshold curve (its VOCap: sorted errors, accuracy k/n at the k-th, "
+             "each step credited with the accuracy at its right end, normalised), up to 180° "
+             "for the rotation error and up to 10 cm for ADD and ADD-S (the translation is the "
+             "case's estimate, so with gt translation they score the rotation alone). For "
+             "scale: uniformly random rotations give a mean error of 126.5° (AUC 0-180° 0.30).",
+             ""]
     for key in keys:
         lines += markdown(metrics, key)
     lines += ["![accuracy curve](accuracy_curve.png)", "",
@@ -118,7 +167,9 @@ def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
     (out / "report.md").write_text("\n".join(lines))
     (out / "metrics.json").write_text(json.dumps(
         {"object": test.identity.to_dict(), "test_data": test.description,
-         "cases": len(test.cases), "skipped": test.skipped, "methods": metrics}, indent=1))
+         "cases": len(test.cases), "skipped": test.skipped,
+         "occlusion_clipped": {"below_0": int(below), "above_1": int(clipped - below)},
+         "methods": metrics}, indent=1))
     with open(out / "samples.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, CSV_FIELDS, extrasaction="ignore")
         w.writeheader()
@@ -134,7 +185,7 @@ def plot_accuracy(methods: dict[str, list[dict]], key: str, path: Path) -> None:
     for method, rows in methods.items():
         err = column(rows, key)
         ax.plot(THRESHOLDS, accuracy_curve(err, THRESHOLDS),
-                label=f"{method} (AUC {area_under_accuracy(err, 180.0):.3f})")
+                label=f"{method} (VOCap AUC {vocap_auc(err, 180.0):.3f})")
     t = np.radians(THRESHOLDS)
     ax.plot(THRESHOLDS, (t - np.sin(t)) / np.pi, "--", color="grey", lw=1,
             label="random rotations")  # the angle's CDF for uniformly random rotations
@@ -150,7 +201,7 @@ def plot_accuracy(methods: dict[str, list[dict]], key: str, path: Path) -> None:
 def plot_error_vs_occlusion(metrics: dict, key: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for method, m in metrics.items():
-        bins = [b for b in m[key]["fine_bins"] if b["n"] > 0]
+        bins = [b for b in m[key]["fine_bins"] if b["n"] > b["no_output"]]
         x = np.array([(b["lo"] + b["hi"]) / 2 for b in bins])
         mean = np.array([b["mean"] for b in bins])
         ci = np.nan_to_num(np.array([b["ci95"] for b in bins]))

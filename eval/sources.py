@@ -4,6 +4,11 @@ sim-sweep), or from YCB-Video frames with ground-truth or PoseCNN segmentation a
 A case is one target instance: its camera-frame segment points, the translation the network's
 input is centred with, its true pose and occlusion factor; a source also gives the image of a
 case (for overlays) and, for YCB-Video with PoseCNN results, PoseCNN's own poses.
+
+Every target instance is a case, as in the YCB-Video toolbox (every object of a keyframe's
+meta): one without segment points (no label pixels, or PoseCNN's labels miss it), without a
+translation estimate (PoseCNN missed it) or without a PoseCNN pose is kept, and the methods that
+need what is missing score it as a miss. Only frames that do not show the object are skipped.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from learn.checkpoint import ObjectIdentity
-from learn.data import DataError, ShardSegments, read_manifest
+from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
 from sim.shards import open_shard
 from sim.ycbv import YCBVideo, read_posecnn
 from sim.ycbv_occlusion import occlusion_table
@@ -23,17 +28,26 @@ from sim.ycbv_occlusion import occlusion_table
 
 @dataclass
 class Case:
-    """frame_id: where it comes from; points (P, 3) camera frame, metres; translation (3,):
-    what is subtracted from the points (the estimate); pose (4, 4): ground truth;
-    baselines: method name -> (4, 4) pose of another method (PoseCNN) for this case."""
+    """frame_id: where it comes from; points (P, 3) camera frame, metres (P = 0: no segment);
+    translation (3,): what is subtracted from the points (the estimate; None: none, e.g.
+    PoseCNN missed the object); pose (4, 4): ground truth; group: the sweep level;
+    occluder: how a sweep frame reached its level (``none``, ``resting``, ``floating``; ""
+    when not recorded); baselines: method name -> (4, 4) pose of another method (PoseCNN) for
+    this case, None where that method produced none."""
 
     frame_id: str
     occlusion: float
     points: np.ndarray
-    translation: np.ndarray
+    translation: np.ndarray | None
     pose: np.ndarray
     group: str = ""
-    baselines: dict[str, np.ndarray] = field(default_factory=dict)
+    baselines: dict[str, np.ndarray | None] = field(default_factory=dict)
+    occluder: str = ""
+
+    @property
+    def has_input(self) -> bool:
+        """Whether a point-cloud method can run on it: points and a translation."""
+        return len(self.points) > 0 and self.translation is not None
 
 
 @dataclass
@@ -51,16 +65,28 @@ class TestSet:
 
 def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
                    group: str = "") -> TestSet:
-    """Every target segment of ``object_name`` in a sim-generate dataset (ground-truth
-    segmentation; translation ``gt`` or ``centroid``)."""
+    """Every target instance of ``object_name`` in a sim-generate dataset (ground-truth
+    segmentation; translation ``gt`` or ``centroid``), those without points included."""
     if translation not in ("gt", "centroid"):
         raise DataError(f"--translation {translation}: synthetic data has gt or centroid")
-    ds = ShardSegments(root, object_name)
+    ds = ShardSegments(root, object_name, SegmentOptions(min_points=1))
+    stored = {(item.shard, item.frame, item.instance_id): index
+              for index, item in enumerate(ds.items)}
     cases = []
-    for index, item in enumerate(ds.items):
-        pts = ds.stored_points(index).astype(np.float64)
-        t = item.pose[:3, 3] if translation == "gt" else pts.mean(axis=0)
-        cases.append(Case(ds.source(index), item.occlusion, pts, t, item.pose, group))
+    for k, path in enumerate(ds.paths):
+        with open_shard(path) as h5:
+            t = {name: h5["instances"][name][:] for name in h5["instances"]
+                 if name != "points"}
+        occluders = frame_occluders(t)
+        for r in np.flatnonzero((t["class_id"] == ds.asset.class_id) & t["is_target"]):
+            frame, pose = int(t["frame"][r]), t["pose"][r].astype(np.float64)
+            index = stored.get((k, frame, int(t["instance_id"][r])))
+            pts = (np.zeros((0, 3)) if index is None
+                   else ds.stored_points(index).astype(np.float64))
+            centre = pose[:3, 3] if translation == "gt" else (
+                pts.mean(axis=0) if len(pts) else None)
+            cases.append(Case(f"{path.name}:{frame}", float(t["occlusion"][r]), pts, centre,
+                              pose, group, occluder=occluders.get(frame, "")))
 
     def image_of(case: Case):
         name, frame = case.frame_id.split(":")
@@ -71,6 +97,18 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
 
     return TestSet(cases, ds.identity(), ds.asset.model_points, {}, image_of,
                    f"synthetic {root}")
+
+
+def frame_occluders(table: dict[str, np.ndarray]) -> dict[int, str]:
+    """frame -> ``none``, ``resting`` or ``floating``: the occluder occlusion control placed
+    for the frame (instance columns ``placed_occluder``, ``floating_occluder``); empty when the
+    dataset does not record them."""
+    if "placed_occluder" not in table:
+        return {}
+    out = {int(f): "none" for f in table["frame"]}
+    for r in np.flatnonzero(table["placed_occluder"]):
+        out[int(table["frame"][r])] = "floating" if table["floating_occluder"][r] else "resting"
+    return out
 
 
 def sweep_levels(root: str | Path) -> list[tuple[float, Path]] | None:
@@ -104,56 +142,55 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
     """YCB-Video frames of a list that show ``object_name``; O by rendering (cached).
 
     segmentation ``gt`` (the label image) or ``posecnn`` (its labels); translation ``gt``,
-    ``posecnn`` or ``centroid`` (of the segment). PoseCNN inputs need ``posecnn_results``
-    and the keyframe list (its results are numbered by keyframe line); with results, PoseCNN's
-    poses with and without ICP become baseline methods."""
+    ``posecnn`` or ``centroid`` (of the segment). PoseCNN's results are numbered by keyframe
+    line, so with ``posecnn_results`` every frame of the list must be a keyframe; PoseCNN's
+    poses with and without ICP then become baseline methods, a missed detection a miss."""
     from learn.data import YCBVSegments
 
     data = YCBVideo(root)
     ids = data.frame_list(frame_list)
-    needs_posecnn = segmentation == "posecnn" or translation == "posecnn"
     if segmentation not in ("gt", "posecnn"):
         raise DataError(f"--segmentation {segmentation}: expected gt or posecnn")
     if translation not in ("gt", "posecnn", "centroid"):
         raise DataError(f"--translation {translation}: expected gt, posecnn or centroid")
-    if needs_posecnn and posecnn_results is None:
+    if (segmentation == "posecnn" or translation == "posecnn") and posecnn_results is None:
         raise DataError("--segmentation/--translation posecnn: give --posecnn-results DIR")
     keyframe_index = ({f: i for i, f in enumerate(data.frame_list("keyframe"))}
                       if posecnn_results is not None else {})
+    outside = [f for f in ids if posecnn_results is not None and f not in keyframe_index]
+    if outside:
+        raise DataError(f"--posecnn-results: PoseCNN's results cover keyframe.txt only; "
+                        f"{len(outside)} frames of --list {frame_list} are not keyframes "
+                        f"(first: {outside[0]})")
     segments = YCBVSegments(root, object_name, ids)
     cid = segments.class_id
     occ = occlusion_table(data, segments.items, progress=progress)
-    skipped = {"target absent": segments.skipped, "not segmented": 0, "no PoseCNN result": 0}
     cases = []
     for fid in segments.items:
         frame = data.read_frame(fid)
         pose = frame.pose_of(cid)
-        result = None
-        if posecnn_results is not None and fid in keyframe_index:
-            result = read_posecnn(posecnn_results, keyframe_index[fid])
-        if needs_posecnn and (result is None or result.pose_of(cid) is None):
-            skipped["no PoseCNN result"] += 1
-            continue
+        result = (read_posecnn(posecnn_results, keyframe_index[fid])
+                  if posecnn_results is not None else None)
+        detected = None if result is None else result.pose_of(cid)
         pts = frame.segment(cid, result.labels if segmentation == "posecnn" else None)
-        if len(pts) == 0:
-            skipped["not segmented"] += 1
-            continue
         if translation == "gt":
             t = pose[:3, 3]
         elif translation == "centroid":
-            t = pts.mean(axis=0).astype(float)
+            t = pts.mean(axis=0).astype(float) if len(pts) else None
         else:
-            t = result.pose_of(cid)[:3, 3]
+            t = None if detected is None else detected[:3, 3]
         occlusion = next(r["occlusion"] for r in occ[fid] if r["class_id"] == cid)
-        baselines = ({"PoseCNN": result.pose_of(cid), "PoseCNN+ICP": result.pose_of(cid, True)}
-                     if result is not None and result.pose_of(cid) is not None else {})
-        cases.append(Case(fid, occlusion, pts.astype(np.float64), np.asarray(t, float), pose,
+        baselines = ({} if result is None else
+                     {"PoseCNN": detected, "PoseCNN+ICP": result.pose_of(cid, icp=True)})
+        cases.append(Case(fid, occlusion, pts.astype(np.float64),
+                          None if t is None else np.asarray(t, float), pose,
                           baselines=baselines))
 
     def image_of(case: Case):
         frame = data.read_frame(case.frame_id)
         return frame.color, frame.K
 
-    return TestSet(cases, segments.identity(), segments.asset.model_points, skipped, image_of,
+    return TestSet(cases, segments.identity(), segments.asset.model_points,
+                   {"target absent": segments.skipped}, image_of,
                    f"YCB-Video {root} ({frame_list}, segmentation {segmentation}, "
                    f"translation {translation})")

@@ -26,12 +26,14 @@ from sim.ycbv import YCBVFrame, YCBVideo
 
 
 class OcclusionCalculator:
-    """Renders model silhouettes for YCB-Video frames; one renderer per intrinsics."""
+    """Renders model silhouettes for YCB-Video frames; one renderer per intrinsics, each with
+    its own render meshes (a pyrender mesh is bound to the one OpenGL context it was first
+    drawn in, so meshes are never shared between renderers)."""
 
     def __init__(self, dataset: YCBVideo):
         self.dataset = dataset
         self._models: dict[int, Asset] = {}
-        self._meshes: dict[int, object] = {}
+        self._meshes: dict[tuple[Intrinsics, int], object] = {}
         self._renderers: dict[Intrinsics, Renderer] = {}
 
     def close(self) -> None:
@@ -56,9 +58,10 @@ class OcclusionCalculator:
         nodes, hulls = [], []
         for cid, pose in zip(frame.class_ids, frame.poses):
             asset = self.model(int(cid))
-            if cid not in self._meshes:
-                self._meshes[cid] = to_render_mesh(asset.mesh)
-            nodes.append(renderer.add(self._meshes[cid], pose))
+            key = (K, int(cid))
+            if key not in self._meshes:
+                self._meshes[key] = to_render_mesh(asset.mesh)
+            nodes.append(renderer.add(self._meshes[key], pose))
             hull = np.asarray(asset.mesh.convex_hull.vertices)
             hulls.append(hull @ pose[:3, :3].T + pose[:3, 3])
         try:
