@@ -20,9 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-#: (label, lo, hi): lo <= O < hi; the last bin includes O = 1.
+from sim.inspect import OCCLUSION_EDGES, clip_occlusion
+
+#: (label, lo, hi): lo <= O < hi; the last bin includes O = 1. The fine bins share their edges
+#: with sim-inspect's histograms.
 PAPER_BINS = [("low", 0.0, 0.2), ("moderate", 0.2, 1.0)]
-FINE_BINS = [(f"{lo:.1f}-{lo + 0.1:.1f}", lo, lo + 0.1) for lo in np.round(np.arange(0, 1, 0.1), 1)]
+FINE_BINS = [(f"{lo:.1f}-{hi:.1f}", float(lo), float(hi))
+             for lo, hi in zip(OCCLUSION_EDGES, OCCLUSION_EDGES[1:])]
 
 
 @dataclass
@@ -52,12 +56,6 @@ def describe(values: np.ndarray, label: str = "all", lo: float = 0.0, hi: float 
     ci = (float(stats.t.ppf(0.975, k - 1) * produced.std(ddof=1) / math.sqrt(k)) if k > 1
           else math.nan)
     return BinStats(label, lo, hi, n, n - k, mean, ci, float(np.median(produced)))
-
-
-def clip_occlusion(occlusion: np.ndarray) -> tuple[np.ndarray, int]:
-    """O clipped to [0, 1] (the value cases are binned on), and how many were outside."""
-    o = np.asarray(occlusion, float)
-    return np.clip(o, 0.0, 1.0), int(np.count_nonzero((o < 0.0) | (o > 1.0)))
 
 
 def in_bin(occlusion: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -140,7 +140,7 @@ def write_report(out: Path, test: TestSet, records: list[dict]) -> dict:
              f"{test.identity.symmetry['kind']}).",
              f"Occlusion bins use O clipped to [0, 1]: {clipped} cases clipped ({below} below "
              f"0, {clipped - below} above 1); every case is in exactly one bin of each table.",
-             occluder_counts(test), "",
+             *([occluder_counts(test)] if occluder_counts(test) else []), "",
              "Every method is scored on every case. A method that produced no pose for a case "
              "(no segment points or translation estimate, or PoseCNN missed the object) scores "
              "it as a miss, an infinite error, as the YCB-Video toolbox does: it counts in n "

@@ -22,6 +22,7 @@ import numpy as np
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
 from sim.shards import open_shard
+from sim.sweep import frame_occluders
 from sim.ycbv import YCBVideo, read_posecnn
 from sim.ycbv_occlusion import occlusion_table
 
@@ -97,18 +98,6 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
 
     return TestSet(cases, ds.identity(), ds.asset.model_points, {}, image_of,
                    f"synthetic {root}")
-
-
-def frame_occluders(table: dict[str, np.ndarray]) -> dict[int, str]:
-    """frame -> ``none``, ``resting`` or ``floating``: the occluder occlusion control placed
-    for the frame (instance columns ``placed_occluder``, ``floating_occluder``); empty when the
-    dataset does not record them."""
-    if "placed_occluder" not in table:
-        return {}
-    out = {int(f): "none" for f in table["frame"]}
-    for r in np.flatnonzero(table["placed_occluder"]):
-        out[int(table["frame"][r])] = "floating" if table["floating_occluder"][r] else "resting"
-    return out
 
 
 def sweep_levels(root: str | Path) -> list[tuple[float, Path]] | None:

@@ -11,6 +11,25 @@ import numpy as np
 
 from sim.shards import check_shard, open_shard
 
+#: Occlusion bin edges: bins lo <= O < hi, the last one including O = 1, on O clipped to
+#: [0, 1]; eval's fine bins are these (eval/binning.py).
+OCCLUSION_EDGES = np.round(np.linspace(0.0, 1.0, 11), 1)
+
+
+def clip_occlusion(occlusion: np.ndarray) -> tuple[np.ndarray, int]:
+    """O clipped to [0, 1] (what the histograms count), and how many were outside."""
+    o = np.asarray(occlusion, float)
+    return np.clip(o, 0.0, 1.0), int(np.count_nonzero((o < 0.0) | (o > 1.0)))
+
+
+@dataclass
+class ClassOcclusion:
+    """The O of one object's instances that show at least one pixel, and how many show none
+    (no O: left out of the histograms on both sides, counted here)."""
+
+    values: np.ndarray
+    no_pixels: int
+
 
 @dataclass
 class DatasetReport:
@@ -26,9 +45,11 @@ class DatasetReport:
         lines = [f"**{self.frames} frames, {self.instances} instances in {self.shards} shards**",
                  "", "| class | instances |", "|---|---|"]
         lines += [f"| {name} | {n} |" for name, n in sorted(self.per_class.items())]
-        hist, edges = np.histogram(self.target_occlusion, bins=10, range=(0, 1))
-        lines += ["", "| target O (in-frame) | count |", "|---|---|"]
-        lines += [f"| {lo:.1f}-{lo + 0.1:.1f} | {n} |" for n, lo in zip(hist, edges)]
+        o, clipped = clip_occlusion(self.target_occlusion)
+        hist, edges = np.histogram(o, OCCLUSION_EDGES)
+        lines += ["", f"| target O (in-frame, clipped to [0, 1]: {clipped}) | count |",
+                  "|---|---|"]
+        lines += [f"| {lo:.1f}-{hi:.1f} | {n} |" for n, lo, hi in zip(hist, edges, edges[1:])]
         lines += ["", "integrity: " + ("all shards whole" if not self.damaged else
                                        "; ".join(f"{k}: {v}" for k, v in self.damaged.items()))]
         return "\n".join(lines)
@@ -143,31 +164,48 @@ def _sheet_row(h5, table, f, renderer, catalog, classes, to_render_mesh) -> np.n
     return np.concatenate([rgb, dep, inst, overlay], axis=1)
 
 
-def per_class_occlusion(report_rows: dict[str, list[dict]]) -> dict[int, np.ndarray]:
-    """class id -> O values, from an occlusion table (frame id -> records)."""
-    out: dict[int, list[float]] = {}
+def per_class_occlusion(report_rows: dict[str, list[dict]]) -> dict[int, ClassOcclusion]:
+    """class id -> O of its visible instances, from an occlusion table (frame id -> records);
+    an object the meta lists but the label does not show counts under ``no_pixels``."""
+    values: dict[int, list[float]] = {}
+    empty: dict[int, int] = {}
     for records in report_rows.values():
         for r in records:
-            out.setdefault(r["class_id"], []).append(r["occlusion"])
-    return {k: np.array(v) for k, v in sorted(out.items())}
+            values.setdefault(r["class_id"], [])
+            if r["visible_px"] > 0:
+                values[r["class_id"]].append(r["occlusion"])
+            else:
+                empty[r["class_id"]] = empty.get(r["class_id"], 0) + 1
+    return {k: ClassOcclusion(np.array(v, float), empty.get(k, 0))
+            for k, v in sorted(values.items())}
 
 
-def synthetic_class_occlusion(root: Path) -> dict[int, np.ndarray]:
-    """class id -> O of every visible instance in a synthetic dataset."""
-    out: dict[int, list[np.ndarray]] = {}
+def synthetic_class_occlusion(root: Path) -> dict[int, ClassOcclusion]:
+    """class id -> O of every visible instance in a synthetic dataset (``no_pixels``: the
+    instances with visible_px == 0)."""
+    values: dict[int, list[np.ndarray]] = {}
+    empty: dict[int, int] = {}
     for path in sorted(root.glob("shard-*.h5")):
         with open_shard(path) as h5:
             t = h5["instances"]
             seen = t["visible_px"][:] > 0
-            cls, occ = t["class_id"][:][seen], t["occlusion"][:][seen]
+            cls, occ = t["class_id"][:], t["occlusion"][:]
             for c in np.unique(cls):
-                out.setdefault(int(c), []).append(occ[cls == c])
-    return {k: np.concatenate(v) for k, v in sorted(out.items())}
+                values.setdefault(int(c), []).append(occ[(cls == c) & seen])
+                empty[int(c)] = empty.get(int(c), 0) + int(np.count_nonzero((cls == c) & ~seen))
+    return {k: ClassOcclusion(np.concatenate(v).astype(float), empty[k])
+            for k, v in sorted(values.items())}
 
 
-def compare_occlusion(real: dict[int, np.ndarray], synthetic: dict[int, np.ndarray] | None,
+def compare_occlusion(real: dict[int, ClassOcclusion],
+                      synthetic: dict[int, ClassOcclusion] | None,
                       names: dict[int, str], path: Path) -> str:
-    """Per-object histograms of real (YCB-Video) and synthetic O; returns a Markdown table."""
+    """Per-object histograms of real (YCB-Video) and synthetic O; returns a Markdown table.
+
+    One rule on both sides: an instance with no visible pixel has no O and is counted in the
+    "no pixels" column; the others are binned on O clipped to [0, 1] (bins of 0.05, the last
+    one including 1), and the table's mean O and O >= 0.2 are of the clipped values, with the
+    number clipped."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,12 +215,13 @@ def compare_occlusion(real: dict[int, np.ndarray], synthetic: dict[int, np.ndarr
     cols = min(4, len(classes))
     rows_n = -(-len(classes) // cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(3.2 * cols, 2.6 * rows_n), squeeze=False)
-    bins = np.linspace(-0.1, 1.0, 23)
-    lines = ["| object | YCB-Video n | mean O | O >= 0.2 | synthetic n | mean O | O >= 0.2 |",
-             "|---|---|---|---|---|---|---|"]
+    bins = np.linspace(0.0, 1.0, 21)
+    lines = ["| object | YCB-Video n | mean O | O >= 0.2 | clipped | no pixels | synthetic n | "
+             "mean O | O >= 0.2 | clipped | no pixels |", "|---" * 11 + "|"]
+    none = ClassOcclusion(np.zeros(0), 0)
     for ax, c in zip(axes.ravel(), classes):
-        r = real.get(c, np.zeros(0))
-        s = (synthetic or {}).get(c, np.zeros(0))
+        r, r_clipped = clip_occlusion(real.get(c, none).values)
+        s, s_clipped = clip_occlusion((synthetic or {}).get(c, none).values)
         if len(r):
             ax.hist(r, bins, density=True, alpha=0.6, color="C0", label=f"YCB-Video (n={len(r)})")
         if len(s):
@@ -191,10 +230,10 @@ def compare_occlusion(real: dict[int, np.ndarray], synthetic: dict[int, np.ndarr
         ax.set_title(names.get(c, str(c)), fontsize=9)
         ax.set_xlabel("O", fontsize=8)
         ax.legend(fontsize=7)
-        lines.append(f"| {names.get(c, c)} | {len(r)} | {_mean(r)} | {_frac(r)} | "
-                     f"{len(s) if synthetic is not None else ''} | "
-                     f"{_mean(s) if synthetic is not None else ''} | "
-                     f"{_frac(s) if synthetic is not None else ''} |")
+        synth = ([len(s), _mean(s), _frac(s), s_clipped, synthetic.get(c, none).no_pixels]
+                 if synthetic is not None else [""] * 5)
+        lines.append(f"| {names.get(c, c)} | {len(r)} | {_mean(r)} | {_frac(r)} | {r_clipped} | "
+                     f"{real.get(c, none).no_pixels} | " + " | ".join(map(str, synth)) + " |")
     for ax in axes.ravel()[len(classes):]:
         ax.axis("off")
     fig.suptitle("occlusion factor per object: real frames vs synthetic data")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import shutil
 
+import h5py
 import numpy as np
 import pytest
 import scipy.io
@@ -78,12 +80,19 @@ def test_posecnn_results(ycbv):
 
 
 def test_occlusion_by_rendering_matches_the_construction(ycbv):
+    """The keyframes alternate cameras (the banana in camera 1, then in camera 2): each frame
+    is rendered with its own intrinsics, every model in every renderer."""
     data, truth = ycbv
     table = occlusion_table(data, KEYFRAMES, progress=False)
-    drill = next(r for r in table["0048/000001"] if r["class_id"] == 15)
-    assert drill["occlusion"] == pytest.approx(truth["drill_occlusion"], abs=0.02)
-    alone = table["0048/000002"][0]
-    assert alone["occlusion"] == pytest.approx(0.0, abs=0.005)
+    o = {(f, r["class_id"]): r["occlusion"] for f, rows in table.items() for r in rows}
+    assert o["0048/000001", 15] == pytest.approx(truth["drill_occlusion"], abs=0.02)
+    for unoccluded in [("0048/000001", 10), ("0060/000001", 10), ("0060/000001", 2),
+                       ("0048/000002", 15)]:
+        assert o[unoccluded] == pytest.approx(0.0, abs=0.005)  # wrong intrinsics: far off
+    assert o["0050/000001", 20] == pytest.approx(truth["clamp_occlusion"], abs=0.005) < -0.05
+    assert o["0061/000001", 15] == pytest.approx(truth["tiny_occlusion"], abs=1e-4)
+    banana = next(r for r in table["0061/000001"] if r["class_id"] == 10)
+    assert banana["visible_px"] == 0 and banana["full_px"] > 1000
     assert json.loads(cache_path(data.root).read_text()).keys() == set(KEYFRAMES)
     assert occlusion_table(data, KEYFRAMES, progress=False) == table  # from the cache
 
@@ -97,7 +106,7 @@ def test_missing_inputs_name_the_first_path_and_count(ycbv, tmp_path):
     with pytest.raises(YCBVError, match=r"0099/000001-color.png: missing \(2 of 3 frames"):
         data.check_frames(["0048/000001", "0099/000001", "0099/000002"])
     kept, skipped = data.frames_with(KEYFRAMES, 15)
-    assert kept == ["0048/000001", "0048/000002"] and skipped == 1
+    assert kept == ["0048/000001", "0048/000002", "0061/000001"] and skipped == 2
 
 
 def test_export_round_trip(reference, tmp_path):
@@ -129,16 +138,38 @@ def test_export_round_trip(reference, tmp_path):
 
 
 def test_inspect_compares_real_and_synthetic_occlusion(ycbv, reference, tmp_path, capsys):
+    """One rule on both sides: an instance with no visible pixel has no O and is counted
+    under "no pixels"; O is clipped to [0, 1] (counted)."""
     from sim.cli.inspect import main as inspect_main
 
     data, truth = ycbv
+    synthetic = tmp_path / "ds"
+    shutil.copytree(reference, synthetic)
+    with h5py.File(synthetic / "shard-00000.h5", "r+") as h5:
+        visible = h5["instances/visible_px"]
+        drills = np.flatnonzero(h5["instances/class_id"][:] == 15)
+        hidden = drills[0]
+        visible[hidden] = 0
+        synthetic_drills = len(drills)
+    with h5py.File(synthetic / "shard-00001.h5") as h5:
+        synthetic_drills += int(np.count_nonzero(h5["instances/class_id"][:] == 15))
     out = tmp_path / "cmp"
-    assert inspect_main(["--ycbv", str(data.root), "--list", "keyframe", str(reference),
+    assert inspect_main(["--ycbv", str(data.root), "--list", "keyframe", str(synthetic),
                          "--out", str(out)]) == 0
     table = (out / "ycbv_occlusion.md").read_text()
-    drill = next(line for line in table.splitlines() if line.startswith("| 035_power_drill"))
-    cells = [c.strip() for c in drill.strip("|").split("|")]
-    assert cells[1] == "2"  # the drill is in two keyframes
-    assert float(cells[2]) == pytest.approx(truth["drill_occlusion"] / 2, abs=0.01)
-    assert int(cells[4]) > 0  # and in the synthetic dataset
+
+    def row(name):
+        line = next(line for line in table.splitlines() if line.startswith(f"| {name}"))
+        return [c.strip() for c in line.strip("|").split("|")]
+
+    drill = row("035_power_drill")
+    assert drill[1] == "3"  # the drill is in three keyframes, all with label pixels
+    mean = (truth["drill_occlusion"] + truth["tiny_occlusion"]) / 3
+    assert float(drill[2]) == pytest.approx(mean, abs=0.01)
+    assert drill[4:6] == ["0", "0"]
+    assert drill[6:7] == [str(synthetic_drills - 1)] and drill[10] == "1"  # visible_px == 0
+    banana = row("011_banana")  # in three keyframes, one without label pixels
+    assert banana[1] == "2" and banana[5] == "1" and float(banana[2]) < 0.01
+    clamp = row("052_extra_large_clamp")
+    assert clamp[1:6] == ["1", "0.000", "0.00", "1", "0"]  # O < 0: clipped to 0
     assert (out / "ycbv_occlusion.png").stat().st_size > 10_000

@@ -9,8 +9,9 @@ own camera's intrinsic_matrix (sequences before 0060 use camera 1, 0060 and late
 - 0048/000002 (camera 1): the drill alone (N = 1: meta poses saved as 3x4, as MATLAB does);
 - 0050/000001 (camera 1): the extra large clamp (2-fold symmetric) alone, unoccluded, its label
   dilated by DILATE px beyond its silhouette, so its O comes out below 0;
-- 0061/000001 (camera 2): drill and cracker box, the drill's label cut to its first
-  TINY_SEGMENT pixels (a segment under 32 points, O close to 1);
+- 0061/000001 (camera 2): drill, cracker box and banana; the drill's label cut to its first
+  TINY_SEGMENT pixels (a segment under 32 points, O close to 1), the banana's cleared (listed
+  in the meta, no label pixel);
 - data_syn/000001: the banana alone.
 PoseCNN results for the five keyframes, with the ground-truth labels: poses perturbed, ICP
 poses exact; PoseCNN misses the drill in 0061/000001 (no roi, no pose, no label pixels); its
@@ -41,7 +42,8 @@ FRAMES = {
     "0048/000002": (YCBV_CAMERA_1, [(15, (-0.03, 0.02, 0.7), (-0.6, 0.2, 1.0))]),
     "0050/000001": (YCBV_CAMERA_1, [(20, (0.01, -0.02, 0.65), (0.4, 0.9, -0.3))]),
     "0061/000001": (YCBV_CAMERA_2, [(15, (0.04, 0.03, 0.85), (1.0, -0.4, 0.6)),
-                                    (2, (-0.12, -0.05, 1.1), (-0.3, 0.2, 0.4))]),
+                                    (2, (-0.12, -0.05, 1.1), (-0.3, 0.2, 0.4)),
+                                    (10, (0.15, 0.1, 0.9), (0.7, 0.2, -0.5))]),
     "data_syn/000001": (YCBV_CAMERA_1, [(10, (0.0, 0.0, 0.6), (0.5, 0.5, 0.5))]),
 }
 KEYFRAMES = ["0048/000001", "0060/000001", "0048/000002", "0050/000001", "0061/000001"]
@@ -95,6 +97,7 @@ def write_fixture(root: Path) -> dict:
             full = np.count_nonzero(label == 15)
             v, u = np.nonzero(label == 15)
             label[v[TINY_SEGMENT:], u[TINY_SEGMENT:]] = 0
+            label[label == 10] = 0
             truth["tiny_occlusion"] = 1.0 - TINY_SEGMENT / full
         base = root / (frame_id if frame_id.startswith("data_syn") else f"data/{frame_id}")
         base.parent.mkdir(parents=True, exist_ok=True)

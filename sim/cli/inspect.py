@@ -8,7 +8,8 @@ sweep.md in SWEEP/inspect/.
 
 ``sim-inspect --ycbv ROOT [--list keyframe] [DIR]``: per-object occlusion histograms of the real
 YCB-Video frames (O by rendering, cached), beside those of the synthetic dataset DIR if given:
-ycbv_occlusion.png and ycbv_occlusion.md.
+ycbv_occlusion.png and ycbv_occlusion.md. One rule on both sides: instances with no visible
+pixel have no O (counted under "no pixels"); O is clipped to [0, 1] (the count is shown).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) -> int:
+    from sim.assets import AssetError
     from sim.ycbv import YCBVError, YCBVideo
     from sim.ycbv_occlusion import occlusion_table
 
@@ -71,10 +73,10 @@ def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) 
         data = YCBVideo(root)
         ids = data.frame_list(list_name)
         data.check_frames(ids)
-    except YCBVError as exc:
+        real = per_class_occlusion(occlusion_table(data, ids))
+    except (YCBVError, AssetError) as exc:
         print(f"sim-inspect: error: {exc}", file=sys.stderr)
         return 2
-    real = per_class_occlusion(occlusion_table(data, ids))
     names = {c: data.model_name(c) for c in real}
     synth = synthetic_class_occlusion(synthetic) if synthetic is not None else None
     names.update({c: data.model_name(c) for c in synth or {}})

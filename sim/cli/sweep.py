@@ -6,11 +6,20 @@
 Each level L becomes DIR/O_L.LL, a sim-generate dataset with --occlusion L-tol:L+tol (the other
 sim-generate flags apply to every level); DIR/sweep.json lists them with the occlusion achieved.
 Rerunning the same command resumes: complete levels and shards are kept.
+
+Occluders: without --occluder, every level is generated with resting occluders only, so that
+levels differ in occlusion and not in scene statistics; a level where more than 10% of the
+targets stay below the band (resting occluders cannot reach it) is generated again with
+--occluder auto (floating occluders where resting ones fail; the resting attempt is kept in
+O_L.LL-resting). sweep.json and the table say which mode each level used and how many frames
+used no, a resting or a floating occluder. --occluder MODE uses MODE for every level.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -21,6 +30,7 @@ from sim.sweep import (
     achieved,
     level_band,
     level_dir,
+    needs_fallback,
     read_sweep,
     sweep_table,
     write_sweep,
@@ -31,7 +41,7 @@ def generate_argv(options: dict) -> list[str]:
     """sim-generate flags for the options that were given (None = not given)."""
     argv = []
     for key, value in options.items():
-        if value is None or key in ("frames", "out", "occlusion", "occlusion_dist"):
+        if value is None or key in ("frames", "out", "occlusion", "occlusion_dist", "occluder"):
             continue
         flag = "--" + key.replace("_", "-")
         argv += [flag] if value is True else [flag, str(value)]
@@ -46,6 +56,15 @@ def parse_levels(text: str) -> list[float]:
     if not levels or any(not 0.0 <= v <= 1.0 for v in levels):
         raise ValueError(f"--levels {text}: expected comma-separated values in [0, 1]")
     return sorted(set(levels))
+
+
+def generate_level(common: list[str], entry: dict, folder: Path, occluder: str) -> int:
+    """sim-generate one level of the sweep into ``folder`` with ``--occluder occluder``."""
+    lo, hi = entry["occlusion"]
+    print(f"sim-sweep: level {entry['level']:.2f} (O in [{lo:.3f}, {hi:.3f}], occluder "
+          f"{occluder}) -> {folder}")
+    return generate_main([*common, "--occlusion", f"{lo}:{hi}", "--occluder", occluder,
+                          "--frames", str(entry["frames"]), "--out", str(folder)])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,16 +104,25 @@ def main(argv: list[str] | None = None) -> int:
     write_sweep(root, sweep)
     common = generate_argv(generate_options(args)) + (
         ["--config", args.config] if args.config else [])
+    chosen = {e["level"]: e.get("occluder") for e in (previous or {}).get("levels", [])}
     for entry in sweep["levels"]:
-        lo, hi = entry["occlusion"]
-        print(f"sim-sweep: level {entry['level']:.2f} (O in [{lo:.3f}, {hi:.3f}]) -> "
-              f"{root / entry['dir']}")
-        code = generate_main([*common, "--occlusion", f"{lo}:{hi}", "--frames",
-                              str(args.frames_per_level), "--out", str(root / entry["dir"])])
+        folder = root / entry["dir"]
+        mode = args.occluder or chosen.get(entry["level"]) or "resting"
+        code = generate_level(common, entry, folder, mode)
+        if code == 0 and args.occluder is None and mode == "resting" and needs_fallback(
+                achieved(folder, entry["level"], args.tolerance)):
+            kept = root / f"{entry['dir']}-resting"
+            print(f"sim-sweep: level {entry['level']:.2f}: resting occluders left too many "
+                  f"targets below the band; again with --occluder auto (kept {kept})")
+            if kept.exists():
+                shutil.rmtree(kept)
+            os.replace(folder, kept)
+            mode = "auto"
+            code = generate_level(common, entry, folder, mode)
         if code != 0:
             return code
-        entry["status"] = "complete"
-        entry["achieved"] = achieved(root / entry["dir"], entry["level"], args.tolerance)
+        entry.update(status="complete", occluder=mode,
+                     achieved=achieved(folder, entry["level"], args.tolerance))
         write_sweep(root, sweep)
     print(sweep_table(sweep))
     return 0
