@@ -89,7 +89,8 @@ def test_occlusion_by_rendering_matches_the_construction(ycbv):
     for unoccluded in [("0048/000001", 10), ("0060/000001", 10), ("0060/000001", 2),
                        ("0048/000002", 15)]:
         assert o[unoccluded] == pytest.approx(0.0, abs=0.005)  # wrong intrinsics: far off
-    assert o["0050/000001", 20] == pytest.approx(truth["clamp_occlusion"], abs=0.005) < -0.05
+    assert o["0050/000001", 20] == pytest.approx(truth["clamp_occlusion"], abs=0.005)
+    assert o["0050/000001", 20] < -0.05
     assert o["0061/000001", 15] == pytest.approx(truth["tiny_occlusion"], abs=1e-4)
     banana = next(r for r in table["0061/000001"] if r["class_id"] == 10)
     assert banana["visible_px"] == 0 and banana["full_px"] > 1000
