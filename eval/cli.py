@@ -6,8 +6,11 @@
              --posecnn-results YCB_Video_Dataset/results_PoseCNN_RSS2018 \\
              --segmentation posecnn --translation posecnn --object drill --out reports/ycbv
 
---data takes a sim-generate dataset or a sim-sweep folder (one row per level). Writes
-report.md, metrics.json, samples.csv and PNG plots into --out.
+--data takes a sim-generate dataset or a sim-sweep folder (one row per level). Every method is
+scored on every case; a method without a pose for a case (PoseCNN's missed detection, a segment
+without points) scores a miss (infinite error), counted per method under "no output". Cases are
+binned on O clipped to [0, 1]; AUCs are the YCB-Video toolbox's VOCap. Writes report.md,
+metrics.json, samples.csv and PNG plots into --out (docs/reproduce.md: what is computed).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from eval.sources import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets import AssetError
+from sim.shards import ShardError
 from sim.ycbv import YCBVError
 
 
@@ -57,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                                  args.translation, args.posecnn_results)
         records = evaluate(args.checkpoint, test, args.seed)
         write_report(Path(args.out), test, records)
-    except (DataError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+    except (DataError, CheckpointError, AssetError, ShardError, YCBVError, KeyError) as exc:
         print(f"eval-run: error: {exc}", file=sys.stderr)
         return 2
     print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")

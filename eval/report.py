@@ -69,6 +69,10 @@ def _cell(d: dict) -> str:
     return f"{d['mean']:.1f}{ci} ({d['n']}{missed})"
 
 
+def _number(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.1f}"
+
+
 def _table(header: str, labels: list[str], rows: list[tuple[str, list[dict]]]) -> list[str]:
     return ["", header, "", "| method | " + " | ".join(labels) + " |",
             "|---|" + "---|" * len(labels),
@@ -86,7 +90,7 @@ def markdown(metrics: dict, error_key: str) -> list[str]:
         s = m[error_key]
         low, moderate = s["paper_bins"]
         lines.append(f"| {method} | {_cell(low)} | {_cell(moderate)} | {_cell(s['all'])} | "
-                     f"{s['all']['median']:.1f} | {s['all']['no_output']} | "
+                     f"{_number(s['all']['median'])} | {s['all']['no_output']} | "
                      f"{s['vocap_auc_rotation_180']:.3f} | {s['vocap_auc_add']:.3f} | "
                      f"{s['vocap_auc_adds']:.3f} |")
     fine = [label for label, _, _ in FINE_BINS]

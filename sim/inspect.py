@@ -96,8 +96,9 @@ def plot_histograms(report: DatasetReport, path: Path) -> None:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     bins = np.linspace(0, 1, 21)
-    a.hist(report.target_occlusion, bins, alpha=0.7, label="in-frame O (paper)")
-    a.hist(report.target_occlusion_trunc, bins, histtype="step", lw=2,
+    a.hist(clip_occlusion(report.target_occlusion)[0], bins, alpha=0.7,
+           label="in-frame O (paper)")
+    a.hist(clip_occlusion(report.target_occlusion_trunc)[0], bins, histtype="step", lw=2,
            label="truncation-aware O")
     a.axvline(0.2, color="k", ls="--", lw=1)
     a.text(0.21, a.get_ylim()[1] * 0.9, "low | moderate", fontsize=8)

@@ -12,8 +12,8 @@ within the tolerance of the level, the fraction below its band, and ``occluders`
 targets' frames reached the level with no occluder, a resting one or a floating one.
 
 ``occluder`` is the placement mode a level was generated with. By default a sweep uses resting
-occluders only (no change in scene statistics beyond the occlusion); a level where more than
-``FALLBACK_BELOW`` of the targets stay below the band (resting occluders cannot reach it) is
+occluders only (no change in scene statistics beyond the occlusion); a level above 0 where more
+than ``FALLBACK_OUTSIDE`` of the targets miss the band (resting occluders cannot reach it) is
 generated again with ``auto`` (resting first, floating when they fail), the resting attempt kept
 beside it in ``O_L.LL-resting``.
 """
@@ -30,8 +30,8 @@ from sim.shards import open_shard, temporary_path
 
 SCHEMA = "rotsim.sweep/1"
 OCCLUDERS = ("none", "resting", "floating")
-#: fraction of a resting level's targets below its band above which the level falls back to auto
-FALLBACK_BELOW = 0.1
+#: fraction of a resting level's targets outside its band above which it falls back to auto
+FALLBACK_OUTSIDE = 0.1
 
 
 def level_dir(level: float) -> str:
@@ -81,9 +81,12 @@ def achieved(dataset: Path, level: float, tolerance: float) -> dict:
             "occluders": {m: int(np.count_nonzero(modes == m)) for m in OCCLUDERS}}
 
 
-def needs_fallback(achieved_resting: dict) -> bool:
-    """Whether a level generated with resting occluders left too many targets below its band."""
-    return achieved_resting["n"] > 0 and achieved_resting["below_band"] > FALLBACK_BELOW
+def needs_fallback(achieved_resting: dict, level: float, tolerance: float) -> bool:
+    """Whether a level generated with resting occluders left too many targets outside its band
+    (where no resting placement reached it, the controller keeps its closest view, above or
+    below the band). A band from 0 never needs an occluder."""
+    return (achieved_resting["n"] > 0 and level_band(level, tolerance)[0] > 0
+            and 1.0 - achieved_resting["within_tolerance"] > FALLBACK_OUTSIDE)
 
 
 def write_sweep(root: Path, sweep: dict) -> None:

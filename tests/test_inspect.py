@@ -63,13 +63,15 @@ def test_sweep_defaults_to_resting_occluders_with_fallback(tmp_path, monkeypatch
     import json
 
     import sim.cli.sweep as sweep_cli
-    from sim.sweep import FALLBACK_BELOW, needs_fallback, target_occlusion
+    from sim.sweep import FALLBACK_OUTSIDE, needs_fallback, target_occlusion
 
-    assert needs_fallback({"n": 10, "below_band": FALLBACK_BELOW + 0.01})
-    assert not needs_fallback({"n": 10, "below_band": FALLBACK_BELOW})
+    missed = {"n": 10, "within_tolerance": 1 - FALLBACK_OUTSIDE - 0.01}
+    assert needs_fallback(missed, 0.3, 0.025)
+    assert not needs_fallback(missed, 0.02, 0.025)  # a band from 0 needs no occluder
+    assert not needs_fallback({"n": 10, "within_tolerance": 1 - FALLBACK_OUTSIDE}, 0.3, 0.025)
     decisions = [False, True]  # level 0.2 reached, level 0.3 not (then: reached)
     monkeypatch.setattr(sweep_cli, "needs_fallback",
-                        lambda achieved: decisions.pop(0) if decisions else False)
+                        lambda *_: decisions.pop(0) if decisions else False)
     out = tmp_path / "sw"
     args = ["--objects", "drill", "--levels", "0.2,0.3", "--frames-per-level", "2",
             "--frames-per-shard", "2", "--views-per-scene", "2", "--distractors", "2:3",

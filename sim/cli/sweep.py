@@ -8,8 +8,8 @@ sim-generate flags apply to every level); DIR/sweep.json lists them with the occ
 Rerunning the same command resumes: complete levels and shards are kept.
 
 Occluders: without --occluder, every level is generated with resting occluders only, so that
-levels differ in occlusion and not in scene statistics; a level where more than 10% of the
-targets stay below the band (resting occluders cannot reach it) is generated again with
+levels differ in occlusion and not in scene statistics; a level above 0 where more than 10% of
+the targets miss the band (resting occluders cannot reach it) is generated again with
 --occluder auto (floating occluders where resting ones fail; the resting attempt is kept in
 O_L.LL-resting). sweep.json and the table say which mode each level used and how many frames
 used no, a resting or a floating occluder. --occluder MODE uses MODE for every level.
@@ -110,10 +110,11 @@ def main(argv: list[str] | None = None) -> int:
         mode = args.occluder or chosen.get(entry["level"]) or "resting"
         code = generate_level(common, entry, folder, mode)
         if code == 0 and args.occluder is None and mode == "resting" and needs_fallback(
-                achieved(folder, entry["level"], args.tolerance)):
+                achieved(folder, entry["level"], args.tolerance), entry["level"],
+                args.tolerance):
             kept = root / f"{entry['dir']}-resting"
             print(f"sim-sweep: level {entry['level']:.2f}: resting occluders left too many "
-                  f"targets below the band; again with --occluder auto (kept {kept})")
+                  f"targets outside the band; again with --occluder auto (kept {kept})")
             if kept.exists():
                 shutil.rmtree(kept)
             os.replace(folder, kept)
