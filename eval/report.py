@@ -19,11 +19,11 @@ from eval.binning import FINE_BINS, PAPER_BINS, bin_errors, clip_occlusion, desc
 from eval.metrics import ADD_MAX, accuracy_curve, vocap_auc  # noqa: E402
 from eval.overlay import overlay_figure  # noqa: E402
 from eval.sources import TestSet  # noqa: E402
+from sim.sweep import OCCLUDERS  # noqa: E402
 
 THRESHOLDS = np.arange(0, 181)  # degrees
 CSV_FIELDS = ["method", "frame_id", "group", "occluder", "object", "occlusion", "output",
               "rot_err_deg", "rot_err_sym_deg", "add_m", "adds_m", "t_err_m"]
-OCCLUDERS = ("none", "resting", "floating")
 
 
 def by_method(records: list[dict]) -> dict[str, list[dict]]:
