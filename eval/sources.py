@@ -133,8 +133,9 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
     segmentation ``gt`` (the label image) or ``posecnn`` (its labels); translation ``gt``,
     ``posecnn`` or ``centroid`` (of the segment). PoseCNN's results are numbered by keyframe
     line, so with ``posecnn_results`` every frame of the list must be a keyframe; PoseCNN's
-    poses with and without ICP then become baseline methods, a missed detection a miss."""
-    from learn.data import YCBVSegments
+    poses with and without ICP then become baseline methods, a missed detection a miss.
+    Every frame whose meta lists the object is a case, one without label pixels included."""
+    from learn.data import SegmentOptions, YCBVSegments
 
     data = YCBVideo(root)
     ids = data.frame_list(frame_list)
@@ -151,11 +152,12 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         raise DataError(f"--posecnn-results: PoseCNN's results cover keyframe.txt only; "
                         f"{len(outside)} frames of --list {frame_list} are not keyframes "
                         f"(first: {outside[0]})")
-    segments = YCBVSegments(root, object_name, ids)
+    segments = YCBVSegments(root, object_name, ids, SegmentOptions(min_points=1))
     cid = segments.class_id
-    occ = occlusion_table(data, segments.items, progress=progress)
+    shown, absent = data.frames_with(ids, cid)  # segments.items leaves out empty segments
+    occ = occlusion_table(data, shown, progress=progress)
     cases = []
-    for fid in segments.items:
+    for fid in shown:
         frame = data.read_frame(fid)
         pose = frame.pose_of(cid)
         result = (read_posecnn(posecnn_results, keyframe_index[fid])
@@ -180,6 +182,6 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         return frame.color, frame.K
 
     return TestSet(cases, segments.identity(), segments.asset.model_points,
-                   {"target absent": segments.skipped}, image_of,
+                   {"target absent": absent}, image_of,
                    f"YCB-Video {root} ({frame_list}, segmentation {segmentation}, "
                    f"translation {translation})")

@@ -251,9 +251,11 @@ def test_eval_run_on_posecnn_results_alone_bins_o_below_zero(ycbv_fixture, tmp_p
                       str(root / "results_PoseCNN_RSS2018"), "--object", "clamp",
                       "--out", str(out)]) == 0
     report = (out / "report.md").read_text()
+    assert "(symmetry: discrete)" in report  # from the fixture's models_info.json
     assert_every_case_once_per_table(report, 1, {"PoseCNN", "PoseCNN+ICP"})
-    fine = table_rows(report, "By occlusion factor")
+    fine = table_rows(report, "By occlusion factor")  # the first: plain rotation error
     assert fine["PoseCNN"][0] == "180.0 (1)"  # the 0.0-0.1 bin
+    assert table_rows(report, "### symmetry-aware")["PoseCNN"][2] == "0.0 (1)"
 
 
 def test_posecnn_results_need_keyframes(ycbv_fixture, tmp_path, capsys):

@@ -13,13 +13,16 @@ own camera's intrinsic_matrix (sequences before 0060 use camera 1, 0060 and late
   TINY_SEGMENT pixels (a segment under 32 points, O close to 1), the banana's cleared (listed
   in the meta, no label pixel);
 - data_syn/000001: the banana alone.
-PoseCNN results for the five keyframes, with the ground-truth labels: poses perturbed, ICP
-poses exact; PoseCNN misses the drill in 0061/000001 (no roi, no pose, no label pixels); its
-pose of the clamp (without ICP) is the truth turned by the clamp's 2-fold symmetry.
+models/models_info.json declares the clamp's symmetry in its model frame (the built-in shape's,
+not the real model's). PoseCNN results for the five keyframes, with the ground-truth labels:
+poses perturbed, ICP poses exact; PoseCNN misses the drill in 0061/000001 (no roi, no pose, no
+label pixels); its pose of the clamp (without ICP) is the truth turned by the clamp's 2-fold
+symmetry.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import cv2
@@ -70,6 +73,9 @@ def write_fixture(root: Path) -> dict:
         folder.mkdir(parents=True)
         builtin_asset(name).mesh.export(folder / "textured.obj")
         np.savetxt(folder / "points.xyz", builtin_asset(name).model_points, fmt="%.6f")
+    # the clamp's symmetry in its (built-in) model frame, BOP style beside the models
+    (root / "models" / "models_info.json").write_text(json.dumps(
+        {NAMES[20]: builtin_asset(NAMES[20]).symmetry.to_bop()}))
     for frame_id, (cam, objects) in FRAMES.items():
         K = Intrinsics(*cam)
         poses = [pose(t, r) for _, t, r in objects]
