@@ -23,17 +23,26 @@ from sim.assets import Asset
 class PhysicsSettings:
     """Everything that decides the simulation (recorded in the shard config)."""
 
-    timestep: float = 1.0 / 240.0
+    timestep: float = 1.0 / 120.0  # stable for these convex pieces (test_physics checks it)
     gravity: float = -9.81
     linear_damping: float = 0.04
     angular_damping: float = 0.04
     friction: float = 0.6
     restitution: float = 0.0
+    # Without rolling and spinning resistance, cans, bowls and mugs rock and spin on the spot
+    # for seconds below the linear but above the angular rest threshold (settling took ~1,000
+    # steps of 1/240 s); 1 mm lets them stop as real ones do.
+    rolling_friction: float = 0.001  # m: resistance to rolling ...
+    spinning_friction: float = 0.001  # m: ... and to spinning about the contact normal
     rest_linear: float = 0.01  # m/s: a body is at rest below this speed ...
     rest_angular: float = 0.15  # rad/s: ... and this angular speed ...
     rest_checks: int = 4  # ... at this many consecutive checks,
-    check_every: int = 6  # made every this many steps
-    max_steps: int = 1440  # 6 s of simulated time at most
+    check_every: int = 3  # made every this many steps (25 ms apart) ...
+    max_steps: int = 720  # ... for 6 s of simulated time at most
+    solver_iterations: int = 50  # pybullet's default
+    # Share of a contact's penetration corrected per step (pybullet's default 0.2 left thin
+    # objects such as the marker 5 mm deep in a neighbour or a bin wall at 1/120 s steps).
+    contact_erp: float = 0.4
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -48,7 +57,9 @@ class Physics:
         pb.setGravity(0, 0, settings.gravity, physicsClientId=self.client)
         pb.setTimeStep(settings.timestep, physicsClientId=self.client)
         self._shapes: dict[str, int] = {}
+        self._pieces: dict[str, Path] = {}  # OBJ files outlive ``reset``: written once per asset
         self._tmp = tempfile.TemporaryDirectory(prefix="rotsim-physics-")
+        self._configure()
 
     def close(self) -> None:
         if self.client is not None:
@@ -65,9 +76,16 @@ class Physics:
     def reset(self) -> None:
         """Remove every body (collision shapes stay cached)."""
         pb.resetSimulation(physicsClientId=self.client)
-        pb.setGravity(0, 0, self.settings.gravity, physicsClientId=self.client)
-        pb.setTimeStep(self.settings.timestep, physicsClientId=self.client)
+        self._configure()
         self._shapes.clear()
+
+    def _configure(self) -> None:
+        s = self.settings
+        pb.setGravity(0, 0, s.gravity, physicsClientId=self.client)
+        pb.setPhysicsEngineParameter(fixedTimeStep=s.timestep,
+                                     numSolverIterations=s.solver_iterations,
+                                     contactERP=s.contact_erp,
+                                     physicsClientId=self.client)
 
     # -- bodies -----------------------------------------------------------------------------
     def add_static_box(self, size, position) -> int:
@@ -100,11 +118,25 @@ class Physics:
         The world is left as it was."""
         body = self.add_object(asset, pose_world)
         try:
-            others = [pb.getBodyUniqueId(i, physicsClientId=self.client)
-                      for i in range(pb.getNumBodies(physicsClientId=self.client))]
-            return any(self.penetration(body, o) > tolerance for o in others if o != body)
+            return any(self.penetration(body, o) > tolerance for o in self._bodies() if o != body)
         finally:
             self.remove(body)
+
+    def embedded(self, bodies: list[int], tolerance: float = 0.002) -> set[int]:
+        """Those of ``bodies`` that interpenetrate another body of the world by more than
+        ``tolerance`` metres: of two of ``bodies``, the later one in the list; of a body and
+        the support, the body."""
+        rank = {b: i for i, b in enumerate(bodies)}
+        out = set()
+        for a in bodies:
+            for o in self._bodies():
+                if o != a and rank.get(o, -1) < rank[a] and self.penetration(a, o) > tolerance:
+                    out.add(a)
+        return out
+
+    def _bodies(self) -> list[int]:
+        return [pb.getBodyUniqueId(i, physicsClientId=self.client)
+                for i in range(pb.getNumBodies(physicsClientId=self.client))]
 
     def remove(self, body: int) -> None:
         pb.removeBody(body, physicsClientId=self.client)
@@ -151,11 +183,15 @@ class Physics:
 
     # -- helpers ----------------------------------------------------------------------------
     def _set_contact(self, body: int) -> None:
-        pb.changeDynamics(body, -1, lateralFriction=self.settings.friction,
-                          restitution=self.settings.restitution, physicsClientId=self.client)
+        s = self.settings
+        pb.changeDynamics(body, -1, lateralFriction=s.friction, restitution=s.restitution,
+                          rollingFriction=s.rolling_friction,
+                          spinningFriction=s.spinning_friction, physicsClientId=self.client)
 
     def _pieces_obj(self, asset: Asset) -> Path:
         """The convex pieces as one OBJ, an ``o`` group each: pybullet's compound of hulls."""
+        if asset.name in self._pieces:
+            return self._pieces[asset.name]
         path = Path(self._tmp.name) / f"{asset.name}.obj"
         lines, offset = [], 1
         for k, piece in enumerate(asset.collision):
@@ -165,6 +201,7 @@ class Physics:
             lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in hull.faces]
             offset += len(hull.vertices)
         path.write_text("\n".join(lines) + "\n")
+        self._pieces[asset.name] = path
         return path
 
 

@@ -89,8 +89,9 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
                 physics: Physics | None = None) -> Scene:
     """Drop targets and distractors onto a random support and let them settle.
 
-    Objects that leave the support are removed; a target is dropped again up to
-    ``config.redrops`` times. Raises RuntimeError when no target stays on the support.
+    Objects that leave the support or end embedded in another are removed; a target is
+    dropped again up to ``config.redrops`` times. Raises RuntimeError when no target stays on
+    the support.
     """
     own = physics is None
     physics = physics or Physics(config.physics)
@@ -108,21 +109,20 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
         distractors = [catalog.get(str(n)) for n in rng.choice(pool, size=count, replace=False)]
         assets = targets + distractors
         inner = support[0].size[:2] / 2
-        bodies = [physics.add_object(a, _drop_pose(rng, _xy_range(a, inner), z))
-                  for a, z in zip(assets, drop_heights(assets))]
-        steps = physics.settle(bodies, floor_z=-0.05)
-        kept = [on_support(physics.pose(b), support) for b in bodies]
+        poses = drop_poses(assets, inner, rng)
+        bodies = [physics.add_object(a, T) for a, T in zip(assets, poses)]
+        kept = [True] * len(bodies)
+        steps = _settle_and_check(physics, bodies, support, kept)
         for _ in range(config.redrops):
             lost = [i for i in range(len(targets)) if not kept[i]]
             if not lost:
                 break
             for i in lost:
-                physics.remove(bodies[i])
-                z = 0.5 + np.linalg.norm(assets[i].extents) / 2
+                z = 0.5 + bounding_radius(assets[i])
                 bodies[i] = physics.add_object(assets[i], _drop_pose(rng, 0.5 * _xy_range(
                     assets[i], inner), z))
-            steps += physics.settle(bodies, floor_z=-0.05)
-            kept = [on_support(physics.pose(b), support) for b in bodies]
+                kept[i] = True
+            steps += _settle_and_check(physics, bodies, support, kept)
         if not any(kept[: len(targets)]):
             raise RuntimeError("no target stayed on the support")
         keep = [i for i, k in enumerate(kept) if k]
@@ -140,6 +140,26 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
             physics.close()
 
 
+def _settle_and_check(physics: Physics, bodies: list[int], support: list[SupportBox],
+                      kept: list[bool]) -> int:
+    """Settle the bodies still kept, then drop (remove, mark not kept) those that left the
+    support or ended embedded more than 2 mm in another body or the support (a thin object
+    can be wedged into a neighbour), and settle again what rested on them. Updates ``kept``
+    in place; returns the steps taken."""
+    live = [i for i, k in enumerate(kept) if k]
+    steps = physics.settle([bodies[i] for i in live], floor_z=-0.05)
+    gone = {i for i in live if not on_support(physics.pose(bodies[i]), support)}
+    live = [i for i in live if i not in gone]
+    embedded = physics.embedded([bodies[i] for i in live])
+    wedged = {i for i in live if bodies[i] in embedded}
+    for i in gone | wedged:
+        physics.remove(bodies[i])
+        kept[i] = False
+    if wedged:
+        steps += physics.settle([bodies[i] for i in live if i not in wedged], floor_z=-0.05)
+    return steps
+
+
 def on_support(pose: np.ndarray, support: list[SupportBox]) -> bool:
     """Whether an object's origin lies above the support's floor, within its outline."""
     floor = support[0]
@@ -147,20 +167,39 @@ def on_support(pose: np.ndarray, support: list[SupportBox]) -> bool:
     return bool(abs(x) <= floor.size[0] / 2 and abs(y) <= floor.size[1] / 2 and z > -0.01)
 
 
-def drop_heights(assets: list[Asset], gap: float = 0.01) -> list[float]:
-    """Start heights that stack the objects' bounding spheres without overlap: bodies that
-    start interpenetrating are pushed apart violently and fly off the support."""
-    heights, top = [], 0.02
-    for a in assets:
-        r = float(np.linalg.norm(a.extents)) / 2
-        heights.append(top + r)
-        top += 2 * r + gap
-    return heights
+def bounding_radius(asset: Asset) -> float:
+    """Radius (m) of the sphere about the object's origin that holds its collision pieces in
+    any orientation."""
+    return float(max(np.linalg.norm(p, axis=1).max() for p in asset.collision))
+
+
+def drop_poses(assets: list[Asset], inner_half: np.ndarray, rng: np.random.Generator,
+               gap: float = 0.01, clearance: float = 0.005) -> np.ndarray:
+    """(N, 4, 4) start poses: a random orientation and (x, y) each, and the lowest height at
+    which the object's bounding sphere clears the support (by ``clearance``) and the spheres
+    of the objects placed before it (by ``gap``). Bodies that start interpenetrating are
+    pushed apart violently and fly off the support; bodies dropped from high up take long to
+    come to rest, so each sphere is dropped onto the heap below it instead of above all.
+    """
+    poses = []
+    centres, radii = np.zeros((0, 3)), np.zeros(0)
+    for asset in assets:
+        r = bounding_radius(asset)
+        T = _drop_pose(rng, _xy_range(asset, inner_half), 0.0)
+        reach = r + radii + gap
+        d2 = np.sum((centres[:, :2] - T[:2, 3]) ** 2, axis=1)
+        above = d2 < reach**2
+        z = max([r + clearance] + list(centres[above, 2] + np.sqrt(reach[above] ** 2
+                                                                   - d2[above])))
+        T[2, 3] = z
+        poses.append(T)
+        centres, radii = np.vstack([centres, T[:3, 3]]), np.append(radii, r)
+    return np.stack(poses)
 
 
 def _xy_range(asset: Asset, inner_half: np.ndarray) -> np.ndarray:
     """(2,) half-ranges of drop positions that keep the bounding sphere off the bin walls."""
-    r = float(np.linalg.norm(asset.extents)) / 2
+    r = bounding_radius(asset)
     return np.maximum(inner_half - r, 0.0) * 0.8
 
 

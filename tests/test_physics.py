@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from sim.assets import load_catalog
@@ -54,3 +55,48 @@ def test_same_seed_same_scene_other_seed_other_scene():
     assert [x.name for x in a.objects] == [x.name for x in b.objects]
     np.testing.assert_array_equal(a.poses, b.poses)
     assert a.poses.shape != c.poses.shape or not np.allclose(a.poses, c.poses)
+
+
+def deepest_contact(client: int, bodies: list[int], others: list[int]) -> float:
+    """Deepest interpenetration (m) of any body with any other body or support box, from
+    pybullet's closest points (negative distance = penetration), not from Physics' own check."""
+    deepest = 0.0
+    for a in bodies:
+        for b in others:
+            if a != b:
+                pts = pb.getClosestPoints(a, b, 0.0, physicsClientId=client)
+                deepest = max([deepest] + [-p[8] for p in pts])
+    return deepest
+
+
+@pytest.mark.parametrize("support", ["table", "bin"])
+def test_settled_scenes_do_not_interpenetrate_and_stay_at_rest(support):
+    """Every body of a settled 10-object scene, rebuilt on a fresh pybullet client at its
+    final pose beside the support, interpenetrates no other body and no support box by more
+    than 2 mm, and a further 0.25 s of simulation from rest moves no body by more than 5 mm."""
+    catalog = load_catalog()
+    config = SceneConfig(distractors=(9, 9), support=support)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        scene = build_scene(catalog, config, rng)
+        with Physics() as physics:  # its shapes, on a world of its own
+            boxes = [physics.add_static_box(b.size, b.centre) for b in scene.support]
+            bodies = [physics.add_object(a, T) for a, T in zip(scene.objects, scene.poses)]
+            assert deepest_contact(physics.client, bodies, bodies + boxes) < 0.002
+            physics.step(round(0.25 / physics.settings.timestep))
+            moved = [np.linalg.norm(physics.pose(b)[:3, 3] - T[:3, 3])
+                     for b, T in zip(bodies, scene.poses)]
+        assert max(moved) < 0.005, [f"{a.name} {1000 * m:.1f} mm"
+                                    for a, m in zip(scene.objects, moved)]
+
+
+def test_ten_objects_settle_within_two_seconds_of_simulated_time():
+    """Low drops onto the heap and rolling/spinning resistance: a 10-object scene comes to
+    rest (the same rest test) in under 2 s of simulated time on average (it took 4.2 s when
+    objects were dropped in a column and cans rocked on the spot)."""
+    catalog = load_catalog()
+    config = SceneConfig(distractors=(9, 9))
+    rng = np.random.default_rng(3)
+    seconds = [build_scene(catalog, config, rng).settle_steps * config.physics.timestep
+               for _ in range(6)]
+    assert np.mean(seconds) < 2.0
