@@ -1,19 +1,23 @@
 """The generator's configuration: one dataclass, built from defaults, a config file and flags.
 
 The config hash identifies the data a run produces: it leaves out what does not change the
-data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``), so a run can be extended or
-resumed with other settings of those (design.md).
+data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``, ``compression``: the image
+codec changes the files, not the decoded data), so a run can be extended or resumed with other
+settings of those (design.md).
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+from sim.shards import IMAGE_CODECS
+
 MODALITIES = ("rgb", "depth", "instance", "points")
-NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out")
+NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
 
 
 class ConfigError(ValueError):
@@ -43,6 +47,7 @@ class GenerateConfig:
     occlusion_tolerance: float = 0.025  # half width of a uniform level's band
     occlusion_variant: str = "inframe"
     occluder: str = "auto"
+    compression: str = "lzf"  # image codec (sim/shards.py IMAGE_CODECS)
 
     def __post_init__(self):
         if self.frames < 1:
@@ -84,6 +89,12 @@ class GenerateConfig:
         if self.occluder not in ("auto", "resting", "floating"):
             raise ConfigError(f"--occluder: expected auto, resting or floating, got "
                               f"{self.occluder}")
+        if self.compression not in IMAGE_CODECS:
+            raise ConfigError(f"--compression: expected {', '.join(IMAGE_CODECS)}, got "
+                              f"{self.compression}")
+        if self.compression == "zstd" and importlib.util.find_spec("hdf5plugin") is None:
+            raise ConfigError("--compression zstd: needs the hdf5plugin package (pip install "
+                              "'rotsim[zstd]'); gzip and lzf need nothing beyond h5py")
 
     @property
     def num_shards(self) -> int:

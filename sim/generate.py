@@ -114,7 +114,7 @@ def generate_shard(config: GenerateConfig, k: int,
                               config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
                          shard_attrs(config, K, state.catalog, k), (K.height, K.width),
-                         config.modalities)
+                         config.modalities, config.compression)
     try:
         with Physics(scene_config.physics) as physics:
             render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,

@@ -16,13 +16,41 @@ import shutil
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal, get_args
 
 import h5py
 import numpy as np
 
 SCHEMA = "rotsim.shard/1"
 DISK_MARGIN = 1 << 20  # bytes kept free beyond a shard's estimated size
-IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+
+#: Codecs of the image datasets (``--compression``). ``gzip`` (level 1 + shuffle) and ``lzf``
+#: are built into h5py: plain h5py opens them without plugins (the contract); ``zstd`` needs
+#: the hdf5plugin package to write and to read (``pip install rotsim[zstd]``). The codec does
+#: not change the decoded data. scripts/bench_compression.py measures them.
+ImageCodec = Literal["gzip", "lzf", "zstd"]
+IMAGE_CODECS: tuple[str, ...] = get_args(ImageCodec)
+
+
+def image_compression(codec: ImageCodec) -> dict:
+    """h5py ``create_dataset`` keyword arguments of an image codec."""
+    if codec == "gzip":
+        return {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+    if codec == "lzf":
+        return {"compression": "lzf", "shuffle": True}
+    if codec == "zstd":
+        return {**_hdf5plugin().Zstd(clevel=1), "shuffle": True}
+    raise ValueError(f"image codec: expected one of {', '.join(IMAGE_CODECS)}, got {codec!r}")
+
+
+def _hdf5plugin():
+    try:
+        import hdf5plugin
+    except ImportError as exc:
+        raise ImportError("--compression zstd: needs the hdf5plugin package "
+                          "(pip install 'rotsim[zstd]')") from exc
+    return hdf5plugin
+
 #: Points are kept to 0.1 mm (HDF5's scale-offset filter), the resolution of the depth they
 #: come from: 2,048 points cost about 10 KB instead of 19 KB. Chunks of 4,096 points, so that
 #: reading one segment decompresses at most two chunks.
@@ -59,7 +87,7 @@ class ShardWriter:
     """Writes one shard frame by frame under a temporary name; ``commit`` makes it visible."""
 
     def __init__(self, final: Path, frames: int, attrs: dict, shape: tuple[int, int],
-                 modalities: tuple[str, ...]):
+                 modalities: tuple[str, ...], codec: ImageCodec = "lzf"):
         self.final = final
         self.tmp = temporary_path(final)
         self.frames = frames
@@ -69,10 +97,11 @@ class ShardWriter:
         h, w = shape
         specs = {"rgb": ((h, w, 3), np.uint8), "depth": ((h, w), np.uint16),
                  "instance": ((h, w), np.uint8)}
+        compression = image_compression(codec)
         for name, (shp, dtype) in specs.items():
             if name in modalities:
                 self._h5.create_dataset(name, (frames, *shp), dtype, chunks=(1, *shp),
-                                        **IMAGE_COMPRESSION)
+                                        **compression)
         self._rows: dict[str, list] = {}
         self._points: list[np.ndarray] = []
 

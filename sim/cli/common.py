@@ -34,11 +34,14 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
         help="which O is controlled: in-frame (default) or truncation-aware")
     add("--occluder", choices=["auto", "resting", "floating"],
         help="occluders rest on the support, float, or auto: resting, else floating")
+    add("--compression", choices=["lzf", "gzip", "zstd"],
+        help="image codec: lzf (default) and gzip open in plain h5py, gzip in any HDF5 "
+             "reader; zstd is fastest and smallest but needs hdf5plugin to write and read")
 
 
 def generate_options(args: argparse.Namespace) -> dict:
     keys = ("objects", "frames", "out", "seed", "workers", "frames_per_shard",
             "views_per_scene", "distractors", "assets", "modalities", "depth_noise", "shading",
             "support", "max_points", "backend", "ray_address", "occlusion", "occlusion_dist",
-            "occlusion_tolerance", "occlusion_variant", "occluder")
+            "occlusion_tolerance", "occlusion_variant", "occluder", "compression")
     return {k: getattr(args, k) for k in keys}
