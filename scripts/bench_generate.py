@@ -1,11 +1,14 @@
-"""Benchmark sim-generate end to end: frames/s, bytes per frame per modality, worker memory.
+"""Benchmark sim-generate end to end: frames/s, start-up, bytes per frame, worker memory.
 
-Runs the same job (default 2,000 frames of drill scenes, all modalities) at --workers 1 and
---workers 2, in fresh folders, and prints a table; writes JSON (--json). Worker memory is
-sampled every 0.5 s from the driver (resident set of each worker process, from 5 s after it
-was first seen, past its imports, to its last sample; workers are recycled every 8 shards).
+Runs the command itself (``sim-generate --objects drill --frames N --workers W``, a fresh
+interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for each of
+--workers (default 1 and 2), in fresh folders, and prints a table; writes JSON (--json).
+Start-up is measured apart: the command's imports alone (best of 3 fresh interpreters), and a
+whole 2-frame run with 2 workers (start-up plus one first frame per worker). Worker memory is
+sampled every 0.5 s (resident set of each worker process, from 5 s after it was first seen,
+past its imports, to its last sample; workers are recycled every 8 shards).
 
-    .venv/bin/python scripts/bench_generate.py [--frames 2000] [--keep DIR]
+    .venv/bin/python scripts/bench_generate.py [--frames 2000] [--workers 1 2] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -22,8 +27,7 @@ import h5py
 import numpy as np
 import psutil
 
-from sim.config import GenerateConfig
-from sim.driver import run
+COMMAND = [sys.executable, "-m", "sim.cli.generate", "--objects", "drill"]
 
 
 def sample_workers(stop: threading.Event, samples: dict[int, list[tuple[float, int]]]) -> None:
@@ -62,35 +66,52 @@ def bytes_per_frame(out: Path, frames: int) -> dict[str, float]:
 
 
 def bench(frames: int, workers: int, root: Path) -> dict:
-    config = GenerateConfig(objects=("035_power_drill",), frames=frames, workers=workers,
-                            out=str(root / f"w{workers}"))
+    out = root / f"w{workers}"
     stop, samples = threading.Event(), {}
     thread = threading.Thread(target=sample_workers, args=(stop, samples), daemon=True)
     thread.start()
     start = time.perf_counter()
-    run(config, ["bench_generate"])
+    subprocess.run([*COMMAND, "--frames", str(frames), "--workers", str(workers), "--out",
+                    str(out)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - start
     stop.set()
     thread.join()
     workers_rss = [r for r in map(warm_rss, samples.values()) if len(r) > 2 and r.max() > 50]
     return {
         "workers": workers, "frames": frames, "wall_s": wall, "fps": frames / wall,
-        "bytes_per_frame": bytes_per_frame(Path(config.out), frames),
+        "bytes_per_frame": bytes_per_frame(out, frames),
         "worker_rss_mb": [{"first": float(r[0]), "peak": float(r.max()), "final": float(r[-1])}
                           for r in workers_rss],
     }
+
+
+def startup(root: Path) -> dict:
+    """Seconds: the command's imports in a fresh interpreter (best of 3), and a whole run of
+    2 frames on 2 workers (one frame each: start-up plus a first scene and view)."""
+    imports = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import sim.cli.generate"], check=True)
+        imports.append(time.perf_counter() - start)
+    start = time.perf_counter()
+    subprocess.run([*COMMAND, "--frames", "2", "--frames-per-shard", "1", "--workers", "2",
+                    "--out", str(root / "startup")], check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+    return {"imports_s": min(imports), "two_frame_run_s": time.perf_counter() - start}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=2000)
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--json", default="bench_generate.json")
     parser.add_argument("--keep", type=Path, help="keep the datasets in this folder")
     args = parser.parse_args()
     root = args.keep or Path(tempfile.mkdtemp(prefix="rotsim-bench-"))
     try:
-        results = [bench(args.frames, w, root) for w in (1, 2)]
+        start = startup(root)
+        results = [bench(args.frames, w, root) for w in args.workers]
     finally:
         if args.keep is None:
             shutil.rmtree(root, ignore_errors=True)
@@ -100,11 +121,13 @@ def main() -> None:
         rss = "; ".join(f"{m['first']:.0f} / {m['peak']:.0f} / {m['final']:.0f}"
                         for m in r["worker_rss_mb"])
         print(f"| {r['workers']} | {r['fps']:.1f} | {80000 / r['fps'] / 60:.0f} min | {rss} |")
+    print(f"\nstart-up: imports {start['imports_s']:.2f} s; a whole 2-frame run on 2 workers "
+          f"{start['two_frame_run_s']:.2f} s")
     print("\n| stored | KB per frame |\n|---|---|")
     for k, v in results[-1]["bytes_per_frame"].items():
         print(f"| {k} | {v / 1e3:.1f} |")
     with open(args.json, "w") as fh:
-        json.dump(results, fh, indent=1)
+        json.dump({"startup": start, "runs": results}, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -63,7 +63,7 @@ def worker_state(config: GenerateConfig, K: Intrinsics) -> _WorkerState:
 
 
 def shard_attrs(config: GenerateConfig, K: Intrinsics, catalog: Catalog, k: int) -> dict:
-    classes = {catalog.get(n).class_id: catalog.get(n).name for n in catalog.names}
+    classes = catalog.class_table()
     return {
         "schema": SCHEMA,
         "K": K.K,

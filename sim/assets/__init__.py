@@ -61,6 +61,11 @@ class Catalog:
         name = self.resolve(name_or_alias)
         return self._loaded[name] if name in self._loaded else builtin_asset(name)
 
+    def class_table(self) -> dict[int, str]:
+        """class id -> name of every object, without building the built-ins' meshes."""
+        return {(self._loaded[n].class_id if n in self._loaded else YCBV_IDS[n]): n
+                for n in self.names}
+
     def __iter__(self):
         return (self.get(n) for n in self.names)
 
