@@ -47,7 +47,7 @@ class GenerateConfig:
     occlusion_tolerance: float = 0.025  # half width of a uniform level's band
     occlusion_variant: str = "inframe"
     occluder: str = "auto"
-    compression: str = "lzf"  # image codec (sim/shards.py IMAGE_CODECS)
+    compression: str = "gzip"  # image codec (sim/shards.py IMAGE_CODECS)
 
     def __post_init__(self):
         if self.frames < 1:

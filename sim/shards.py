@@ -24,10 +24,11 @@ import numpy as np
 SCHEMA = "rotsim.shard/1"
 DISK_MARGIN = 1 << 20  # bytes kept free beyond a shard's estimated size
 
-#: Codecs of the image datasets (``--compression``). ``gzip`` (level 1 + shuffle) and ``lzf``
-#: are built into h5py: plain h5py opens them without plugins (the contract); ``zstd`` needs
-#: the hdf5plugin package to write and to read (``pip install rotsim[zstd]``). The codec does
-#: not change the decoded data. scripts/bench_compression.py measures them.
+#: Codecs of the image datasets (``--compression``), each with the shuffle filter. ``gzip``
+#: (level 1, the default) opens in any HDF5 reader; ``lzf`` is built into h5py (plain h5py and
+#: PyTables open it, other HDF5 tools need its filter); ``zstd`` (level 1) needs the hdf5plugin
+#: package to write and to read (``pip install rotsim[zstd]``). The codec does not change the
+#: decoded data. scripts/bench_compression.py measures them.
 ImageCodec = Literal["gzip", "lzf", "zstd"]
 IMAGE_CODECS: tuple[str, ...] = get_args(ImageCodec)
 
@@ -87,7 +88,7 @@ class ShardWriter:
     """Writes one shard frame by frame under a temporary name; ``commit`` makes it visible."""
 
     def __init__(self, final: Path, frames: int, attrs: dict, shape: tuple[int, int],
-                 modalities: tuple[str, ...], codec: ImageCodec = "lzf"):
+                 modalities: tuple[str, ...], codec: ImageCodec = "gzip"):
         self.final = final
         self.tmp = temporary_path(final)
         self.frames = frames

@@ -17,14 +17,14 @@ from tests.conftest import generate
 from tests.test_generate import arrays, assert_same
 
 
-def test_gzip_shards_decode_to_the_default_arrays_under_the_same_hash(reference, tmp_path):
+def test_lzf_shards_decode_to_the_default_arrays_under_the_same_hash(reference, tmp_path):
     out = tmp_path / "gzip"
-    assert generate(out, "--compression", "gzip") == 0
+    assert generate(out, "--compression", "lzf") == 0
     assert_same(arrays(reference), arrays(out))
     manifests = [json.loads((d / "manifest.json").read_text()) for d in (reference, out)]
     assert manifests[0]["config_hash"] == manifests[1]["config_hash"]
-    assert [m["compression"] for m in manifests] == ["lzf", "gzip"]
-    for folder, codec in ((reference, "lzf"), (out, "gzip")):
+    assert [m["compression"] for m in manifests] == ["gzip", "lzf"]
+    for folder, codec in ((reference, "gzip"), (out, "lzf")):
         with h5py.File(folder / "shard-00000.h5", "r") as h5:
             assert {h5[m].compression for m in ("rgb", "depth", "instance")} == {codec}
             assert h5["depth"].shuffle
@@ -64,4 +64,4 @@ def test_zstd_shard_round_trips_through_hdf5plugin(tmp_path):
 def test_compression_is_validated_and_left_out_of_the_hash():
     with pytest.raises(ConfigError, match="--compression"):
         GenerateConfig(compression="bzip2")
-    assert GenerateConfig(compression="gzip").hash() == GenerateConfig().hash()
+    assert GenerateConfig(compression="lzf").hash() == GenerateConfig().hash()

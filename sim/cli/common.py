@@ -34,9 +34,9 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
         help="which O is controlled: in-frame (default) or truncation-aware")
     add("--occluder", choices=["auto", "resting", "floating"],
         help="occluders rest on the support, float, or auto: resting, else floating")
-    add("--compression", choices=["lzf", "gzip", "zstd"],
-        help="image codec: lzf (default) and gzip open in plain h5py, gzip in any HDF5 "
-             "reader; zstd is fastest and smallest but needs hdf5plugin to write and read")
+    add("--compression", choices=["gzip", "lzf", "zstd"],
+        help="image codec: gzip (default, any HDF5 reader), lzf (faster, larger files, "
+             "plain h5py), zstd (fastest and smallest; needs hdf5plugin to write and read)")
 
 
 def generate_options(args: argparse.Namespace) -> dict:
