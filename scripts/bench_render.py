@@ -117,6 +117,11 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
     tiny_s, tiny_agree = 0.0, []
     with Renderer(K) as renderer, Physics() as physics:
         views = SceneViews(renderer)
+        # warm, as a worker is after its first scenes: every asset built, its collision
+        # pieces written and its render mesh made (a worker pays this once, at start-up)
+        for asset in catalog:
+            views._mesh(asset)
+            physics.remove(physics.add_object(asset, np.eye(4)))
         start = time.perf_counter()
         for f in range(frames):
             if f % views_per_scene == 0:

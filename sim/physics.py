@@ -39,7 +39,7 @@ class PhysicsSettings:
     rest_checks: int = 4  # ... at this many consecutive checks,
     check_every: int = 3  # made every this many steps (25 ms apart) ...
     max_steps: int = 720  # ... for 6 s of simulated time at most
-    solver_iterations: int = 50  # pybullet's default
+    solver_iterations: int = 25  # pybullet's default 50: as valid here (test_physics), faster
     # Share of a contact's penetration corrected per step (pybullet's default 0.2 left thin
     # objects such as the marker 5 mm deep in a neighbour or a bin wall at 1/120 s steps).
     contact_erp: float = 0.4
