@@ -7,7 +7,7 @@ filter, lzf (built into h5py), and zstd, lz4 and blosc through hdf5plugin when i
 The ``*`` rows are the codecs ``--compression`` offers (sim/shards.py). Prints a table, writes
 JSON (--json).
 
-    .venv/bin/python scripts/bench_compression.py [--frames 20] [--repeat 3]
+    .venv/bin/python scripts/bench_compression.py [--frames 20] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -80,47 +80,58 @@ def candidates() -> dict[str, dict]:
     return table
 
 
-def measure(frames: list[dict], kwargs: dict, folder: Path, repeat: int) -> dict:
-    """Best of ``repeat`` runs: encode and decode ms per frame, stored bytes per frame."""
+def measure_once(frames: list[dict], kwargs: dict, path: Path) -> dict:
+    """Write the frames with one codec and read them back: seconds and bytes per frame."""
     n = len(frames)
-    encode, decode = [], []
-    for r in range(repeat):
-        path = folder / f"bench-{r}.h5"
-        start = time.perf_counter()
-        with h5py.File(path, "w") as h5:
-            sets = {m: h5.create_dataset(m, (n, *frames[0][m].shape), frames[0][m].dtype,
-                                         chunks=(1, *frames[0][m].shape), **kwargs)
-                    for m in MODALITIES}
-            for i, frame in enumerate(frames):
-                for m in MODALITIES:
-                    sets[m][i] = frame[m]
-        encode.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        with h5py.File(path, "r") as h5:
-            for i in range(n):
-                back = {m: h5[m][i] for m in MODALITIES}
-            sizes = {m: h5[m].id.get_storage_size() / n for m in MODALITIES}
-        decode.append(time.perf_counter() - start)
-        for m in MODALITIES:  # lossless: the last frame comes back as written
-            if not np.array_equal(back[m], frames[-1][m]):
-                raise RuntimeError(f"{kwargs}: {m} does not decode to what was written")
-        path.unlink()
-    return {"encode_ms": 1000 * min(encode) / n, "decode_ms": 1000 * min(decode) / n,
+    start = time.perf_counter()
+    with h5py.File(path, "w") as h5:
+        sets = {m: h5.create_dataset(m, (n, *frames[0][m].shape), frames[0][m].dtype,
+                                     chunks=(1, *frames[0][m].shape), **kwargs)
+                for m in MODALITIES}
+        for i, frame in enumerate(frames):
+            for m in MODALITIES:
+                sets[m][i] = frame[m]
+    encode = time.perf_counter() - start
+    start = time.perf_counter()
+    with h5py.File(path, "r") as h5:
+        for i in range(n):
+            back = {m: h5[m][i] for m in MODALITIES}
+        sizes = {m: h5[m].id.get_storage_size() / n for m in MODALITIES}
+    decode = time.perf_counter() - start
+    for m in MODALITIES:  # lossless: the last frame comes back as written
+        if not np.array_equal(back[m], frames[-1][m]):
+            raise RuntimeError(f"{kwargs}: {m} does not decode to what was written")
+    path.unlink()
+    return {"encode_ms": 1000 * encode / n, "decode_ms": 1000 * decode / n,
             "bytes_per_frame": sum(sizes.values()), "bytes_per_modality": sizes}
+
+
+def measure(frames: list[dict], codecs: dict[str, dict], folder: Path, repeat: int) -> dict:
+    """Per codec, the best of ``repeat`` rounds; each round runs every codec once, in turn,
+    so that a busy machine slows all of them alike."""
+    best: dict[str, dict] = {}
+    for _ in range(repeat):
+        for name, kwargs in codecs.items():
+            r = measure_once(frames, kwargs, folder / "bench.h5")
+            if name in best:
+                r["encode_ms"] = min(r["encode_ms"], best[name]["encode_ms"])
+                r["decode_ms"] = min(r["decode_ms"], best[name]["decode_ms"])
+            best[name] = r
+    return best
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=20)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--json", default="bench_compression.json")
     args = parser.parse_args()
     frames = render_frames(args.frames)
     with tempfile.TemporaryDirectory(prefix="rotsim-codec-") as tmp:
-        results = {name: measure(frames, kwargs, Path(tmp), args.repeat)
-                   for name, kwargs in candidates().items()}
-    print(f"{args.frames} frames, best of {args.repeat}; raw frame "
+        results = measure(frames, candidates(), Path(tmp), args.repeat)
+    print(f"{args.frames} frames, best of {args.repeat} rounds, load average "
+          f"{os.getloadavg()[0]:.1f}; raw frame "
           f"{sum(frames[0][m].nbytes for m in MODALITIES) / 1e3:.0f} KB")
     print("| codec | encode ms/frame | decode ms/frame | KB/frame | rgb | depth | instance |")
     print("|---|---|---|---|---|---|---|")
