@@ -3,7 +3,8 @@
 Runs the command itself (``sim-generate --objects drill --frames N --workers W``, a fresh
 interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for each of
 --workers (default 1 and 2), in fresh folders, and prints a table; writes JSON (--json).
-Start-up is measured apart: the command's imports alone (best of 3 fresh interpreters), and a
+Start-up is measured apart: the command's imports alone (best of 3 fresh interpreters: wall
+and CPU seconds, the latter hardly affected by other load on the machine), and a
 whole 2-frame run with 2 workers (start-up plus one first frame per worker). Worker memory is
 sampled every 0.5 s (resident set of each worker process, from 5 s after it was first seen,
 past its imports, to its last sample; workers are recycled every 8 shards).
@@ -88,16 +89,20 @@ def bench(frames: int, workers: int, root: Path) -> dict:
 def startup(root: Path) -> dict:
     """Seconds: the command's imports in a fresh interpreter (best of 3), and a whole run of
     2 frames on 2 workers (one frame each: start-up plus a first scene and view)."""
-    imports = []
+    imports, cpu = [], []
     for _ in range(3):
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import sim.cli.generate"], check=True)
+        done = subprocess.run([sys.executable, "-c", "import time, sim.cli.generate; "
+                               "print(time.process_time())"], check=True, capture_output=True,
+                              text=True)
         imports.append(time.perf_counter() - start)
+        cpu.append(float(done.stdout.split()[-1]))
     start = time.perf_counter()
     subprocess.run([*COMMAND, "--frames", "2", "--frames-per-shard", "1", "--workers", "2",
                     "--out", str(root / "startup")], check=True, stdout=subprocess.DEVNULL,
                    stderr=subprocess.DEVNULL)
-    return {"imports_s": min(imports), "two_frame_run_s": time.perf_counter() - start}
+    return {"imports_s": min(imports), "imports_cpu_s": min(cpu),
+            "two_frame_run_s": time.perf_counter() - start}
 
 
 def main() -> None:
@@ -121,7 +126,8 @@ def main() -> None:
         rss = "; ".join(f"{m['first']:.0f} / {m['peak']:.0f} / {m['final']:.0f}"
                         for m in r["worker_rss_mb"])
         print(f"| {r['workers']} | {r['fps']:.1f} | {80000 / r['fps'] / 60:.0f} min | {rss} |")
-    print(f"\nstart-up: imports {start['imports_s']:.2f} s; a whole 2-frame run on 2 workers "
+    print(f"\nstart-up: imports {start['imports_s']:.2f} s ({start['imports_cpu_s']:.2f} s of "
+          f"CPU); a whole 2-frame run on 2 workers "
           f"{start['two_frame_run_s']:.2f} s")
     print("\n| stored | KB per frame |\n|---|---|")
     for k, v in results[-1]["bytes_per_frame"].items():
