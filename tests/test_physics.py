@@ -8,7 +8,7 @@ import pytest
 
 from sim.assets import load_catalog
 from sim.physics import Physics, PhysicsSettings
-from sim.scene import SceneConfig, build_scene
+from sim.scene import SceneConfig, bounding_radius, build_scene, drop_poses
 from tests.helpers import translation
 
 
@@ -100,3 +100,21 @@ def test_ten_objects_settle_within_two_seconds_of_simulated_time():
     seconds = [build_scene(catalog, config, rng).settle_steps * config.physics.timestep
                for _ in range(6)]
     assert np.mean(seconds) < 2.0
+
+
+def test_drop_poses_start_apart_and_low():
+    """Start poses: no two bounding spheres closer than the gap, none into the support, and
+    each as low as the spheres below allow (resting on the support or on another sphere)."""
+    catalog = load_catalog()
+    assets = [catalog.get(n) for n in catalog.names[:10]]
+    gap, clearance = 0.01, 0.005
+    poses = drop_poses(assets, np.array([0.3, 0.3]), np.random.default_rng(0), gap, clearance)
+    r = np.array([bounding_radius(a) for a in assets])
+    c = poses[:, :3, 3]
+    for i in range(len(assets)):
+        assert c[i, 2] >= r[i] + clearance - 1e-9
+        d = np.linalg.norm(c[:i] - c[i], axis=1) - (r[:i] + r[i] + gap)
+        assert np.all(d > -1e-9)
+        on_floor = np.isclose(c[i, 2], r[i] + clearance)
+        assert on_floor or np.any(np.isclose(d, 0.0, atol=1e-9))  # nothing lower was free
+    assert c[:, 2].max() < np.sum(2 * r)  # below a column of the same spheres
