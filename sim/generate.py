@@ -59,7 +59,7 @@ def worker_state(config: GenerateConfig, K: Intrinsics) -> _WorkerState:
 
 
 def shard_attrs(config: GenerateConfig, K: Intrinsics, catalog: Catalog, k: int) -> dict:
-    classes = {catalog.get(n).class_id: catalog.get(n).name for n in catalog.names}
+    classes = catalog.class_table()
     return {
         "schema": SCHEMA,
         "K": K.K,
@@ -110,7 +110,7 @@ def generate_shard(config: GenerateConfig, k: int,
                               config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
                          shard_attrs(config, K, state.catalog, k), (K.height, K.width),
-                         config.modalities)
+                         config.modalities, config.compression)
     try:
         with Physics(scene_config.physics) as physics:
             render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,
