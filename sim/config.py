@@ -12,7 +12,8 @@ import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-MODALITIES = ("rgb", "depth", "instance", "points")
+MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
+DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out")
 
 
@@ -31,7 +32,7 @@ class GenerateConfig:
     views_per_scene: int = 25
     distractors: tuple[int, int] = (3, 8)
     assets: str | None = None
-    modalities: tuple[str, ...] = MODALITIES
+    modalities: tuple[str, ...] = DEFAULT_MODALITIES
     depth_noise: bool = False
     shading: str = "flat"
     support: str = "random"

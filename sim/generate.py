@@ -118,7 +118,8 @@ def generate_shard(config: GenerateConfig, k: int,
     try:
         with Physics(scene_config.physics) as physics:
             render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,
-                      "realistic": config.shading == "realistic"}
+                      "realistic": config.shading == "realistic",
+                      "amodal": "amodal" in config.modalities}
 
             control = OcclusionController(state.views, physics, state.catalog)
 
@@ -144,7 +145,7 @@ def generate_shard(config: GenerateConfig, k: int,
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, rng)
                           if "points" in config.modalities else None)
-                writer.write_frame(i, images, view.instances, points)
+                writer.write_frame(i, images, view.instances, points, view.amodal)
                 if progress is not None:
                     progress(1)
         return writer.commit({"shard": k, "seed": config.seed, "config_hash": config.hash(),

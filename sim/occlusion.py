@@ -27,11 +27,16 @@ EMPTY_BOX = (-1, -1, 0, 0)
 
 @dataclass
 class SilhouetteCounts:
-    """Per instance (N,): full_px (in-frame), full_px_trunc, bbox_full (N, 4) x, y, w, h."""
+    """Per instance (N,): full_px (in-frame), full_px_trunc, bbox_full (N, 4) x, y, w, h of
+    the in-frame silhouette, bbox_trunc (N, 4) of the whole one (image coordinates, may reach
+    past the border); masks (with ``keep_masks``): per instance (u0, v0, (h, w) bool) the
+    in-frame silhouette in the box starting at pixel (u0, v0)."""
 
     full_px: np.ndarray
     full_px_trunc: np.ndarray
     bbox_full: np.ndarray
+    bbox_trunc: np.ndarray | None = None
+    masks: list[tuple[int, int, np.ndarray]] | None = None
 
 
 def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
@@ -58,7 +63,7 @@ def projected_boxes(K: Intrinsics, hulls_cam: Sequence[np.ndarray]) -> np.ndarra
 
 
 def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequence,
-                      boxes: np.ndarray) -> SilhouetteCounts:
+                      boxes: np.ndarray, keep_masks: bool = False) -> SilhouetteCounts:
     """Full silhouette pixel counts of every node, in-frame and truncation-aware.
 
     ``boxes`` are the nodes' projected boxes (``projected_boxes``): they bound the pixels to
@@ -70,6 +75,8 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
     full = np.zeros(n, np.int64)
     trunc = np.zeros(n, np.int64)
     bbox = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
+    bbox_trunc = bbox.copy()
+    masks = [(0, 0, np.zeros((0, 0), bool))] * n if keep_masks else None
     # pixel boxes on the 3x canvas, in tile-local coordinates of the image tile
     lo = np.floor(np.clip(boxes[:, :2] - 0.5, [-W, -H], [2 * W, 2 * H])).astype(int)
     hi = np.ceil(np.clip(boxes[:, 2:] + 0.5, [-W, -H], [2 * W, 2 * H])).astype(int)
@@ -87,10 +94,25 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
                 mask = (bits[v0:v1, u0:u1] >> b) & 1
                 count = int(np.count_nonzero(mask))
                 trunc[i] += count
+                bbox_trunc[i] = union_box(bbox_trunc[i],
+                                          mask_box(mask, (u0 + tx * W, v0 + ty * H)))
                 if (tx, ty) == (0, 0):
                     full[i] = count
                     bbox[i] = mask_box(mask, (u0, v0))
-    return SilhouetteCounts(full, trunc, bbox)
+                    if keep_masks:
+                        masks[i] = (int(u0), int(v0), mask.astype(bool))
+    return SilhouetteCounts(full, trunc, bbox, bbox_trunc, masks)
+
+
+def union_box(a, b) -> tuple[int, int, int, int]:
+    """The (x, y, w, h) box holding boxes a and b; an empty box (w = 0) adds nothing."""
+    if a[2] == 0:
+        return tuple(int(x) for x in b)
+    if b[2] == 0:
+        return tuple(int(x) for x in a)
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+    return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
 
 
 def _reaches(lo, hi, tx: int, ty: int, W: int, H: int) -> bool:

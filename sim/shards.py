@@ -75,10 +75,13 @@ class ShardWriter:
                                         **IMAGE_COMPRESSION)
         self._rows: dict[str, list] = {}
         self._points: list[np.ndarray] = []
+        self._amodal: list[np.ndarray] = []
 
     def write_frame(self, i: int, images: dict[str, np.ndarray], instances: dict[str, np.ndarray],
-                    points: list[np.ndarray] | None = None) -> None:
-        """Frame i's images, its instance rows, and (optionally) one point array per row.
+                    points: list[np.ndarray] | None = None,
+                    amodal: list[np.ndarray] | None = None) -> None:
+        """Frame i's images, its instance rows, and (optionally) one point array per row and
+        one amodal mask (COCO run lengths, sim/amodal.py) per row.
 
         Raises OSError(ENOSPC) as soon as the free disk space cannot hold the rest of the
         shard (HDF5 itself fails on a full disk only when it flushes, and not cleanly).
@@ -93,6 +96,8 @@ class ShardWriter:
             self._rows.setdefault(key, []).append(np.asarray(value))
         if points is not None:
             self._points += points
+        if amodal is not None:
+            self._amodal += amodal
 
     def _check_space(self, i: int) -> None:
         if i == 0:
@@ -116,6 +121,11 @@ class ShardWriter:
             pts = np.concatenate(self._points).astype(np.float32).reshape(-1, 3)
             table.create_dataset("points", data=pts, chunks=(max(1, min(len(pts), 4096)), 3),
                                  **POINTS_COMPRESSION)
+        if self._amodal:
+            counts = np.array([len(r) for r in self._amodal], np.int64)
+            table.create_dataset("amodal_offsets", data=np.concatenate([[0], np.cumsum(counts)]))
+            table.create_dataset("amodal_rle", data=np.concatenate(self._amodal).astype(np.uint32),
+                                 **_small_compression())
         self._h5.close()
         with open(self.tmp, "rb") as fh:
             os.fsync(fh.fileno())

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pyrender
 
+from sim.amodal import crop_to_rle
 from sim.assets import Asset
 from sim.camera import Intrinsics
 from sim.depth_noise import DepthNoise
@@ -42,6 +43,8 @@ class View:
     instances : per-instance arrays (first axis = instance): instance_id, class_id, pose
         (4, 4 float32, object to camera, OpenCV), visible_px, full_px, occlusion, full_px_trunc,
         occlusion_trunc, bbox_visib, bbox_full (int32 x, y, w, h), is_target.
+    amodal : per instance, its full in-frame silhouette as COCO run lengths (sim/amodal.py),
+        when asked for; else None.
     """
 
     rgb: np.ndarray | None
@@ -49,6 +52,7 @@ class View:
     instance: np.ndarray
     instances: dict[str, np.ndarray] = field(default_factory=dict)
     T_world_cam: np.ndarray | None = None
+    amodal: list[np.ndarray] | None = None
 
 
 class SceneViews:
@@ -114,23 +118,25 @@ class SceneViews:
             return self._silhouettes(T_world_cam, [self._nodes[i] for i in rows],
                                      [self._hulls[i] for i in rows], poses)
 
-    def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam) -> SilhouetteCounts:
+    def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam, keep_masks: bool = False
+                     ) -> SilhouetteCounts:
         """count_silhouettes for nodes whose object-frame hulls are at (N, 4, 4) camera poses."""
         hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses_cam)]
         return count_silhouettes(self.renderer, T_world_cam, nodes,
-                                 projected_boxes(self.renderer.intrinsics, hulls_cam))
+                                 projected_boxes(self.renderer.intrinsics, hulls_cam), keep_masks)
 
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
                depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,
-               extra: Sequence[tuple[Asset, np.ndarray]] = ()) -> View:
+               extra: Sequence[tuple[Asset, np.ndarray]] = (), amodal: bool = False) -> View:
         """Render and annotate one view; ``extra`` objects (e.g. a placed occluder) are in it
-        as instances after the scene's, with ``is_target`` False."""
+        as instances after the scene's, with ``is_target`` False; ``amodal`` keeps every
+        instance's full silhouette (``View.amodal``)."""
         with self.placed(extra) as extra_nodes:
             return self._render(T_world_cam, rgb, realistic, depth_noise, rng, extra,
-                                extra_nodes)
+                                extra_nodes, amodal)
 
-    def _render(self, T_world_cam, rgb, realistic, depth_noise, rng, extra, extra_nodes
-                ) -> View:
+    def _render(self, T_world_cam, rgb, realistic, depth_noise, rng, extra, extra_nodes,
+                amodal=False) -> View:
         scene = self.scene
         objects = list(scene.objects) + [a for a, _ in extra]
         poses_world = np.concatenate([scene.poses, np.array([T for _, T in extra]).reshape(
@@ -151,7 +157,7 @@ class SceneViews:
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):
-            sil = self._silhouettes(T_world_cam, nodes, hulls, poses)
+            sil = self._silhouettes(T_world_cam, nodes, hulls, poses, keep_masks=amodal)
         with self._timed("annotation"):
             visible, bbox_visib = visible_counts(instance, len(nodes))
         n = len(nodes)
@@ -169,7 +175,9 @@ class SceneViews:
             "is_target": np.concatenate([scene.is_target, np.zeros(len(extra))]).astype(bool),
         }
         depth = np.clip(np.round(depth_m / DEPTH_SCALE), 0, 65535).astype(np.uint16)
-        return View(colour, depth, instance, table, T_world_cam)
+        masks = None if not amodal else [crop_to_rle(u0, v0, crop, depth.shape)
+                                          for u0, v0, crop in sil.masks]
+        return View(colour, depth, instance, table, T_world_cam, masks)
 
 
 def render_scene_views(scene: Scene, poses: list[np.ndarray], K: Intrinsics, **kwargs):

@@ -18,7 +18,8 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
     add("--views-per-scene", type=int, help="camera views per settled scene (default 25)")
     add("--distractors", metavar="MIN:MAX", help="distractors per scene (default 3:8)")
     add("--assets", metavar="DIR", help="YCB-Video or BOP models folder beside the built-ins")
-    add("--modalities", metavar="LIST", help="some of rgb,depth,instance,points (default all)")
+    add("--modalities", metavar="LIST",
+        help="some of rgb,depth,instance,points,amodal (default all but amodal)")
     add("--depth-noise", action="store_const", const=True, help="add Kinect-style depth noise")
     add("--shading", choices=["flat", "realistic"], help="RGB shading (default flat)")
     add("--support", choices=["random", "table", "bin"], help="what objects rest on")
