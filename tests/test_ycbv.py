@@ -105,15 +105,15 @@ def test_export_round_trip(reference, tmp_path):
     assert export_main(["--format", "ycbv", str(reference), str(out)]) == 0
     data = YCBVideo(out)
     ids = data.frame_list("train") + data.frame_list("keyframe")
-    assert len(ids) == 6 and data.frame_list("keyframe") == ["0001/000001", "0001/000002",
-                                                              "0001/000003"]
+    assert len(ids) == 6 and data.frame_list("keyframe") == [f"0000/{i:06d}" for i in
+                                                              range(1, 7)]
     table = occlusion_table(data, ids, progress=False)
     for k in range(2):
         with open_shard(reference / f"shard-{k:05d}.h5") as h5:
             t = {n: h5["instances"][n][:] for n in ("frame", "class_id", "pose", "visible_px",
                                                      "occlusion", "instance_id")}
             for f in range(3):
-                fid = f"{k:04d}/{f + 1:06d}"
+                fid = f"0000/{3 * k + f + 1:06d}"
                 frame = data.read_frame(fid)
                 rows = np.flatnonzero((t["frame"] == f) & (t["visible_px"] > 0))
                 assert sorted(frame.class_ids) == sorted(t["class_id"][rows])

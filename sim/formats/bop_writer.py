@@ -85,7 +85,7 @@ class Silhouettes:
     def __init__(self, catalog):
         self.catalog = catalog
         self._renderers: dict[tuple, Renderer] = {}
-        self._meshes: dict[int, object] = {}
+        self._meshes: dict[tuple, object] = {}  # (camera, class id): a mesh binds to one context
         self._names = {a.class_id: a for a in (catalog.get(n) for n in catalog.names)}
 
     def close(self) -> None:
@@ -102,7 +102,7 @@ class Silhouettes:
         t = frame.table
         assets = [self._asset(int(c)) for c in t["class_id"][frame.rows]]
         poses = t["pose"][frame.rows].astype(np.float64)
-        nodes = [renderer.add(self._mesh(a), T) for a, T in zip(assets, poses)]
+        nodes = [renderer.add(self._mesh(info.camera_key, a), T) for a, T in zip(assets, poses)]
         try:
             hulls = [np.asarray(a.mesh.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
                      for a, T in zip(assets, poses)]
@@ -118,10 +118,11 @@ class Silhouettes:
                               "with (give the same --assets)")
         return self._names[class_id]
 
-    def _mesh(self, asset):
-        if asset.class_id not in self._meshes:
-            self._meshes[asset.class_id] = to_render_mesh(asset.mesh)
-        return self._meshes[asset.class_id]
+    def _mesh(self, camera_key: tuple, asset):
+        key = (camera_key, asset.class_id)
+        if key not in self._meshes:
+            self._meshes[key] = to_render_mesh(asset.mesh)
+        return self._meshes[key]
 
 
 def export_bop(dataset: Path, out: Path, config: BOPExportConfig = BOPExportConfig()) -> int:
