@@ -4,13 +4,17 @@ the object frame they were trained in (so eval can refuse test data in another f
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import numpy as np
 import torch
 
 FORMAT = "rotsim.checkpoint/1"
+#: Two models are in the same object frame when their points agree within this (metres): text
+#: round trips (points.xyz) and float32 storage change the bytes, not the geometry.
+SAME_POINTS_M = 1e-5
 
 
 def rotsim_version() -> str:
@@ -28,22 +32,45 @@ class CheckpointError(ValueError):
 class ObjectIdentity:
     """What fixes the object frame a network predicts in.
 
-    symmetry: the asset's ``Symmetry.to_json()``; points_hash: sha256 of its model points."""
+    symmetry: the asset's ``Symmetry.to_json()``; points_hash: sha256 of its model points;
+    points: the model points themselves ((N, 3) metres, as nested lists), which decide
+    ``same_frame`` (checkpoints written before they were stored have None)."""
 
     name: str
     class_id: int
     asset_source: str
     points_hash: str
     symmetry: dict
+    points: list | None = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict:
+        """The identity for reports (without the points)."""
         return dict(name=self.name, class_id=self.class_id, asset_source=self.asset_source,
                     points_hash=self.points_hash, symmetry=self.symmetry)
+
+    def to_checkpoint(self) -> dict:
+        """The identity as a checkpoint stores it: ``to_dict`` plus the points."""
+        return {**self.to_dict(), "points": self.points}
 
     @classmethod
     def of_asset(cls, asset, source: str) -> ObjectIdentity:
         return cls(asset.name, asset.class_id, source, asset.points_hash(),
-                   asset.symmetry.to_json())
+                   asset.symmetry.to_json(),
+                   np.asarray(asset.model_points, np.float32).tolist())
+
+    def same_frame(self, other: ObjectIdentity) -> bool:
+        """Whether both describe the same geometry in the same frame: the same number of
+        points, every point of each within SAME_POINTS_M of a point of the other (in any
+        order). Without points on either side, the points hashes decide."""
+        if self.points is None or other.points is None:
+            return self.points_hash == other.points_hash
+        a, b = (np.asarray(p, np.float64).reshape(-1, 3) for p in (self.points, other.points))
+        if len(a) != len(b):
+            return False
+        from scipy.spatial import cKDTree
+
+        return bool(cKDTree(b).query(a)[0].max() <= SAME_POINTS_M
+                    and cKDTree(a).query(b)[0].max() <= SAME_POINTS_M)
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:

@@ -226,7 +226,7 @@ class Run:
 
     def payload(self) -> dict:
         return {"config": self.config.to_dict(), "arch": self.config.arch,
-                "object": self.identity.to_dict(), "model": self.model.state_dict(),
+                "object": self.identity.to_checkpoint(), "model": self.model.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "history": self.history,
                 "best": self.best, "epoch": len(self.history)}
 
