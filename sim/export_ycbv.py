@@ -12,7 +12,8 @@ Per frame ``data/SSSS/FFFFFF`` (frames numbered from 1): colour PNG, 16-bit dept
 (metres = value / factor_depth), uint8 label PNG of class ids (background and support 0), and
 ``-meta.mat`` (zlib-compressed MATLAB 5) with YCB-Video's fields for the objects visible in the
 frame: ``poses`` 3x4xN, ``cls_indexes`` Nx1, ``intrinsic_matrix``, ``factor_depth``, ``center``,
-``rotation_translation_matrix``, ``vertmap``. ``models/<name>/textured.obj`` and ``points.xyz``
+``rotation_translation_matrix``, ``vertmap`` (object coordinates of each labelled pixel with
+depth, to 2^-14 m). ``models/<name>/textured.obj`` and ``points.xyz``
 (full precision) for every YCB-Video class the catalogue holds and any other class used;
 ``image_sets/`` with YCB-Video's list names and line format (``SSSS/FFFFFF``): ``classes.txt``
 (YCB-Video's order, line i = class i + 1), ``train.txt``, ``val.txt`` (the test sequences:
@@ -37,6 +38,9 @@ from sim.formats.source import Dataset, ExportError, ShardInfo, SourceFrame, exp
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059
 DEFAULT_FRAMES_PER_SEQUENCE = 1000
+#: The vertmap is rounded to multiples of 2^-14 m (0.06 mm, finer than the 0.1 mm depth it is
+#: computed from), so that zlib finds the float32 mantissas' low bits zero: about 3x smaller.
+VERTMAP_STEP_M = 2.0 ** -14
 MISREADING_READERS = ("DenseFusion (datasets/ycb/dataset.py)", "PVN3D", "FFB6D",
                       "and other loaders derived from DenseFusion's")
 
@@ -200,7 +204,8 @@ def write_frame(base: Path, frame: SourceFrame) -> None:
         v, u = np.nonzero((instance == t["instance_id"][r]) & (depth > 0))
         z = depth[v, u] / factor
         cam = np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=1)
-        vertmap[v, u] = (cam - T[:3, 3]) @ T[:3, :3]  # camera -> object coordinates
+        obj = (cam - T[:3, 3]) @ T[:3, :3]  # camera -> object coordinates
+        vertmap[v, u] = np.round(obj / VERTMAP_STEP_M) * VERTMAP_STEP_M
     scipy.io.savemat(f"{base}-meta.mat", {
         "poses": np.transpose(poses[:, :3, :], (1, 2, 0)),
         "cls_indexes": t["class_id"][rows].astype(np.float64).reshape(-1, 1),

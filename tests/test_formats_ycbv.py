@@ -125,7 +125,16 @@ def test_full_precision_points_and_compressed_meta(exported):
         np.testing.assert_array_equal(points, catalog.get(name).model_points)  # full precision
     meta = out / "data" / "0000" / "000001-meta.mat"
     assert meta.stat().st_size < 1_000_000  # uncompressed: 3.7 MB, the vertmap alone
-    assert scipy.io.loadmat(meta)["vertmap"].shape == (480, 640, 3)
+    mat = scipy.io.loadmat(meta)
+    vertmap, pose = mat["vertmap"], mat["poses"][:, :, 0]
+    depth = cv2.imread(str(meta).replace("-meta.mat", "-depth.png"), cv2.IMREAD_UNCHANGED)
+    label = cv2.imread(str(meta).replace("-meta.mat", "-label.png"), cv2.IMREAD_UNCHANGED)
+    v, u = np.nonzero((label == mat["cls_indexes"][0, 0]) & (depth > 0))
+    z = depth[v, u] / 1e4
+    fx, fy, cx, cy = CAM1
+    cam = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z], axis=1)
+    np.testing.assert_allclose(vertmap[v, u], (cam - pose[:, 3]) @ pose[:, :3], atol=5e-5)
+    assert not vertmap[label == 0].any()
 
 
 def test_other_intrinsics_warn_unless_opted_in(tmp_path, capsys):
