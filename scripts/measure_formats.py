@@ -82,7 +82,7 @@ def main() -> None:
         amodal, shards = amodal_bytes(dataset)
         result = {"frames": frames, "ycbv": sizes(tmp / "ycbv"), "bop": sizes(tmp / "bop"),
                   "shard": {"amodal": amodal, "all": shards}}
-    print(f"| format | file kind | bytes per frame |\n|---|---|---|")
+    print("| format | file kind | bytes per frame |\n|---|---|---|")
     for fmt in ("ycbv", "bop", "shard"):
         parts = result[fmt]
         per_frame = sum(v for k, v in parts.items() if k not in ("models (once)", "all"))

@@ -33,8 +33,14 @@ import scipy.io
 from tqdm import tqdm
 
 from sim.catalog import YCBV_CLASSES
-from sim.formats.source import Dataset, ExportError, ShardInfo, SourceFrame, export_models, \
-    ycbv_camera
+from sim.formats.source import (
+    Dataset,
+    ExportError,
+    ShardInfo,
+    SourceFrame,
+    export_models,
+    ycbv_camera,
+)
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059
 DEFAULT_FRAMES_PER_SEQUENCE = 1000

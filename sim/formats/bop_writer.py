@@ -43,9 +43,8 @@ from tqdm import tqdm
 
 from sim.amodal import decode_rle
 from sim.camera import Intrinsics
+from sim.formats.silhouettes import Silhouettes
 from sim.formats.source import Dataset, ExportError, ShardInfo, SourceFrame, export_models
-from sim.occlusion import count_silhouettes, projected_boxes
-from sim.render import Renderer, to_render_mesh
 
 NO_BOX = [-1, -1, -1, -1]
 JPEG_QUALITY = 95  # BlenderProc's default
@@ -78,58 +77,11 @@ def bop_box(box) -> list[int]:
     return NO_BOX if w <= 0 else [x, y, w - 1, h - 1]
 
 
-class Silhouettes:
-    """Renders the instances of a frame alone at their poses, for the masks and boxes a shard
-    does not hold (one renderer per camera)."""
-
-    def __init__(self, catalog):
-        self.catalog = catalog
-        self._renderers: dict[tuple, Renderer] = {}
-        self._meshes: dict[tuple, object] = {}  # (camera, class id): a mesh binds to one context
-        self._names = {a.class_id: a for a in (catalog.get(n) for n in catalog.names)}
-
-    def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-
-    def of(self, frame: SourceFrame):
-        """SilhouetteCounts (with masks) of the frame's instance rows."""
-        info = frame.shard
-        if info.camera_key not in self._renderers:
-            self._renderers[info.camera_key] = Renderer(
-                Intrinsics.from_matrix(info.K, info.width, info.height))
-        renderer = self._renderers[info.camera_key]
-        t = frame.table
-        assets = [self._asset(int(c)) for c in t["class_id"][frame.rows]]
-        poses = t["pose"][frame.rows].astype(np.float64)
-        nodes = [renderer.add(self._mesh(info.camera_key, a), T) for a, T in zip(assets, poses)]
-        try:
-            hulls = [np.asarray(a.mesh.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
-                     for a, T in zip(assets, poses)]
-            return count_silhouettes(renderer, np.eye(4), nodes,
-                                     projected_boxes(renderer.intrinsics, hulls), keep_masks=True)
-        finally:
-            for node in nodes:
-                renderer.remove(node)
-
-    def _asset(self, class_id: int):
-        if class_id not in self._names:
-            raise ExportError(f"class {class_id}: not in the catalogue the dataset was made "
-                              "with (give the same --assets)")
-        return self._names[class_id]
-
-    def _mesh(self, camera_key: tuple, asset):
-        key = (camera_key, asset.class_id)
-        if key not in self._meshes:
-            self._meshes[key] = to_render_mesh(asset.mesh)
-        return self._meshes[key]
-
-
 def export_bop(dataset: Path, out: Path, config: BOPExportConfig = BOPExportConfig()) -> int:
     """Export every frame of ``dataset`` to ``out``; returns the number of frames."""
     data = Dataset(dataset)
     catalog = data.catalog()
-    silhouettes = Silhouettes(catalog)
+    silhouettes = Silhouettes({a.class_id: a for a in (catalog.get(n) for n in catalog.names)})
     total = sum(s.frames for s in data.shards)
     scene = SceneFiles(out / config.split, config)
     try:
@@ -186,7 +138,10 @@ class SceneFiles:
                               "depth_scale": info.depth_scale * 1000.0}
         masks = self._amodal(frame, depth.shape)
         truncated = t["full_px_trunc"][rows] > t["full_px"][rows]
-        rendered = silhouettes.of(frame) if masks is None or truncated.any() else None
+        rendered = None
+        if masks is None or truncated.any():
+            rendered = silhouettes.counts(Intrinsics.from_matrix(info.K, info.width, info.height),
+                                          t["class_id"][rows], t["pose"][rows])
         if masks is None:
             masks = [_full_mask(m, depth.shape) for m in rendered.masks]
         gts, infos = [], []

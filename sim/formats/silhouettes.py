@@ -1,0 +1,58 @@
+"""Objects rendered alone at given poses: their full silhouettes (in-frame masks, counts on the
+3x canvas, boxes), for what a dataset's files do not hold (BOP's mask/, the in-frame O)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from sim.assets import Asset
+from sim.camera import Intrinsics
+from sim.formats.source import ExportError
+from sim.occlusion import SilhouetteCounts, count_silhouettes, projected_boxes
+from sim.render import Renderer, to_render_mesh
+
+
+class Silhouettes:
+    """One renderer per camera; ``assets`` by class (or BOP object) id."""
+
+    def __init__(self, assets: dict[int, Asset]):
+        self.assets = assets
+        self._renderers: dict[Intrinsics, Renderer] = {}
+        self._meshes: dict[tuple, object] = {}  # (camera, id): a mesh binds to one context
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def counts(self, camera: Intrinsics, ids: Sequence[int], poses: np.ndarray
+               ) -> SilhouetteCounts:
+        """SilhouetteCounts, masks included, of objects ``ids`` at (N, 4, 4) camera poses."""
+        if camera not in self._renderers:
+            self._renderers[camera] = Renderer(camera)
+        renderer = self._renderers[camera]
+        assets = [self._asset(int(i)) for i in ids]
+        poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+        nodes = [renderer.add(self._mesh(camera, a), T) for a, T in zip(assets, poses)]
+        try:
+            hulls = [np.asarray(a.mesh.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
+                     for a, T in zip(assets, poses)]
+            return count_silhouettes(renderer, np.eye(4), nodes,
+                                     projected_boxes(camera, hulls), keep_masks=True)
+        finally:
+            for node in nodes:
+                renderer.remove(node)
+
+    def _asset(self, object_id: int) -> Asset:
+        if object_id not in self.assets:
+            raise ExportError(f"object {object_id}: no model for it (give the models folder "
+                              "the data was made with)")
+        return self.assets[object_id]
+
+    def _mesh(self, camera: Intrinsics, asset: Asset):
+        key = (camera, asset.class_id)
+        if key not in self._meshes:
+            self._meshes[key] = to_render_mesh(asset.mesh)
+        return self._meshes[key]
