@@ -5,6 +5,8 @@
     eval-run --checkpoint runs/pn/best.pt --ycbv YCB_Video_Dataset \\
              --posecnn-results YCB_Video_Dataset/results_PoseCNN_RSS2018 \\
              --segmentation posecnn --translation posecnn --object drill --out reports/ycbv
+    eval-run --checkpoint runs/pbr/best.pt --bop bop/ycbv --split test \\
+             --targets bop/ycbv/test_targets_bop19.json --object drill --out reports/bop
 
 --data takes a sim-generate dataset or a sim-sweep folder (one row per level). Writes
 report.md, metrics.json, samples.csv and PNG plots into --out.
@@ -16,12 +18,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from eval.bop_source import bop_test_set
 from eval.evaluate import evaluate
 from eval.report import write_report
 from eval.sources import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets import AssetError
+from sim.formats.bop_reader import BOPError
 from sim.ycbv import YCBVError
 
 
@@ -34,6 +38,11 @@ def build_parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", metavar="DIR", help="a sim-generate dataset or sim-sweep folder")
     src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root")
+    src.add_argument("--bop", metavar="ROOT", help="a BOP dataset (e.g. bop/ycbv), with --split")
+    add("--split", default="test", help="BOP split folder (default test)")
+    add("--targets", metavar="JSON", help="BOP targets file (e.g. test_targets_bop19.json)")
+    add("--bop-occlusion", choices=["trunc", "inframe"], default="trunc",
+        help="BOP O: 1 - visib_fract (default) or the paper's in-frame O, by rendering")
     add("--list", default="keyframe", help="YCB-Video frame list (default keyframe)")
     add("--posecnn-results", metavar="DIR", help="PoseCNN's results_PoseCNN_RSS2018 folder")
     add("--segmentation", choices=["gt", "posecnn"], default="gt")
@@ -52,12 +61,15 @@ def main(argv: list[str] | None = None) -> int:
                             "PoseCNN rows alone)")
         if args.data:
             test = synthetic_test_set(args.data, args.object, args.translation)
+        elif args.bop:
+            test = bop_test_set(args.bop, args.split, args.object, args.targets,
+                                args.translation, args.bop_occlusion)
         else:
             test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
                                  args.translation, args.posecnn_results)
         records = evaluate(args.checkpoint, test, args.seed)
         write_report(Path(args.out), test, records)
-    except (DataError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+    except (DataError, CheckpointError, AssetError, YCBVError, BOPError, KeyError) as exc:
         print(f"eval-run: error: {exc}", file=sys.stderr)
         return 2
     print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")

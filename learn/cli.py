@@ -2,6 +2,7 @@
 
     learn-train --data data/drill --object drill --arch pn --out runs/drill_pn
     learn-train --ycbv YCB_Video_Dataset --with-syn --object drill --arch dg --out runs/dg
+    learn-train --bop bop/ycbv --split train_pbr --object drill --arch pn --out runs/pbr
     torchrun --nproc_per_node=2 -m learn.cli --data data/drill --object drill --out runs/ddp
 
 Rerun with --resume to continue a stopped run exactly where its last checkpoint left it.
@@ -18,6 +19,7 @@ from learn.distributed import init_world
 from learn.train import Run, TrainConfig
 from sim.assets import AssetError
 from sim.config import ConfigError, parse_pair
+from sim.formats.bop_reader import BOPError
 from sim.ycbv import YCBVError
 
 
@@ -29,7 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", metavar="DIR", help="a sim-generate dataset")
     src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root (real training frames)")
-    add("--split", default=d.split, help="YCB-Video frame list to train on (default train)")
+    src.add_argument("--bop", metavar="ROOT", help="a BOP dataset (e.g. bop/ycbv), with --split")
+    add("--split", default=d.split, help="YCB-Video frame list to train on (default train), or "
+        "the BOP split folder (train_pbr, train_real, ...)")
     add("--with-syn", action="store_true", help="add YCB-Video's data_syn frames")
     add("--object", required=True, help="the object (name or alias, e.g. drill)")
     add("--arch", choices=["pn", "dg"], default=d.arch)
@@ -70,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise DataError(f"--{flag.replace('_', '-')} {options[flag]}: expected >= 1")
         world = init_world(args.device)
         history = Run(TrainConfig(**options), world).fit()
-    except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+    except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, BOPError,
+            KeyError) as exc:
         print(f"learn-train: error: {exc}", file=sys.stderr)
         return 2
     if world.is_main and history:

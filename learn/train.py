@@ -44,6 +44,7 @@ class TrainConfig:
     out: str
     data: str | None = None
     ycbv: str | None = None
+    bop: str | None = None
     split: str = "train"
     with_syn: bool = False
     arch: str = "pn"
@@ -92,9 +93,14 @@ class TrainConfig:
 
 
 def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset | None]:
-    """Train and validation sets, split by shard (``--data``) or by sequence (``--ycbv``)."""
-    if (config.data is None) == (config.ycbv is None):
-        raise DataError("give exactly one of --data DIR and --ycbv ROOT")
+    """Train and validation sets, split by shard (``--data``), by sequence (``--ycbv``) or by
+    scene (``--bop``)."""
+    if [config.data, config.ycbv, config.bop].count(None) != 2:
+        raise DataError("give exactly one of --data DIR, --ycbv ROOT and --bop ROOT")
+    if config.bop is not None:
+        from learn.bop_data import bop_datasets
+
+        return bop_datasets(config)
     if config.data is not None:
         n_shards = len(read_manifest(config.data)["shards"])
         train_ids, val_ids = split_by_group(list(range(n_shards)), config.val_fraction,
