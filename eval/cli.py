@@ -26,7 +26,7 @@ from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets import AssetError
 from sim.formats.bop_reader import BOPError
-from sim.ycbv import YCBVError
+from sim.formats.ycbv_reader import YCBVError
 
 
 def build_parser() -> argparse.ArgumentParser:

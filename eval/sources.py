@@ -16,8 +16,8 @@ import numpy as np
 
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, ShardSegments, read_manifest
+from sim.formats.ycbv_reader import YCBVideo, read_posecnn
 from sim.shards import open_shard
-from sim.ycbv import YCBVideo, read_posecnn
 from sim.ycbv_occlusion import occlusion_table
 
 

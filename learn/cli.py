@@ -20,7 +20,7 @@ from learn.train import Run, TrainConfig
 from sim.assets import AssetError
 from sim.config import ConfigError, parse_pair
 from sim.formats.bop_reader import BOPError
-from sim.ycbv import YCBVError
+from sim.formats.ycbv_reader import YCBVError
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -22,8 +22,8 @@ from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import ObjectIdentity
 from sim.assets import load_catalog
+from sim.formats.ycbv_reader import YCBVideo, backproject
 from sim.shards import open_shard
-from sim.ycbv import YCBVideo, backproject
 
 
 class DataError(ValueError):

@@ -109,7 +109,7 @@ def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset 
         def make(ids, augment: Augment) -> SegmentDataset:
             return ShardSegments(config.data, config.object, config.options, augment, ids)
     else:
-        from sim.ycbv import YCBVideo
+        from sim.formats.ycbv_reader import YCBVideo
 
         data = YCBVideo(config.ycbv)
         frames = data.frame_list(config.split)

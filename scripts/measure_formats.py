@@ -20,8 +20,8 @@ import h5py
 
 from sim.config import GenerateConfig
 from sim.driver import run
-from sim.export_ycbv import export_ycbv
 from sim.formats.bop_writer import export_bop
+from sim.formats.ycbv_writer import export_ycbv
 
 
 def kind_of(path: Path, root: Path) -> str:

@@ -33,9 +33,14 @@ def decode_rle(counts: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return flat.reshape(w, h).T
 
 
-def crop_to_rle(u0: int, v0: int, crop: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """RLE of the (H, W) mask that is ``crop`` at pixel (u0, v0) and empty elsewhere."""
+def paste_crop(u0: int, v0: int, crop: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The (H, W) bool mask that is ``crop`` at pixel (u0, v0) and empty elsewhere."""
     mask = np.zeros(shape, bool)
     h, w = crop.shape
     mask[v0:v0 + h, u0:u0 + w] = crop
-    return encode_rle(mask)
+    return mask
+
+
+def crop_to_rle(u0: int, v0: int, crop: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """RLE of the (H, W) mask that is ``crop`` at pixel (u0, v0) and empty elsewhere."""
+    return encode_rle(paste_crop(u0, v0, crop, shape))

@@ -19,10 +19,10 @@ from tqdm import tqdm
 from sim.assets import Asset
 from sim.assets.loader import load_ycbv_model
 from sim.camera import Intrinsics
+from sim.formats.ycbv_reader import YCBVFrame, YCBVideo
 from sim.occlusion import count_silhouettes, occlusion_factor, projected_boxes
 from sim.render import Renderer, to_render_mesh
 from sim.shards import temporary_path
-from sim.ycbv import YCBVFrame, YCBVideo
 
 
 class OcclusionCalculator:

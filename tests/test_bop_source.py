@@ -63,7 +63,7 @@ def test_segments_poses_and_o_are_the_shards(bop, reference):
     expected = [(k, r) for k, t in enumerate(tables) for r in np.flatnonzero(
         (t["class_id"] == DRILL) & (t["visible_px"] > 0))]
     assert len(data.items) == len(expected)
-    for index, (item, (k, r)) in enumerate(zip(data.items, expected)):
+    for item, (k, r) in zip(data.items, expected):
         t = tables[k]
         assert (item.scene_id, item.im_id) == (k, t["frame"][r])
         np.testing.assert_allclose(item.pose, t["pose"][r], atol=1e-6)
@@ -90,9 +90,11 @@ def test_train_and_eval_on_bop(bop, reference, tmp_path):
                           "--out", str(out)]) == 0
         with open(out / "samples.csv") as fh:
             rows = list(csv.DictReader(fh))
-        truth = {f"{k:06d}/{t['frame'][r]:06d}:{r - np.flatnonzero(t['frame'] == t['frame'][r])[0]}":
-                 t[column][r] for k, t in enumerate(tables)
-                 for r in np.flatnonzero((t["class_id"] == DRILL) & (t["visible_px"] > 0))}
+        truth = {}  # frame_id "scene/im:gt_id" -> the shard's O (gt_id = row within the frame)
+        for k, t in enumerate(tables):
+            for r in np.flatnonzero((t["class_id"] == DRILL) & (t["visible_px"] > 0)):
+                gt_id = r - np.flatnonzero(t["frame"] == t["frame"][r])[0]
+                truth[f"{k:06d}/{t['frame'][r]:06d}:{gt_id}"] = t[column][r]
         assert {r["frame_id"] for r in rows} == set(truth)
         for r in rows:
             assert float(r["occlusion"]) == pytest.approx(truth[r["frame_id"]], abs=2e-3)

@@ -12,7 +12,7 @@ from eval.evaluate import check_compatible
 from learn.checkpoint import CheckpointError, ObjectIdentity
 from sim.assets import load_catalog
 from sim.assets.loader import load_ycbv_model
-from sim.export_ycbv import write_models
+from sim.formats.ycbv_writer import write_models
 
 
 @pytest.fixture(scope="module")

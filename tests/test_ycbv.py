@@ -9,8 +9,8 @@ import pytest
 import scipy.io
 
 from sim.cli.export import main as export_main
+from sim.formats.ycbv_reader import YCBVError, YCBVideo, read_meta, read_posecnn
 from sim.shards import open_shard
-from sim.ycbv import YCBVError, YCBVideo, read_meta, read_posecnn
 from sim.ycbv_occlusion import cache_path, occlusion_table
 from tests.ycbv_fixture import KEYFRAMES
 

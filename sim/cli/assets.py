@@ -61,7 +61,7 @@ def export_models(catalog, out: Path) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir()
         a.mesh.export(tmp / "textured.obj")
-        np.savetxt(tmp / "points.xyz", a.model_points, fmt="%.6f")
+        np.savetxt(tmp / "points.xyz", a.model_points, fmt="%.17g")  # full precision
         shutil.rmtree(folder, ignore_errors=True)
         tmp.replace(folder)
         info[a.name] = {"class_id": a.class_id, "mass_kg": a.mass,

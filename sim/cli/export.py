@@ -10,9 +10,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim.export_ycbv import YCBVExportConfig, export_ycbv
 from sim.formats.bop_writer import BOPExportConfig, export_bop
 from sim.formats.source import ExportError
+from sim.formats.ycbv_writer import YCBVExportConfig, export_ycbv
 from sim.shards import ShardError
 
 

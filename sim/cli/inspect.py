@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) -> int:
-    from sim.ycbv import YCBVError, YCBVideo
+    from sim.formats.ycbv_reader import YCBVError, YCBVideo
     from sim.ycbv_occlusion import occlusion_table
 
     try:

@@ -132,7 +132,7 @@ class BOPSplit:
 
     def segment(self, inst: BOPInstance, depth_m: np.ndarray | None = None) -> np.ndarray:
         """(P, 3) float32 camera-frame points of the visible mask with depth (metres)."""
-        from sim.ycbv import backproject
+        from sim.formats.ycbv_reader import backproject
 
         depth = self.depth_m(inst.scene_id, inst.im_id) if depth_m is None else depth_m
         K, _ = self.camera(inst.scene_id, inst.im_id)

@@ -41,7 +41,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from sim.amodal import decode_rle
+from sim.amodal import decode_rle, paste_crop
 from sim.camera import Intrinsics
 from sim.formats.silhouettes import Silhouettes
 from sim.formats.source import Dataset, ExportError, ShardInfo, SourceFrame, export_models
@@ -143,7 +143,7 @@ class SceneFiles:
             rendered = silhouettes.counts(Intrinsics.from_matrix(info.K, info.width, info.height),
                                           t["class_id"][rows], t["pose"][rows])
         if masks is None:
-            masks = [_full_mask(m, depth.shape) for m in rendered.masks]
+            masks = [paste_crop(*m, depth.shape) for m in rendered.masks]
         gts, infos = [], []
         for gt_id, r in enumerate(rows):
             T = t["pose"][r].astype(np.float64)
@@ -173,13 +173,6 @@ class SceneFiles:
             return None
         off = t["amodal_offsets"]
         return [decode_rle(t["amodal_rle"][off[r]:off[r + 1]], shape) for r in frame.rows]
-
-
-def _full_mask(entry, shape) -> np.ndarray:
-    u0, v0, crop = entry
-    mask = np.zeros(shape, bool)
-    mask[v0:v0 + crop.shape[0], u0:u0 + crop.shape[1]] = crop
-    return mask
 
 
 def _json_by_id(content: dict) -> str:

@@ -12,12 +12,12 @@ import h5py
 import numpy as np
 
 from sim.assets import Asset, Catalog, load_catalog
+from sim.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
 from sim.catalog import YCBV_CLASSES
 from sim.shards import open_shard
 
 #: YCB-Video's two cameras (design.md): fx, fy, cx, cy at 640 x 480.
-YCBV_CAMERAS = {1: (1066.778, 1067.487, 312.9869, 241.3109),
-                2: (1077.836, 1078.189, 323.7872, 279.6921)}
+YCBV_CAMERAS = {1: YCBV_CAMERA_1, 2: YCBV_CAMERA_2}
 CAMERA_TOLERANCE_PX = 1e-3
 
 

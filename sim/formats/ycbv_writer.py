@@ -41,6 +41,7 @@ from sim.formats.source import (
     export_models,
     ycbv_camera,
 )
+from sim.formats.ycbv_reader import backproject
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059
 DEFAULT_FRAMES_PER_SEQUENCE = 1000
@@ -206,12 +207,11 @@ def write_frame(base: Path, frame: SourceFrame) -> None:
     poses = t["pose"][rows].astype(np.float64)
     centre = poses[:, :3, 3] @ K.T
     vertmap = np.zeros((*depth.shape, 3), np.float32)
+    depth_m = depth / factor
     for r, T in zip(rows, poses):
-        v, u = np.nonzero((instance == t["instance_id"][r]) & (depth > 0))
-        z = depth[v, u] / factor
-        cam = np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=1)
-        obj = (cam - T[:3, 3]) @ T[:3, :3]  # camera -> object coordinates
-        vertmap[v, u] = np.round(obj / VERTMAP_STEP_M) * VERTMAP_STEP_M
+        mask = (instance == t["instance_id"][r]) & (depth > 0)
+        obj = (backproject(depth_m, K, mask) - T[:3, 3]) @ T[:3, :3]  # camera -> object
+        vertmap[mask] = np.round(obj / VERTMAP_STEP_M) * VERTMAP_STEP_M
     scipy.io.savemat(f"{base}-meta.mat", {
         "poses": np.transpose(poses[:, :3, :], (1, 2, 0)),
         "cls_indexes": t["class_id"][rows].astype(np.float64).reshape(-1, 1),

@@ -1,5 +1,5 @@
-"""YCB-Video, both ways: read its frames, lists, models and PoseCNN results; compute the
-occlusion factor of its objects by rendering (design.md, "YCB-Video facts").
+"""Read YCB-Video: its frames, lists, models and PoseCNN results (design.md, "YCB-Video
+facts"); the occlusion factor of its objects is computed in sim/ycbv_occlusion.py.
 
 Layout of a root: ``data/SSSS/FFFFFF-{color,depth,label}.png`` and ``-meta.mat``;
 ``data_syn/NNNNNN-*`` (synthetic frames); ``models/<name>/textured.obj`` and ``points.xyz``;
