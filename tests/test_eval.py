@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -111,10 +112,22 @@ def test_eval_run_refuses_a_checkpoint_of_another_object_or_frame(ycbv_fixture, 
     args = ["--ycbv", str(root), "--object", "drill", "--out", str(tmp_path / "r")]
     assert eval_main(["--checkpoint", str(ycbv_runs / "banana" / "best.pt"), *args]) == 2
     assert "trained for 011_banana" in capsys.readouterr().err
-    # the same drill checkpoint on built-in (synthetic) data: another object frame
+    # the fixture's models are the built-ins written as text: the same frame, accepted
     assert eval_main(["--checkpoint", str(ycbv_runs / "drill" / "best.pt"),
                       "--data", str(drill80), "--object", "drill",
-                      "--out", str(tmp_path / "s")]) == 2
+                      "--out", str(tmp_path / "same")]) == 0
+    capsys.readouterr()
+    # the same frames with the drill model moved by 1 mm: another object frame
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for entry in root.iterdir():
+        if entry.name != "models":
+            (moved / entry.name).symlink_to(entry)
+    shutil.copytree(root / "models", moved / "models")
+    xyz = moved / "models" / "035_power_drill" / "points.xyz"
+    np.savetxt(xyz, np.loadtxt(xyz) + [0.001, 0, 0], fmt="%.17g")
+    assert eval_main(["--checkpoint", str(ycbv_runs / "drill" / "best.pt"), "--ycbv", str(moved),
+                      "--object", "drill", "--out", str(tmp_path / "s")]) == 2
     assert "object frame" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
 

@@ -157,3 +157,7 @@ def test_bad_split_is_a_one_line_error(shards, tmp_path, capsys):
     assert export_main(["--format", "bop", str(shards[True]), str(tmp_path / "x"),
                         "--split", "a/b"]) == 2
     assert "--split: expected a folder name" in capsys.readouterr().err
+    assert export_main(["--format", "bop", str(shards[True]), str(tmp_path / "y"),
+                        "--frames-per-scene", "0"]) == 2
+    assert "--frames-per-scene: expected a positive count" in capsys.readouterr().err
+    assert not (tmp_path / "y").exists()

@@ -39,8 +39,8 @@ def main(argv: list[str] | None = None) -> int:
                 args.frames_per_sequence, args.test_fraction, args.other_intrinsics_ok))
             layout = "the YCB-Video layout"
         elif args.format == "bop":
-            frames = export_bop(args.dataset, args.out, BOPExportConfig(
-                args.split, args.frames_per_sequence or 1000))
+            per_scene = 1000 if args.frames_per_sequence is None else args.frames_per_sequence
+            frames = export_bop(args.dataset, args.out, BOPExportConfig(args.split, per_scene))
             layout = f"BOP's layout ({args.split})"
         else:
             raise AssertionError(args.format)
