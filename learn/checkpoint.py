@@ -33,15 +33,15 @@ class ObjectIdentity:
     """What fixes the object frame a network predicts in.
 
     symmetry: the asset's ``Symmetry.to_json()``; points_hash: sha256 of its model points;
-    points: the model points themselves ((N, 3) metres, as nested lists), which decide
-    ``same_frame`` (checkpoints written before they were stored have None)."""
+    points: the model points themselves ((N, 3) float32 metres; a tensor in checkpoints),
+    which decide ``same_frame`` (checkpoints written before they were stored have None)."""
 
     name: str
     class_id: int
     asset_source: str
     points_hash: str
     symmetry: dict
-    points: list | None = field(default=None, compare=False, repr=False)
+    points: np.ndarray | torch.Tensor | None = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict:
         """The identity for reports (without the points)."""
@@ -49,14 +49,15 @@ class ObjectIdentity:
                     points_hash=self.points_hash, symmetry=self.symmetry)
 
     def to_checkpoint(self) -> dict:
-        """The identity as a checkpoint stores it: ``to_dict`` plus the points."""
-        return {**self.to_dict(), "points": self.points}
+        """The identity as a checkpoint stores it: ``to_dict`` plus the points (a tensor)."""
+        points = None if self.points is None else torch.as_tensor(
+            np.asarray(self.points, np.float32))
+        return {**self.to_dict(), "points": points}
 
     @classmethod
     def of_asset(cls, asset, source: str) -> ObjectIdentity:
         return cls(asset.name, asset.class_id, source, asset.points_hash(),
-                   asset.symmetry.to_json(),
-                   np.asarray(asset.model_points, np.float32).tolist())
+                   asset.symmetry.to_json(), np.asarray(asset.model_points, np.float32))
 
     def same_frame(self, other: ObjectIdentity) -> bool:
         """Whether both describe the same geometry in the same frame: the same number of

@@ -44,10 +44,10 @@ def test_text_rounding_is_the_same_frame_but_a_shift_is_not(drill):
     assert test.identity.points_hash != mine.identity.points_hash
     check_compatible(mine, test)
     shuffled = drill.model_points[np.random.default_rng(0).permutation(len(drill.model_points))]
-    assert ObjectIdentity(**{**mine.identity.to_checkpoint(), "points": shuffled.tolist()}
+    assert ObjectIdentity(**{**mine.identity.to_checkpoint(), "points": shuffled}
                           ).same_frame(mine.identity)
     shifted = ObjectIdentity(**{**mine.identity.to_checkpoint(),
-                                "points": (drill.model_points + [1e-4, 0, 0]).tolist()})
+                                "points": drill.model_points + [1e-4, 0, 0]})
     with pytest.raises(CheckpointError, match="differ by more than 0.01 mm"):
         check_compatible(mine, SimpleNamespace(identity=shifted))
 
