@@ -21,9 +21,9 @@ import numpy as np
 
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
+from sim.formats.ycbv_reader import YCBVideo, read_posecnn
 from sim.shards import open_shard
 from sim.sweep import frame_occluders
-from sim.ycbv import YCBVideo, read_posecnn
 from sim.ycbv_occlusion import occlusion_table
 
 

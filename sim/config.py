@@ -16,7 +16,8 @@ from pathlib import Path
 
 from sim.shards import IMAGE_CODECS
 
-MODALITIES = ("rgb", "depth", "instance", "points")
+MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
+DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
 
 
@@ -35,7 +36,7 @@ class GenerateConfig:
     views_per_scene: int = 25
     distractors: tuple[int, int] = (3, 8)
     assets: str | None = None
-    modalities: tuple[str, ...] = MODALITIES
+    modalities: tuple[str, ...] = DEFAULT_MODALITIES
     depth_noise: bool = False
     shading: str = "flat"
     support: str = "random"

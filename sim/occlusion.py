@@ -30,11 +30,16 @@ EMPTY_BOX = (-1, -1, 0, 0)
 
 @dataclass
 class SilhouetteCounts:
-    """Per instance (N,): full_px (in-frame), full_px_trunc, bbox_full (N, 4) x, y, w, h."""
+    """Per instance (N,): full_px (in-frame), full_px_trunc, bbox_full (N, 4) x, y, w, h of
+    the in-frame silhouette, bbox_trunc (N, 4) of the whole one (image coordinates, may reach
+    past the border); masks (with ``keep_masks``): per instance (u0, v0, (h, w) bool) the
+    in-frame silhouette in the box starting at pixel (u0, v0)."""
 
     full_px: np.ndarray
     full_px_trunc: np.ndarray
     bbox_full: np.ndarray
+    bbox_trunc: np.ndarray | None = None
+    masks: list[tuple[int, int, np.ndarray]] | None = None
 
 
 def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
@@ -91,7 +96,8 @@ def tile_boxes(outline: np.ndarray | None, W: int, H: int) -> dict[tuple[int, in
 
 
 def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequence,
-                      hulls_cam: Sequence[np.ndarray]) -> SilhouetteCounts:
+                      hulls_cam: Sequence[np.ndarray], keep_masks: bool = False
+                      ) -> SilhouetteCounts:
     """Full silhouette pixel counts of every node, in-frame and truncation-aware.
 
     ``hulls_cam`` are the nodes' convex hull vertices in the camera frame: their projections
@@ -104,6 +110,8 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
     trunc = np.zeros(n, np.int64)
     bbox = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
     boxes = [tile_boxes(o, W, H) for o in projected_outlines(K, hulls_cam)]
+    bbox_trunc = bbox.copy()
+    masks = [(0, 0, np.zeros((0, 0), bool))] * n if keep_masks else None
     for start in range(0, n, SILHOUETTE_BITS):
         group = range(start, min(start + SILHOUETTE_BITS, n))
         for tile in [(tx, ty) for tx in (-1, 0, 1) for ty in (-1, 0, 1)]:
@@ -120,10 +128,25 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
                 mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] & (1 << b)) != 0
                 count = int(np.count_nonzero(mask))
                 trunc[i] += count
+                bbox_trunc[i] = union_box(bbox_trunc[i],
+                                          mask_box(mask, (u0 + tile[0] * W, v0 + tile[1] * H)))
                 if tile == (0, 0):
                     full[i] = count
                     bbox[i] = mask_box(mask, (u0, v0))
-    return SilhouetteCounts(full, trunc, bbox)
+                    if keep_masks:
+                        masks[i] = (int(u0), int(v0), mask.astype(bool))
+    return SilhouetteCounts(full, trunc, bbox, bbox_trunc, masks)
+
+
+def union_box(a, b) -> tuple[int, int, int, int]:
+    """The (x, y, w, h) box holding boxes a and b; an empty box (w = 0) adds nothing."""
+    if a[2] == 0:
+        return tuple(int(x) for x in b)
+    if b[2] == 0:
+        return tuple(int(x) for x in a)
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+    return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
 
 
 def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, int, int, int]:

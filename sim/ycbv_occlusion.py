@@ -19,56 +19,38 @@ from tqdm import tqdm
 from sim.assets import Asset
 from sim.assets.loader import load_ycbv_model
 from sim.camera import Intrinsics
-from sim.occlusion import count_silhouettes, occlusion_factor
-from sim.render import Renderer, to_render_mesh
+from sim.formats.silhouettes import Silhouettes
+from sim.formats.ycbv_reader import YCBVFrame, YCBVideo
+from sim.occlusion import occlusion_factor
 from sim.shards import temporary_path
-from sim.ycbv import YCBVFrame, YCBVideo
 
 
 class OcclusionCalculator:
-    """Renders model silhouettes for YCB-Video frames; one renderer per intrinsics, each with
-    its own render meshes (a pyrender mesh is bound to the one OpenGL context it was first
-    drawn in, so meshes are never shared between renderers)."""
+    """Renders model silhouettes for YCB-Video frames (``Silhouettes``: one renderer per
+    intrinsics, each with its own render meshes), models loaded from the dataset on first use."""
 
     def __init__(self, dataset: YCBVideo):
         self.dataset = dataset
-        self._models: dict[int, Asset] = {}
-        self._meshes: dict[tuple[Intrinsics, int], object] = {}
-        self._renderers: dict[Intrinsics, Renderer] = {}
+        self._silhouettes = Silhouettes({})
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        self._silhouettes.close()
 
     def model(self, class_id: int) -> Asset:
-        if class_id not in self._models:
+        models = self._silhouettes.assets
+        if class_id not in models:
             folder = self.dataset.models_dir() / self.dataset.model_name(class_id)
-            self._models[class_id] = load_ycbv_model(folder, class_id)
-        return self._models[class_id]
+            models[class_id] = load_ycbv_model(folder, class_id)
+        return models[class_id]
 
     def frame(self, frame: YCBVFrame) -> list[dict]:
         """Per object of the frame: class_id, visible_px, full_px, full_px_trunc, occlusion,
         occlusion_trunc."""
         h, w = frame.label.shape
         K = Intrinsics.from_matrix(frame.K, w, h)
-        if K not in self._renderers:
-            self._renderers[K] = Renderer(K)
-        renderer = self._renderers[K]
-        nodes, hulls = [], []
-        for cid, pose in zip(frame.class_ids, frame.poses):
-            asset = self.model(int(cid))
-            key = (K, int(cid))
-            if key not in self._meshes:
-                self._meshes[key] = to_render_mesh(asset.mesh)
-            nodes.append(renderer.add(self._meshes[key], pose))
-            hull = np.asarray(asset.mesh.convex_hull.vertices)
-            hulls.append(hull @ pose[:3, :3].T + pose[:3, 3])
-        try:
-            sil = count_silhouettes(renderer, np.eye(4), nodes, hulls)
-        finally:
-            for node in nodes:
-                renderer.remove(node)
+        for cid in frame.class_ids:
+            self.model(int(cid))
+        sil = self._silhouettes.counts(K, frame.class_ids, frame.poses, keep_masks=False)
         visible = np.array([np.count_nonzero(frame.label == c) for c in frame.class_ids])
         occ = occlusion_factor(visible, sil.full_px)
         occ_t = occlusion_factor(visible, sil.full_px_trunc)
