@@ -14,6 +14,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from learn.rotations import geodesic_distance, symmetric_geodesic_distance
+from sim.geometry import transform_points
 
 ADD_MAX = 0.10  # metres: the toolbox's largest ADD threshold
 
@@ -33,21 +34,17 @@ def rotation_error_deg(R_pred: np.ndarray, R_true: np.ndarray, symmetry: dict | 
     return np.degrees(rad.numpy())
 
 
-def transform(points: np.ndarray, T: np.ndarray) -> np.ndarray:
-    return points @ T[:3, :3].T + T[:3, 3]
-
-
 def add(points: np.ndarray, T_pred: np.ndarray, T_true: np.ndarray) -> float:
     """Mean distance (m) between the model points at the two poses (point i to point i)."""
-    return float(np.linalg.norm(transform(points, T_pred) - transform(points, T_true),
-                                axis=1).mean())
+    return float(np.linalg.norm(transform_points(points, T_pred)
+                                - transform_points(points, T_true), axis=1).mean())
 
 
 def adds(points: np.ndarray, T_pred: np.ndarray, T_true: np.ndarray) -> float:
     """Mean distance (m) from each model point at the true pose to the nearest model point at
     the predicted pose (KD-tree), the symmetric variant of ADD."""
-    tree = cKDTree(transform(points, T_pred))
-    return float(tree.query(transform(points, T_true))[0].mean())
+    tree = cKDTree(transform_points(points, T_pred))
+    return float(tree.query(transform_points(points, T_true))[0].mean())
 
 
 def area_under_accuracy(errors: np.ndarray, max_threshold: float) -> float:

@@ -10,8 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from eval.binning import FINE_BINS, in_bin  # noqa: E402
-from eval.metrics import transform  # noqa: E402
 from eval.sources import TestSet  # noqa: E402
+from sim.geometry import transform_points  # noqa: E402
 
 
 def project(points: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -50,8 +50,8 @@ def overlay_figure(method: str, records: list[dict], test: TestSet, path) -> Non
         image, K = test.image_of(case)
         T_pred = np.eye(4)
         T_pred[:3, :3], T_pred[:3, 3] = np.asarray(r["R_pred"]), np.asarray(r["t_pred"])
-        true_uv = project(transform(points, case.pose), K)
-        pred_uv = project(transform(points, T_pred), K)
+        true_uv = project(transform_points(points, case.pose), K)
+        pred_uv = project(transform_points(points, T_pred), K)
         ax.imshow(image)
         ax.scatter(*true_uv.T, s=1.5, c="lime", label="true")
         ax.scatter(*pred_uv.T, s=1.5, c="red", label="predicted")

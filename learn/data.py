@@ -22,8 +22,9 @@ from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import ObjectIdentity
 from sim.assets import load_catalog
+from sim.geometry import backproject
 from sim.shards import open_shard
-from sim.ycbv import YCBVideo, backproject
+from sim.ycbv import YCBVideo
 
 
 class DataError(ValueError):

@@ -11,9 +11,21 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import Literal
+
+from sim.choices import check_choice
 
 MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out")
+
+
+Shading = Literal["flat", "realistic"]
+Support = Literal["random", "table", "bin"]
+Backend = Literal["local", "ray"]
+#: which O occlusion control holds in the band: in-frame (the paper's) or truncation-aware
+OcclusionVariant = Literal["inframe", "trunc"]
+#: how occlusion control may place an occluder (``--occluder``)
+OccluderMode = Literal["auto", "resting", "floating"]
 
 
 class ConfigError(ValueError):
@@ -33,16 +45,16 @@ class GenerateConfig:
     assets: str | None = None
     modalities: tuple[str, ...] = MODALITIES
     depth_noise: bool = False
-    shading: str = "flat"
-    support: str = "random"
+    shading: Shading = "flat"
+    support: Support = "random"
     max_points: int = 2048
-    backend: str = "local"
+    backend: Backend = "local"
     ray_address: str | None = None
     occlusion: tuple[float, float] | None = None  # every target's O in [LO, HI]
     occlusion_dist: tuple[float, float] | None = None  # O uniform over [LO, HI]
     occlusion_tolerance: float = 0.025  # half width of a uniform level's band
-    occlusion_variant: str = "inframe"
-    occluder: str = "auto"
+    occlusion_variant: OcclusionVariant = "inframe"
+    occluder: OccluderMode = "auto"
 
     def __post_init__(self):
         if self.frames < 1:
@@ -61,12 +73,13 @@ class GenerateConfig:
         if bad or not self.modalities:
             raise ConfigError(f"--modalities: expected some of {','.join(MODALITIES)}, "
                               f"got {','.join(self.modalities) or 'nothing'}")
-        if self.shading not in ("flat", "realistic"):
-            raise ConfigError(f"--shading: expected flat or realistic, got {self.shading}")
-        if self.support not in ("random", "table", "bin"):
-            raise ConfigError(f"--support: expected random, table or bin, got {self.support}")
-        if self.backend not in ("local", "ray"):
-            raise ConfigError(f"--backend: expected local or ray, got {self.backend}")
+        for flag, value, literal in (("--shading", self.shading, Shading),
+                                     ("--support", self.support, Support),
+                                     ("--backend", self.backend, Backend),
+                                     ("--occlusion-variant", self.occlusion_variant,
+                                      OcclusionVariant),
+                                     ("--occluder", self.occluder, OccluderMode)):
+            check_choice(flag, value, literal, ConfigError)
         if not self.objects:
             raise ConfigError("--objects: expected at least one target object")
         for flag, band in (("--occlusion", self.occlusion),
@@ -78,12 +91,6 @@ class GenerateConfig:
         if not 0.0 < self.occlusion_tolerance <= 0.5:
             raise ConfigError("--occlusion-tolerance: expected a value in (0, 0.5], got "
                               f"{self.occlusion_tolerance}")
-        if self.occlusion_variant not in ("inframe", "trunc"):
-            raise ConfigError("--occlusion-variant: expected inframe or trunc, got "
-                              f"{self.occlusion_variant}")
-        if self.occluder not in ("auto", "resting", "floating"):
-            raise ConfigError(f"--occluder: expected auto, resting or floating, got "
-                              f"{self.occluder}")
 
     @property
     def num_shards(self) -> int:

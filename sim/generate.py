@@ -18,12 +18,9 @@ from sim.assets import Catalog, load_catalog
 from sim.camera import Intrinsics, ViewSampler
 from sim.config import GenerateConfig
 from sim.depth_noise import DepthNoise
-from sim.occlusion_control import (
-    ControlRecord,
-    OcclusionController,
-    OcclusionRequest,
-    frame_requests,
-)
+from sim.geometry import backproject
+from sim.occlusion_control import ControlRecord, OcclusionController
+from sim.occlusion_request import OcclusionRequest, frame_requests
 from sim.physics import Physics, PhysicsSettings
 from sim.render import Renderer
 from sim.scene import SceneConfig, build_scene
@@ -84,17 +81,15 @@ def target_points(view: View, K: Intrinsics, max_points: int,
     """Per instance row: (P, 3) float32 camera-frame points of its visible surface (targets
     only, at most ``max_points``, a random subset); (0, 3) for other rows."""
     out = []
+    depth_m = view.depth.astype(np.float64) * DEPTH_SCALE
     for i, is_target in enumerate(view.instances["is_target"]):
         if not is_target:
             out.append(np.zeros((0, 3), np.float32))
             continue
-        v, u = np.nonzero((view.instance == i + 1) & (view.depth > 0))
-        if len(u) > max_points:
-            keep = np.sort(rng.choice(len(u), max_points, replace=False))
-            u, v = u[keep], v[keep]
-        z = view.depth[v, u].astype(np.float64) * DEPTH_SCALE
-        pts = np.stack([(u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z], axis=1)
-        out.append(pts.astype(np.float32))
+        pts = backproject(depth_m, K.K, (view.instance == i + 1) & (view.depth > 0))
+        if len(pts) > max_points:
+            pts = pts[np.sort(rng.choice(len(pts), max_points, replace=False))]
+        out.append(pts)
     return out
 
 
@@ -139,7 +134,7 @@ def generate_shard(config: GenerateConfig, k: int,
                         scene = new_scene()
                         view, again = control.view(scene, requests[i], **render)
                         record = ControlRecord(record.attempts + again.attempts,
-                                               again.occluder, again.reached)
+                                               again.placed, again.reached)
                     view.instances.update(control_columns(view, requests[i], record))
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, rng)
@@ -164,9 +159,9 @@ def control_columns(view: View, request: OcclusionRequest | None,
     target = view.instances["is_target"]
     placed = np.zeros(n, bool)
     floating = np.zeros(n, bool)
-    if record is not None and record.occluder != "none":
+    if record is not None and record.placed is not None:
         placed[-1] = True
-        floating[target | placed] = record.occluder == "floating"
+        floating[target | placed] = record.placed == "floating"
     return {
         "occlusion_target": np.where(target, request.level if request else np.nan,
                                      np.nan).astype(np.float32),

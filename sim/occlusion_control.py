@@ -26,184 +26,66 @@ Per frame, a closed loop:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple, assert_never
 
 import cv2
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from sim.asset_geometry import footprint_within, hull_vertices, radius
 from sim.assets import Asset, Catalog
-from sim.camera import ViewSampler
+from sim.camera import Intrinsics, ViewSampler
+from sim.config import OcclusionVariant
+from sim.geometry import transform_points
+from sim.occluder_placement import OccluderLine, floating_line, resting_line
 from sim.occlusion import occlusion_factor
+from sim.occlusion_request import OcclusionRequest, Placement
 from sim.physics import Physics
+from sim.rootfind import regula_falsi
 from sim.scene import Scene
 from sim.views import SceneViews, View
 
 MAX_VIEWS = 24  # views tried per frame
-RESTING_FIRST = 4  # with --occluder auto, views tried with resting occluders only
-#: occluders (object, resting pose, distance) tried per view and placement mode; a resting
-#: try that cannot reach the band costs one instance pass
-OCCLUDERS_PER_VIEW = {"resting": 6, "floating": 3}
+#: occluders (object, resting pose, distance) tried per view and placement; a resting try
+#: that cannot reach the band costs one instance pass
+OCCLUDERS_PER_VIEW: dict[Placement, int] = {"resting": 6, "floating": 3}
 #: placements (resting pose, yaw, distance; or orientation) drawn per occluder, of which the
 #: one whose projected hull covers most of the target is solved for (no render to choose)
-CANDIDATES = {"resting": 8, "floating": 1}
+CANDIDATES: dict[Placement, int] = {"resting": 8, "floating": 1}
 SOLVER_STEPS = 12
 LOW_VIEWS = ViewSampler(elevation=(5.0, 35.0))
 
 
 @dataclass(frozen=True)
-class OcclusionRequest:
-    """The band [lo, hi] a frame's targets must fall in; ``level`` is the value aimed at
-    (recorded as ``occlusion_target``); ``variant`` is ``inframe`` (O) or ``trunc``
-    (truncation-aware O); ``occluder`` is ``auto``, ``resting`` or ``floating``."""
-
-    lo: float
-    hi: float
-    level: float
-    variant: str = "inframe"
-    occluder: str = "auto"
-
-    def contains(self, o: float) -> bool:
-        return self.lo - 1e-9 <= o <= self.hi + 1e-9
-
-    def distance(self, o: float) -> float:
-        return max(self.lo - o, o - self.hi, 0.0)
-
-
-def frame_requests(frames: int, rng: np.random.Generator, band: tuple[float, float] | None,
-                   uniform: tuple[float, float] | None, tolerance: float, variant: str,
-                   occluder: str) -> list[OcclusionRequest] | None:
-    """Per frame of a shard: the band (``--occlusion LO:HI``), or levels stratified over
-    ``uniform`` (``--occlusion-dist uniform:LO:HI``: one level per 1/frames of the range, in
-    random order, each with +-tolerance); None without occlusion control."""
-    if band is not None:
-        lo, hi = band
-        return [OcclusionRequest(lo, hi, (lo + hi) / 2, variant, occluder)] * frames
-    if uniform is None:
-        return None
-    lo, hi = uniform
-    levels = lo + (hi - lo) * (rng.permutation(frames) + rng.uniform(size=frames)) / frames
-    return [OcclusionRequest(max(0.0, v - tolerance), min(1.0, v + tolerance), float(v),
-                             variant, occluder) for v in levels]
-
-
-def placement_modes(occluder: str, attempt: int) -> tuple[str, ...]:
-    """Occluder placements tried in view ``attempt`` (from 1): ``auto`` tries resting ones
-    alone for the first RESTING_FIRST views, then floating ones after them."""
-    if occluder != "auto":
-        return (occluder,)
-    return ("resting",) if attempt <= RESTING_FIRST else ("resting", "floating")
-
-
-@dataclass
 class ControlRecord:
-    """How a frame's occlusion was reached: views tried, the occluder placed (if any)."""
+    """How a frame's occlusion was reached: views tried, the placement of the occluder added
+    (None: no occluder), whether every target is in the band."""
 
     attempts: int
-    occluder: str  # "none", "resting" or "floating"
-    reached: bool  # whether every target is in the band
+    placed: Placement | None
+    reached: bool
 
 
-_RESTING: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+class PlacedOccluder(NamedTuple):
+    """An occluder added for one view: the asset at a (4, 4) object-to-world pose."""
+
+    asset: Asset
+    pose: np.ndarray
+    placement: Placement
 
 
-def resting_poses(asset: Asset) -> tuple[np.ndarray, np.ndarray]:
-    """(S, 4, 4) stable poses of an asset on the plane z = 0, its footprint centred on the
-    origin, and (S,) their probabilities (trimesh's quasi-static estimate); cached by name."""
-    if asset.name not in _RESTING:
-        _RESTING[asset.name] = _stable_poses(asset)
-    return _RESTING[asset.name]
+class ViewOutcome(NamedTuple):
+    """What one candidate view reaches: the worst target's distance from the band (0 = all
+    in it), the camera pose T_world_cam (4, 4) and the occluder placed, if any."""
 
+    distance: float
+    T_world_cam: np.ndarray
+    occluder: PlacedOccluder | None
 
-def _stable_poses(asset: Asset) -> tuple[np.ndarray, np.ndarray]:
-    transforms, probs = asset.mesh.compute_stable_poses(n_samples=1, threshold=0.02)
-    out = []
-    for T in transforms:
-        T = np.array(T, float)
-        lo, hi = asset.mesh.copy().apply_transform(T).bounds
-        T[:2, 3] -= (lo[:2] + hi[:2]) / 2
-        T[2, 3] -= lo[2]
-        out.append(T)
-    return np.stack(out), np.asarray(probs, float) / np.sum(probs)
-
-
-def radius(asset: Asset) -> float:
-    """Bounding-sphere radius (metres)."""
-    return float(np.linalg.norm(asset.extents)) / 2
-
-
-def footprint_radius(asset: Asset, pose: np.ndarray) -> float:
-    """Largest horizontal distance (metres) of the posed asset's hull from its origin."""
-    hull = np.asarray(asset.mesh.convex_hull.vertices) @ pose[:3, :3].T
-    return float(np.linalg.norm(hull[:, :2], axis=1).max())
-
-
-def solve_offset(measure, s_max: float, natural: float, request: OcclusionRequest):
-    """An offset s in [0, s_max] with measure(s) in the band; returns (s, O) or None.
-
-    measure(0) is the occluder centred on the line of sight; at s_max it no longer overlaps
-    the target, so measure(s_max) = ``natural`` (not rendered). Regula falsi with the
-    Illinois rule on measure(s) - level: O(s) is smooth, and this takes 2 to 4 instance
-    passes where bisection takes 6 to 8."""
-    a, fa = 0.0, measure(0.0) - request.level
-    if request.contains(fa + request.level):
-        return 0.0, fa + request.level
-    if fa + request.level < request.lo:
-        return None
-    b, fb = s_max, natural - request.level
-    side = 0
-    for _ in range(SOLVER_STEPS):
-        m = (a * fb - b * fa) / (fb - fa) if fb != fa else (a + b) / 2
-        fm = measure(m) - request.level
-        if request.contains(fm + request.level):
-            return m, fm + request.level
-        if fm > 0:
-            a, fa = m, fm
-            fb, side = (fb / 2, 1) if side == 1 else (fb, 1)
-        else:
-            b, fb = m, fm
-            fa, side = (fa / 2, -1) if side == -1 else (fa, -1)
-    return None
-
-
-@dataclass
-class _ViewState:
-    """One candidate view: camera pose T (4, 4), the targets' rows and full silhouette pixel
-    counts (of the controlled variant), the controlled target's position i in them, the box
-    (x, y, w, h) that holds every target's full silhouette (all that is rendered and counted
-    while solving), and the controlled target's natural occlusion."""
-
-    T: np.ndarray
-    targets: np.ndarray
-    full: np.ndarray
-    i: int
-    box: tuple[int, int, int, int]
-    natural: float = 0.0
-    visible: np.ndarray | None = None  # the target's visible pixels in the box, no occluder
-
-    def occlusion(self, views: SceneViews, extra=()) -> np.ndarray:
-        """The targets' O with ``extra`` (asset, world pose) objects placed."""
-        with views.placed(extra) as nodes:
-            crop = views.instance_crop(self.T, self.box, nodes)
-        if self.visible is None:
-            self.visible = crop == self.targets[self.i] + 1
-        counts = np.bincount(crop.ravel(), minlength=256)
-        return occlusion_factor(counts[self.targets + 1], self.full)
-
-    def max_cover(self, occluder: Asset, pose_world: np.ndarray, views: SceneViews) -> float:
-        """An upper bound on the O an occluder at this pose adds to the target: its visible
-        pixels inside the occluder's projected convex hull, over its full pixels (no render:
-        one filled polygon)."""
-        K = views.renderer.intrinsics
-        T_cam = np.linalg.inv(self.T) @ pose_world
-        hull = np.asarray(occluder.mesh.convex_hull.vertices) @ T_cam[:3, :3].T + T_cam[:3, 3]
-        if np.any(hull[:, 2] <= 1e-3):
-            return 1.0
-        corner = np.array(self.box[:2])
-        polygon = cv2.convexHull(np.round(K.project(hull) - corner).astype(np.int32))
-        canvas = np.zeros(self.visible.shape, np.uint8)
-        cv2.fillConvexPoly(canvas, polygon, 1)
-        return np.count_nonzero(self.visible & canvas.astype(bool)) / self.full[self.i]
+    def extra(self) -> list[tuple[Asset, np.ndarray]]:
+        """The objects added to the scene for this view, as (asset, pose) pairs."""
+        return [] if self.occluder is None else [(self.occluder.asset, self.occluder.pose)]
 
 
 def union_box(boxes: np.ndarray) -> tuple[int, int, int, int]:
@@ -214,6 +96,85 @@ def union_box(boxes: np.ndarray) -> tuple[int, int, int, int]:
     return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
 
 
+@dataclass(frozen=True)
+class TargetView:
+    """One candidate view of a scene's targets, measured without any occluder added.
+
+    T_world_cam : (4, 4) camera pose.  targets : (N,) the targets' rows in the scene.
+    full : (N,) their full silhouette pixel counts (of the controlled variant).
+    index : the controlled target's position in ``targets``.
+    box : (x, y, w, h) around every target's full silhouette: all that is rendered and counted
+        while solving.  visible : (h, w) bool, the controlled target's visible pixels in the box.
+    natural : (N,) the targets' O as the scene stands.
+    """
+
+    T_world_cam: np.ndarray
+    targets: np.ndarray
+    full: np.ndarray
+    index: int
+    box: tuple[int, int, int, int]
+    visible: np.ndarray
+    natural: np.ndarray
+
+    @classmethod
+    def measure(cls, views: SceneViews, T_world_cam: np.ndarray, targets: np.ndarray,
+                target: int, variant: OcclusionVariant) -> TargetView | None:
+        """The view of ``targets`` from T_world_cam, controlling scene row ``target``; None when
+        that target is not in view at all."""
+        silhouettes = views.full_px(T_world_cam, list(targets))
+        match variant:
+            case "inframe":
+                full = silhouettes.full_px
+            case "trunc":
+                full = silhouettes.full_px_trunc
+            case _:
+                assert_never(variant)
+        index = list(targets).index(target)
+        if full[index] == 0:
+            return None
+        box = union_box(silhouettes.bbox_full)
+        crop = _crop(views, T_world_cam, box, ())
+        return cls(T_world_cam, targets, full, index, box, crop == targets[index] + 1,
+                   _occlusion(crop, targets, full))
+
+    @property
+    def natural_target(self) -> float:
+        """The controlled target's O as the scene stands."""
+        return float(self.natural[self.index])
+
+    def occlusion(self, views: SceneViews,
+                  extra: Sequence[tuple[Asset, np.ndarray]]) -> np.ndarray:
+        """(N,) the targets' O with ``extra`` (asset, world pose) objects placed."""
+        return _occlusion(_crop(views, self.T_world_cam, self.box, extra), self.targets,
+                          self.full)
+
+    def max_cover(self, asset: Asset, pose_world: np.ndarray, K: Intrinsics) -> float:
+        """An upper bound on the O an occluder at this pose adds to the target: its visible
+        pixels inside the occluder's projected convex hull, over its full pixels (no render:
+        one filled polygon)."""
+        hull = transform_points(hull_vertices(asset),
+                                np.linalg.inv(self.T_world_cam) @ pose_world)
+        if np.any(hull[:, 2] <= 1e-3):
+            return 1.0
+        corner = np.array(self.box[:2])
+        polygon = cv2.convexHull(np.round(K.project(hull) - corner).astype(np.int32))
+        canvas = np.zeros(self.visible.shape, np.uint8)
+        cv2.fillConvexPoly(canvas, polygon, 1)
+        return np.count_nonzero(self.visible & canvas.astype(bool)) / self.full[self.index]
+
+
+def _crop(views: SceneViews, T_world_cam: np.ndarray, box: tuple[int, int, int, int],
+          extra: Sequence[tuple[Asset, np.ndarray]]) -> np.ndarray:
+    """The (h, w) instance image crop ``box`` with ``extra`` objects placed."""
+    with views.placed(extra) as nodes:
+        return views.instance_crop(T_world_cam, box, nodes)
+
+
+def _occlusion(crop: np.ndarray, targets: np.ndarray, full: np.ndarray) -> np.ndarray:
+    counts = np.bincount(crop.ravel(), minlength=256)
+    return occlusion_factor(counts[targets + 1], full)
+
+
 class OcclusionController:
     """Finds views (and occluder placements) of a scene's targets in a requested band."""
 
@@ -222,135 +183,91 @@ class OcclusionController:
 
     def view(self, scene: Scene, request: OcclusionRequest, rng: np.random.Generator,
              **render_kwargs) -> tuple[View, ControlRecord]:
+        """The rendered view (``SceneViews.render`` with ``render_kwargs``) closest to the band
+        among at most MAX_VIEWS tried, and how it was reached."""
         targets = np.flatnonzero(scene.is_target)
         # low views every other try, where a resting occluder may be needed; the others from
         # anywhere (clutter and bin walls often hide too much of a target seen from low)
         samplers = [LOW_VIEWS, ViewSampler()] if request.lo > 0.05 else [ViewSampler()]
-        best = None  # (distance from band, T, extra, mode)
+        best: ViewOutcome | None = None
         attempts = 0
         while attempts < MAX_VIEWS:
             attempts += 1
-            t = int(rng.choice(targets))
-            T = samplers[attempts % len(samplers)].sample(rng, scene.poses[t, :3, 3])
-            found = self._solve(scene, T, t, targets, request,
-                                placement_modes(request.occluder, attempts), rng)
-            if found is None:
+            target = int(rng.choice(targets))
+            T = samplers[attempts % len(samplers)].sample(rng, scene.poses[target, :3, 3])
+            outcome = self._solve(scene, T, target, targets, request,
+                                  request.placements(attempts), rng)
+            if outcome is None:
                 continue
-            distance, extra, mode = found
-            if best is None or distance < best[0]:
-                best = (distance, T, extra, mode)
-            if distance == 0.0:
+            if best is None or outcome.distance < best.distance:
+                best = outcome
+            if outcome.distance == 0.0:
                 break
         if best is None:  # no view showed a target at all: keep the last one, uncontrolled
-            best = (1.0, T, [], "none")
-        distance, T, extra, mode = best
-        return (self.views.render(T, extra=extra, rng=rng, **render_kwargs),
-                ControlRecord(attempts, mode, distance == 0.0))
+            best = ViewOutcome(1.0, T, None)
+        view = self.views.render(best.T_world_cam, extra=best.extra(), rng=rng, **render_kwargs)
+        placed = None if best.occluder is None else best.occluder.placement
+        return view, ControlRecord(attempts, placed, best.distance == 0.0)
 
     # -- one view ---------------------------------------------------------------------------
-    def _solve(self, scene, T, t, targets, request, modes, rng):
-        """(distance of the worst target from the band, extra objects, mode) for this view,
-        or None when the view shows no target."""
-        sil = self.views.full_px(T, list(targets))
-        full = sil.full_px if request.variant == "inframe" else sil.full_px_trunc
-        i = list(targets).index(t)
-        if full[i] == 0:
+    def _solve(self, scene: Scene, T: np.ndarray, target: int, targets: np.ndarray,
+               request: OcclusionRequest, placements: tuple[Placement, ...],
+               rng: np.random.Generator) -> ViewOutcome | None:
+        """What this view reaches, with an occluder if one is needed and found; None when the
+        view does not show the target."""
+        view = TargetView.measure(self.views, T, targets, target, request.variant)
+        if view is None:
             return None
-        view = _ViewState(T, targets, full, i, union_box(sil.bbox_full))
-        natural = view.occlusion(self.views)
-        worst = max(request.distance(o) for o in natural)
-        if worst == 0.0 or natural.max() > request.hi:
-            return worst, [], "none"
-        view.natural = float(natural[i])
-        free = [self.catalog.get(n) for n in self.catalog.names
-                if n not in {a.name for a in scene.objects}]
-        big = [a for a in free if radius(a) >= 0.5 * radius(scene.objects[t])] or free
-        for mode in modes:
-            for k in rng.choice(len(big), OCCLUDERS_PER_VIEW[mode]):
-                placed = self._place(mode, big[k], scene, t, view, request, rng)
-                if placed is not None:
-                    return 0.0, [(big[k], placed)], mode
-        return worst, [], "none"
+        worst = max(request.distance(o) for o in view.natural)
+        if worst == 0.0 or view.natural.max() > request.hi:
+            return ViewOutcome(worst, T, None)
+        in_scene = {a.name for a in scene.objects}
+        free = [self.catalog.get(n) for n in self.catalog.names if n not in in_scene]
+        big = [a for a in free if radius(a) >= 0.5 * radius(scene.objects[target])] or free
+        for placement in placements:
+            for k in rng.choice(len(big), OCCLUDERS_PER_VIEW[placement]):
+                pose = self._place(placement, big[k], scene, target, view, request, rng)
+                if pose is not None:
+                    return ViewOutcome(0.0, T, PlacedOccluder(big[k], pose, placement))
+        return ViewOutcome(worst, T, None)
 
-    def _place(self, mode, occluder, scene, t, view: _ViewState, request, rng):
-        """A pose for the occluder that puts every target in the band, or None."""
-        make = self._resting if mode == "resting" else self._floating
-        candidates = [c for c in (make(occluder, scene, view.T, t, rng)
-                                  for _ in range(CANDIDATES[mode])) if c is not None]
-        if not candidates:
+    def _place(self, placement: Placement, asset: Asset, scene: Scene, target: int,
+               view: TargetView, request: OcclusionRequest,
+               rng: np.random.Generator) -> np.ndarray | None:
+        """A (4, 4) world pose for ``asset`` that puts every target in the band, or None."""
+        match placement:
+            case "resting":
+                make = resting_line
+            case "floating":
+                make = floating_line
+            case _:
+                assert_never(placement)
+        drawn = (make(asset, scene.objects[target], scene.poses[target], view.T_world_cam, rng)
+                 for _ in range(CANDIDATES[placement]))
+        lines: list[OccluderLine] = [line for line in drawn if line is not None]
+        if not lines:
             return None
         # the candidate (resting pose, yaw, distance) that can hide the most of the target
-        cover = [view.max_cover(occluder, pose_of(0.0), self.views) for pose_of, _ in candidates]
-        pose_of, s_max = candidates[int(np.argmax(cover))]
-        if view.natural + max(cover) < request.lo:
+        K = self.views.renderer.intrinsics
+        cover = [view.max_cover(asset, line.pose(0.0), K) for line in lines]
+        line = lines[int(np.argmax(cover))]
+        if view.natural_target + max(cover) < request.lo:
             return None  # its projected hull cannot hide enough of the target
         for sign in (1.0, -1.0):
-            def measure(s, sign=sign):
-                return float(view.occlusion(self.views, [(occluder, pose_of(sign * s))])[
-                    view.i])
+            def target_occlusion(s: float, sign: float = sign) -> float:
+                return float(view.occlusion(self.views, [(asset, line.pose(sign * s))])[
+                    view.index])
 
-            found = solve_offset(measure, s_max, view.natural, request)
-            if found is None:
+            root = regula_falsi(target_occlusion, line.reach, view.natural_target, request,
+                                SOLVER_STEPS)
+            if root is None:
                 continue
-            pose = pose_of(sign * found[0])
-            if mode == "resting" and not self._on_support(occluder, pose, scene):
+            pose = line.pose(sign * root.x)
+            if placement == "resting" and not footprint_within(
+                    asset, pose, scene.support[0].size[:2] / 2):
                 continue
-            if self.physics.collides(occluder, pose):
+            if self.physics.collides(asset, pose):
                 continue
-            if all(request.contains(o) for o in view.occlusion(self.views, [(occluder, pose)])):
+            if all(request.contains(o) for o in view.occlusion(self.views, [(asset, pose)])):
                 return pose
         return None
-
-    def _resting(self, occluder, scene, T, t, rng):
-        """Poses on the support between target and camera, by lateral offset s (metres)."""
-        centre = scene.poses[t, :3, 3]
-        towards = (T[:3, 3] - centre)[:2]
-        if np.linalg.norm(towards) < 1e-6:
-            return None
-        towards /= np.linalg.norm(towards)
-        across = np.array([-towards[1], towards[0]])
-        poses, probs = resting_poses(occluder)
-        rest = poses[rng.choice(len(poses), p=probs)]
-        yaw = np.eye(4)
-        yaw[:3, :3] = Rotation.from_euler("z", rng.uniform(0, 2 * np.pi)).as_matrix()
-        rest = yaw @ rest
-        # as near the target as the footprints allow: the line of sight rises with the
-        # distance from the target, and the occluder must reach it (collisions are checked)
-        ground = centre[:2] + towards * rng.uniform(0.6, 1.0) * (
-            footprint_radius(scene.objects[t], scene.poses[t]) + footprint_radius(occluder, rest))
-        r_t, r_o = radius(scene.objects[t]), radius(occluder)
-
-        def pose_of(s: float) -> np.ndarray:
-            P = rest.copy()
-            P[:2, 3] += ground + s * across
-            return P
-
-        return pose_of, r_t + r_o + 0.02
-
-    def _floating(self, occluder, scene, T, t, rng):
-        """Poses in mid-air between camera and target, by offset s across the line of sight."""
-        T_cam_world = np.linalg.inv(T)
-        c = T_cam_world[:3, :3] @ scene.poses[t, :3, 3] + T_cam_world[:3, 3]
-        D = float(np.linalg.norm(c))
-        r_t, r_o = radius(scene.objects[t]), radius(occluder)
-        depth = min(D * r_o / (1.2 * r_t), D - r_t - r_o - 0.02)
-        if depth < 0.15:
-            return None
-        ray = c / D
-        across = np.cross(ray, rng.normal(size=3))
-        across /= np.linalg.norm(across)
-        R = Rotation.random(random_state=rng).as_matrix()
-
-        def pose_of(s: float) -> np.ndarray:
-            P = np.eye(4)
-            P[:3, :3], P[:3, 3] = R, ray * depth + s * across
-            return T @ P
-
-        return pose_of, 1.5 * (r_t * depth / D + r_o)
-
-    @staticmethod
-    def _on_support(occluder: Asset, pose: np.ndarray, scene: Scene) -> bool:
-        """Whether the occluder's footprint lies within the support's floor."""
-        hull = np.asarray(occluder.mesh.convex_hull.vertices) @ pose[:3, :3].T + pose[:3, 3]
-        half = scene.support[0].size[:2] / 2
-        return bool(np.all(np.abs(hull[:, :2]) <= half))

@@ -20,6 +20,7 @@ import pyrender
 from sim.assets import Asset
 from sim.camera import Intrinsics
 from sim.depth_noise import DepthNoise
+from sim.geometry import transform_points
 from sim.occlusion import (
     SilhouetteCounts,
     count_silhouettes,
@@ -116,7 +117,7 @@ class SceneViews:
 
     def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam) -> SilhouetteCounts:
         """count_silhouettes for nodes whose object-frame hulls are at (N, 4, 4) camera poses."""
-        hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses_cam)]
+        hulls_cam = [transform_points(h, P) for h, P in zip(hulls, poses_cam)]
         return count_silhouettes(self.renderer, T_world_cam, nodes,
                                  projected_boxes(self.renderer.intrinsics, hulls_cam))
 

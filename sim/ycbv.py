@@ -19,6 +19,7 @@ import scipy.io
 from scipy.spatial.transform import Rotation
 
 from sim.catalog import YCBV_CLASSES
+from sim.geometry import backproject
 
 SUFFIXES = ("-color.png", "-depth.png", "-label.png", "-meta.mat")
 
@@ -55,15 +56,6 @@ class YCBVFrame:
         default the ground truth) with valid depth."""
         mask = ((self.label if label is None else label) == class_id) & (self.depth > 0)
         return backproject(self.depth, self.K, mask)
-
-
-def backproject(depth: np.ndarray, K: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(P, 3) float32 camera-frame points of the masked pixels of a z-depth image (metres)."""
-    v, u = np.nonzero(mask)
-    z = depth[v, u].astype(np.float64)
-    x = (u - K[0, 2]) / K[0, 0] * z
-    y = (v - K[1, 2]) / K[1, 1] * z
-    return np.stack([x, y, z], axis=1).astype(np.float32)
 
 
 def read_meta(path: Path) -> dict:

@@ -19,6 +19,7 @@ from tqdm import tqdm
 from sim.assets import Asset
 from sim.assets.loader import load_ycbv_model
 from sim.camera import Intrinsics
+from sim.geometry import transform_points
 from sim.occlusion import count_silhouettes, occlusion_factor, projected_boxes
 from sim.render import Renderer, to_render_mesh
 from sim.shards import temporary_path
@@ -59,8 +60,7 @@ class OcclusionCalculator:
             if cid not in self._meshes:
                 self._meshes[cid] = to_render_mesh(asset.mesh)
             nodes.append(renderer.add(self._meshes[cid], pose))
-            hull = np.asarray(asset.mesh.convex_hull.vertices)
-            hulls.append(hull @ pose[:3, :3].T + pose[:3, 3])
+            hulls.append(transform_points(np.asarray(asset.mesh.convex_hull.vertices), pose))
         try:
             sil = count_silhouettes(renderer, np.eye(4), nodes, projected_boxes(K, hulls))
         finally:

@@ -13,7 +13,9 @@ from scipy import stats
 from sim.cli.generate import main as generate_main
 from sim.cli.inspect import main as inspect_main
 from sim.cli.sweep import main as sweep_main
-from sim.occlusion_control import OcclusionRequest, solve_offset
+from sim.occlusion_control import SOLVER_STEPS
+from sim.occlusion_request import OcclusionRequest
+from sim.rootfind import regula_falsi
 from sim.sweep import target_occlusion
 
 SMALL = ["--objects", "drill", "--views-per-scene", "6", "--workers", "2"]
@@ -25,7 +27,7 @@ def instance_rows(path):
         return t, h5["instance"][:]
 
 
-def test_solve_offset_reaches_the_band_in_few_steps():
+def test_regula_falsi_reaches_the_band_in_few_steps():
     calls = []
 
     def measure(s):
@@ -33,10 +35,10 @@ def test_solve_offset_reaches_the_band_in_few_steps():
         return 0.9 * np.exp(-((s / 0.05) ** 2))  # falls smoothly from 0.9 to 0
 
     request = OcclusionRequest(0.275, 0.325, 0.3)
-    s, o = solve_offset(measure, 0.3, 0.0, request)
+    s, o = regula_falsi(measure, 0.3, 0.0, request, SOLVER_STEPS)
     assert request.contains(o) and o == pytest.approx(measure(s))
     assert len(calls) <= 8
-    assert solve_offset(lambda s: 0.2, 0.3, 0.0, request) is None  # cannot reach
+    assert regula_falsi(lambda s: 0.2, 0.3, 0.0, request, SOLVER_STEPS) is None  # cannot reach
 
 
 def test_band_is_met_and_stored_occlusion_recomputes(tmp_path):

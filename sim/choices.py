@@ -1,0 +1,18 @@
+"""String modes as Literal types, checked in one call: a typo is an error naming the flag."""
+
+from __future__ import annotations
+
+from typing import Any, get_args
+
+
+def options_text(literal: Any) -> str:
+    """``Literal["a", "b", "c"]`` -> ``"a, b or c"``."""
+    names = [str(x) for x in get_args(literal)]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def check_choice(flag: str, value: object, literal: Any, error: type[Exception]) -> None:
+    """Raise ``error("FLAG: expected a, b or c, got VALUE")`` unless value is one of the
+    Literal type's values."""
+    if value not in get_args(literal):
+        raise error(f"{flag}: expected {options_text(literal)}, got {value}")
