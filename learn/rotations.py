@@ -9,6 +9,9 @@ Shapes: rotation vectors (axis-angle, angle = norm in [0, pi]) are (..., 3); rot
 - ``geodesic_distance``: the angle of R1 R2^T as 2 asin(|R1 - R2|_F / (2 sqrt 2)), which has
   no infinite slope inside (0, pi); at 0 and pi its gradient is kept finite;
 - ``symmetric_geodesic_distance``: the minimum over an object's symmetry group.
+
+Every public function checks its inputs' shapes first: a (5, 4) tensor given for rotation
+vectors raises ``ValueError("rotvec: expected (..., 3), got (5, 4)")``.
 """
 
 from __future__ import annotations
@@ -17,11 +20,14 @@ import math
 
 import torch
 
+from sim.shapes import check_shape
+
 _SMALL = 1e-4  # below this angle, Taylor expansions
 
 
 def hat(v: torch.Tensor) -> torch.Tensor:
     """(..., 3) -> (..., 3, 3) skew-symmetric matrices with hat(v) @ w = v x w."""
+    check_shape(v, "v", (..., 3))
     x, y, z = v.unbind(-1)
     o = torch.zeros_like(x)
     return torch.stack([o, -z, y, z, o, -x, -y, x, o], dim=-1).reshape(*v.shape, 3)
@@ -29,6 +35,7 @@ def hat(v: torch.Tensor) -> torch.Tensor:
 
 def rotvec_to_rotmat(rotvec: torch.Tensor) -> torch.Tensor:
     """Exponential map: (..., 3) rotation vectors -> (..., 3, 3) rotation matrices."""
+    check_shape(rotvec, "rotvec", (..., 3))
     theta2 = (rotvec * rotvec).sum(-1, keepdim=True)[..., None]  # (..., 1, 1)
     small = theta2 < _SMALL**2
     theta2_safe = torch.where(small, torch.ones_like(theta2), theta2)
@@ -43,6 +50,7 @@ def rotvec_to_rotmat(rotvec: torch.Tensor) -> torch.Tensor:
 
 def rotmat_to_quat(R: torch.Tensor) -> torch.Tensor:
     """(..., 3, 3) -> (..., 4) unit quaternions (w, x, y, z), w >= 0 (Shepperd's method)."""
+    check_shape(R, "R", (..., 3, 3))
     m = R
     t = [1 + m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2],
          1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2],
@@ -66,6 +74,7 @@ def rotmat_to_quat(R: torch.Tensor) -> torch.Tensor:
 
 def quat_to_rotvec(q: torch.Tensor) -> torch.Tensor:
     """(..., 4) unit quaternions (w, x, y, z) -> (..., 3) rotation vectors, angle in [0, pi]."""
+    check_shape(q, "q", (..., 4))
     q = torch.where(q[..., :1] < 0, -q, q)
     w, v = q[..., :1], q[..., 1:]
     s2 = (v * v).sum(-1, keepdim=True)
@@ -81,7 +90,9 @@ def rotmat_to_rotvec(R: torch.Tensor) -> torch.Tensor:
 
 
 def geodesic_distance(R1: torch.Tensor, R2: torch.Tensor) -> torch.Tensor:
-    """(...,) angle in [0, pi] of R1 R2^T, for (..., 3, 3) rotations."""
+    """(...,) angle in [0, pi] of R1 R2^T, for (..., 3, 3) rotations (batch axes broadcast)."""
+    check_shape(R1, "R1", (..., 3, 3))
+    check_shape(R2, "R2", (..., 3, 3))
     sq = ((R1 - R2) ** 2).sum((-1, -2))
     chord = sq.clamp_min(1e-18).sqrt() / (2 * math.sqrt(2))
     # the margin below 1 is the dtype's: 1 - 1e-12 rounds to 1 in float32, where asin's slope
@@ -99,6 +110,11 @@ def symmetric_geodesic_distance(R_pred: torch.Tensor, R_true: torch.Tensor,
         the distance is the angle between the predicted and the true axis directions in the
         camera frame, minimised over the discrete elements.
     """
+    check_shape(R_pred, "R_pred", (..., 3, 3))
+    check_shape(R_true, "R_true", (..., 3, 3))
+    check_shape(discrete, "discrete", (None, 3, 3))
+    if axis is not None:
+        check_shape(axis, "axis", (3,))
     discrete = discrete.to(R_true)
     candidates = R_true[..., None, :, :] @ discrete  # (..., G, 3, 3)
     if axis is None:
@@ -113,6 +129,7 @@ def symmetric_geodesic_distance(R_pred: torch.Tensor, R_true: torch.Tensor,
 
 def rotation_6d_to_rotmat(x: torch.Tensor) -> torch.Tensor:
     """(..., 6) -> (..., 3, 3): Gram-Schmidt on two 3-vectors (Zhou et al., 2019)."""
+    check_shape(x, "x", (..., 6))
     a, b = x[..., :3], x[..., 3:]
     e1 = a / a.norm(dim=-1, keepdim=True).clamp_min(1e-8)
     b = b - (e1 * b).sum(-1, keepdim=True) * e1

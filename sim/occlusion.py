@@ -21,6 +21,7 @@ import numpy as np
 
 from sim.camera import Intrinsics
 from sim.render import SILHOUETTE_BITS, Renderer
+from sim.shapes import check_shape
 
 EMPTY_BOX = (-1, -1, 0, 0)
 
@@ -35,7 +36,10 @@ class SilhouetteCounts:
 
 
 def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
-    """O = 1 - visible / full per instance (float32); 1 where full is 0."""
+    """O = 1 - visible / full per instance: (N,) pixel counts -> (N,) float32; 1 where full
+    is 0."""
+    check_shape(np.asarray(visible_px), "visible_px", (None,))
+    check_shape(np.asarray(full_px), "full_px", np.shape(visible_px))
     visible = np.asarray(visible_px, float)
     full = np.asarray(full_px, float)
     ratio = np.divide(visible, full, out=np.zeros_like(visible), where=full > 0)
@@ -47,6 +51,8 @@ def projected_boxes(K: Intrinsics, hulls_cam: Sequence[np.ndarray]) -> np.ndarra
 
     A hull that reaches behind the near plane gets an unbounded box (it may cover anything).
     """
+    for i, pts in enumerate(hulls_cam):
+        check_shape(pts, f"hulls_cam[{i}]", (None, 3))
     boxes = np.empty((len(hulls_cam), 4))
     for i, pts in enumerate(hulls_cam):
         if np.any(pts[:, 2] <= 1e-3):
@@ -62,8 +68,11 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
     """Full silhouette pixel counts of every node, in-frame and truncation-aware.
 
     ``boxes`` are the nodes' projected boxes (``projected_boxes``): they bound the pixels to
-    look at and tell which instances reach past the image border.
+    look at and tell which instances reach past the image border. T_world_cam : (4, 4).
+    boxes : (N, 4), N = len(nodes).
     """
+    check_shape(T_world_cam, "T_world_cam", (4, 4))
+    check_shape(boxes, "boxes", (len(nodes), 4))
     K = renderer.intrinsics
     W, H = K.width, K.height
     n = len(nodes)
@@ -100,7 +109,9 @@ def _reaches(lo, hi, tx: int, ty: int, W: int, H: int) -> bool:
 
 
 def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, int, int, int]:
-    """Tight (x, y, w, h) box of a boolean mask's pixels (plus offset); (-1, -1, 0, 0) if empty."""
+    """Tight (x, y, w, h) box of an (H, W) boolean mask's pixels (plus offset); (-1, -1, 0, 0)
+    if empty."""
+    check_shape(mask, "mask", (None, None))
     rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
         return EMPTY_BOX
@@ -110,7 +121,8 @@ def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, i
 
 
 def visible_counts(instance: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an instance image."""
+    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an (H, W) instance image."""
+    check_shape(instance, "instance", (None, None))
     counts = np.bincount(instance.ravel(), minlength=256)[1:n + 1].astype(np.int64)
     boxes = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
     for i in np.flatnonzero(counts):

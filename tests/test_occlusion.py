@@ -8,7 +8,7 @@ import pytest
 from sim.assets import load_catalog
 from sim.camera import Intrinsics, ViewSampler
 from sim.depth_noise import DepthNoise
-from sim.occlusion import occlusion_factor
+from sim.occlusion import mask_box, occlusion_factor, projected_boxes, visible_counts
 from sim.render import Renderer, to_render_mesh
 from sim.scene import SceneConfig, build_scene
 from sim.views import DEPTH_SCALE, SceneViews, render_scene_views
@@ -115,3 +115,18 @@ def test_depth_noise_is_seeded_and_grows_with_distance():
     assert np.std(near) == pytest.approx(DepthNoise.axial_sigma(0.6), rel=0.1)
     assert np.std(far) == pytest.approx(DepthNoise.axial_sigma(1.2), rel=0.1)
     assert np.all(a[:, 318:322] == 0) or (a[:, 319:321] == 0).mean() > 0.5  # the depth edge
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: occlusion_factor(np.zeros((5, 4)), np.zeros((5, 4))),
+     "visible_px: expected (*,), got (5, 4)"),
+    (lambda: occlusion_factor([1, 2, 3], [4, 5]), "full_px: expected (3,), got (2,)"),
+    (lambda: projected_boxes(Intrinsics.ycbv(), [np.ones((8, 3)), np.ones((5, 4))]),
+     "hulls_cam[1]: expected (*, 3), got (5, 4)"),
+    (lambda: mask_box(np.zeros((2, 3, 4), bool)), "mask: expected (*, *), got (2, 3, 4)"),
+    (lambda: visible_counts(np.zeros(10, np.uint8), 2), "instance: expected (*, *), got (10,)"),
+])
+def test_wrong_shapes_name_the_argument(call, message):
+    with pytest.raises(ValueError) as err:
+        call()
+    assert str(err.value) == message

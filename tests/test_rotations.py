@@ -9,7 +9,10 @@ from scipy.spatial.transform import Rotation
 
 from learn.rotations import (
     geodesic_distance,
+    hat,
+    quat_to_rotvec,
     rotation_6d_to_rotmat,
+    rotmat_to_quat,
     rotmat_to_rotvec,
     rotvec_to_rotmat,
     symmetric_geodesic_distance,
@@ -122,3 +125,58 @@ def test_geodesic_gradient_is_finite_at_exactly_pi(dtype):
         d.backward()
         assert d.item() == pytest.approx(np.pi, abs=1e-3)
         assert torch.isfinite(r.grad).all()
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("batch", [(), (10,), (23, 5)])
+def test_batch_shapes_and_dtypes(batch, dtype):
+    """Every function keeps the batch axes and the dtype, and each element agrees with scipy
+    on the flattened batch."""
+    n = int(np.prod(batch, dtype=int))
+    r_np = random_rotvecs(max(n, 1), seed=3)[:n].reshape(*batch, 3)
+    r = torch.from_numpy(r_np).to(dtype)
+    tol = 1e-5 if dtype == torch.float32 else 1e-12
+    R = rotvec_to_rotmat(r)
+    assert R.shape == (*batch, 3, 3) and R.dtype == dtype
+    expected = Rotation.from_rotvec(r.double().numpy().reshape(-1, 3)).as_matrix()
+    np.testing.assert_allclose(R.double().numpy().reshape(-1, 3, 3), expected, atol=tol)
+    q = rotmat_to_quat(R)
+    assert q.shape == (*batch, 4) and q.dtype == dtype
+    scipy_q = Rotation.from_matrix(expected).as_quat()[:, [3, 0, 1, 2]]  # (x,y,z,w) -> wxyz
+    scipy_q *= np.sign(scipy_q[:, :1])
+    np.testing.assert_allclose(q.double().numpy().reshape(-1, 4), scipy_q, atol=10 * tol)
+    back = quat_to_rotvec(q)
+    assert back.shape == (*batch, 3) and rotmat_to_rotvec(R).shape == (*batch, 3)
+    np.testing.assert_allclose(back.double().numpy(), r_np, atol=1e-3 if tol > 1e-6 else 1e-9)
+    d = geodesic_distance(R, R.transpose(-1, -2))  # angle of R R = twice the angle, wrapped
+    assert d.shape == batch and d.dtype == dtype
+    angle = np.linalg.norm(r_np, axis=-1)
+    np.testing.assert_allclose(d.double().numpy(), np.minimum(2 * angle, 2 * np.pi - 2 * angle),
+                               atol=1e-3 if tol > 1e-6 else 1e-6)
+    eye = torch.eye(3, dtype=dtype)[None]
+    assert symmetric_geodesic_distance(R, R, eye).shape == batch
+    assert hat(r).shape == (*batch, 3, 3)
+    assert rotation_6d_to_rotmat(torch.ones(*batch, 6, dtype=dtype)).shape == (*batch, 3, 3)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: rotvec_to_rotmat(torch.zeros(5, 4)), "rotvec: expected (..., 3), got (5, 4)"),
+    (lambda: rotvec_to_rotmat(torch.zeros(())), "rotvec: expected (..., 3), got ()"),
+    (lambda: hat(torch.zeros(2, 2)), "v: expected (..., 3), got (2, 2)"),
+    (lambda: rotmat_to_quat(torch.zeros(5, 3)), "R: expected (..., 3, 3), got (5, 3)"),
+    (lambda: rotmat_to_rotvec(torch.zeros(4, 3, 4)), "R: expected (..., 3, 3), got (4, 3, 4)"),
+    (lambda: quat_to_rotvec(torch.zeros(7, 3)), "q: expected (..., 4), got (7, 3)"),
+    (lambda: geodesic_distance(torch.zeros(2, 3, 3), torch.zeros(2, 9)),
+     "R2: expected (..., 3, 3), got (2, 9)"),
+    (lambda: symmetric_geodesic_distance(torch.zeros(3, 3), torch.zeros(3, 3),
+                                         torch.zeros(3, 3)),
+     "discrete: expected (*, 3, 3), got (3, 3)"),
+    (lambda: symmetric_geodesic_distance(torch.zeros(3, 3), torch.zeros(3, 3),
+                                         torch.zeros(1, 3, 3), torch.zeros(1, 3)),
+     "axis: expected (3,), got (1, 3)"),
+    (lambda: rotation_6d_to_rotmat(torch.zeros(8, 9)), "x: expected (..., 6), got (8, 9)"),
+])
+def test_wrong_shapes_name_the_argument(call, message):
+    with pytest.raises(ValueError) as err:
+        call()
+    assert str(err.value) == message
