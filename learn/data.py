@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple, assert_never
 
 import cv2
 import h5py
@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import ObjectIdentity
 from sim.assets import load_catalog
+from sim.choices import check_choice
 from sim.geometry import backproject
 from sim.shards import open_shard
 from sim.ycbv import YCBVideo
@@ -31,16 +32,23 @@ class DataError(ValueError):
     """Bad data options or inputs: names the flag or path and what was expected."""
 
 
-@dataclass(frozen=True)
+#: the translation removed from a segment's points: the ground truth's, or their centroid
+Translation = Literal["gt", "centroid"]
+
+
+@dataclass(frozen=True, kw_only=True)
 class SegmentOptions:
-    """points: n sampled per read; translation: "gt" or "centroid"; min_points and
-    occlusion (lo, hi): which segments to use; seed: of the point sampling."""
+    """points: n sampled per read; translation: removed from the points (``Translation``);
+    min_points and occlusion (lo, hi): which segments to use; seed: of the point sampling."""
 
     points: int = 256
-    translation: str = "gt"
+    translation: Translation = "gt"
     min_points: int = 32
     occlusion: tuple[float, float] = (0.0, 1.0)
     seed: int = 0
+
+    def __post_init__(self):
+        check_choice("--translation", self.translation, Translation, DataError)
 
 
 @dataclass(frozen=True)
@@ -73,7 +81,13 @@ def finish(points: np.ndarray, pose: np.ndarray, options: SegmentOptions, augmen
            rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """Sample n points, remove the translation, and make the axis-angle label."""
     pts = sample_points(points, options.points, rng).astype(np.float64)
-    t = pose[:3, 3] if options.translation == "gt" else points.mean(axis=0)
+    match options.translation:
+        case "gt":
+            t = pose[:3, 3]
+        case "centroid":
+            t = points.mean(axis=0)
+        case _:
+            assert_never(options.translation)
     if augment.centroid_sigma > 0:
         t = t + rng.normal(0.0, augment.centroid_sigma, 3)
     label = Rotation.from_matrix(pose[:3, :3]).as_rotvec()

@@ -73,8 +73,9 @@ class TrainConfig:
 
     @property
     def options(self) -> SegmentOptions:
-        return SegmentOptions(self.points, self.translation, self.min_points, self.occlusion,
-                              self.seed)
+        return SegmentOptions(points=self.points, translation=self.translation,
+                              min_points=self.min_points, occlusion=self.occlusion,
+                              seed=self.seed)
 
     @property
     def augment(self) -> Augment:
