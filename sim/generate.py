@@ -1,8 +1,12 @@
 """Generate one shard: scenes, views, annotations and point segments for frames of shard k.
 
-``generate_shard(config, k)`` depends only on (config, k): its random stream is seeded from
+``generate_shard(config, k)`` depends only on (config, k): its random streams are spawned from
 (seed, k), its physics client is fresh, and the renderer it reuses keeps no per-shard state.
 It is what a local worker process and a Ray task both run.
+
+One stream per purpose (``ShardStreams``): options that only change how a view looks or what
+is stored (``--depth-noise``, ``--shading``, ``--modalities``) draw from their own streams, so
+they leave the scenes, the views, the occluders placed and every O of a seed as they are.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +33,22 @@ from sim.shards import SCHEMA, ShardWriter, shard_name
 from sim.views import DEPTH_SCALE, SceneViews, View
 
 VIEW_TRIES = 10  # views sampled before a frame gives up on showing a target
+
+
+class ShardStreams(NamedTuple):
+    """A shard's independent random streams, one per purpose, spawned from (seed, k)."""
+
+    scene: np.random.Generator  # objects, their drops, the support
+    views: np.random.Generator  # camera poses of uncontrolled frames
+    control: np.random.Generator  # occlusion levels, views and occluders of controlled frames
+    lights: np.random.Generator  # realistic shading's lights
+    depth_noise: np.random.Generator
+    points: np.random.Generator  # the stored subset of each segment's points
+
+    @classmethod
+    def spawn(cls, seed: int, k: int) -> ShardStreams:
+        children = np.random.SeedSequence([seed, k]).spawn(len(cls._fields))
+        return cls(*(np.random.default_rng(c) for c in children))
 
 
 class _WorkerState:
@@ -98,13 +119,13 @@ def generate_shard(config: GenerateConfig, k: int,
     """Write shard k of the dataset in ``config.out``; returns its sidecar."""
     K = Intrinsics.ycbv()
     state = worker_state(config, K)
-    rng = np.random.default_rng(np.random.SeedSequence([config.seed, k]))
+    streams = ShardStreams.spawn(config.seed, k)
     frames = config.shard_frames(k)
     scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),
                                distractors=config.distractors, support=config.support)
     sampler = ViewSampler()
     noise = DepthNoise() if config.depth_noise else None
-    requests = frame_requests(frames, rng, config.occlusion, config.occlusion_dist,
+    requests = frame_requests(frames, streams.control, config.occlusion, config.occlusion_dist,
                               config.occlusion_tolerance, config.occlusion_variant,
                               config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
@@ -112,13 +133,14 @@ def generate_shard(config: GenerateConfig, k: int,
                          config.modalities)
     try:
         with Physics(scene_config.physics) as physics:
-            render = {"rgb": "rgb" in config.modalities, "depth_noise": noise, "rng": rng,
-                      "realistic": config.shading == "realistic"}
+            render = {"rgb": "rgb" in config.modalities, "depth_noise": noise,
+                      "realistic": config.shading == "realistic",
+                      "lights_rng": streams.lights, "noise_rng": streams.depth_noise}
 
             control = OcclusionController(state.views, physics, state.catalog)
 
             def new_scene():
-                scene = build_scene(state.catalog, scene_config, rng, physics)
+                scene = build_scene(state.catalog, scene_config, streams.scene, physics)
                 state.views.load(scene)
                 return scene
 
@@ -126,18 +148,20 @@ def generate_shard(config: GenerateConfig, k: int,
                 if i % config.views_per_scene == 0:
                     scene = new_scene()
                 if requests is None:
-                    view = _view_with_a_target(state.views, scene, sampler, render)
+                    view = _view_with_a_target(state.views, scene, sampler, streams.views,
+                                               render)
                     view.instances.update(control_columns(view, None, None))
                 else:
-                    view, record = control.view(scene, requests[i], **render)
+                    view, record = control.view(scene, requests[i], streams.control, **render)
                     if not record.reached:  # its target may be buried: a fresh scene
                         scene = new_scene()
-                        view, again = control.view(scene, requests[i], **render)
+                        view, again = control.view(scene, requests[i], streams.control,
+                                                   **render)
                         record = ControlRecord(record.attempts + again.attempts,
                                                again.placed, again.reached)
                     view.instances.update(control_columns(view, requests[i], record))
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
-                points = (target_points(view, K, config.max_points, rng)
+                points = (target_points(view, K, config.max_points, streams.points)
                           if "points" in config.modalities else None)
                 writer.write_frame(i, images, view.instances, points)
                 if progress is not None:
@@ -171,9 +195,9 @@ def control_columns(view: View, request: OcclusionRequest | None,
     }
 
 
-def _view_with_a_target(views: SceneViews, scene, sampler: ViewSampler, render: dict) -> View:
+def _view_with_a_target(views: SceneViews, scene, sampler: ViewSampler,
+                        rng: np.random.Generator, render: dict) -> View:
     targets = np.flatnonzero(scene.is_target)
-    rng = render["rng"]
     for _ in range(VIEW_TRIES):
         centre = scene.poses[rng.choice(targets), :3, 3]
         view = views.render(sampler.sample(rng, centre), **render)

@@ -205,7 +205,7 @@ class OcclusionController:
                 break
         if best is None:  # no view showed a target at all: keep the last one, uncontrolled
             best = ViewOutcome(1.0, T, None)
-        view = self.views.render(best.T_world_cam, extra=best.extra(), rng=rng, **render_kwargs)
+        view = self.views.render(best.T_world_cam, extra=best.extra(), **render_kwargs)
         placed = None if best.occluder is None else best.occluder.placement
         return view, ControlRecord(attempts, placed, best.distance == 0.0)
 

@@ -122,16 +122,24 @@ class SceneViews:
                                  projected_boxes(self.renderer.intrinsics, hulls_cam))
 
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
-               depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,
+               depth_noise: DepthNoise | None = None,
+               lights_rng: np.random.Generator | None = None,
+               noise_rng: np.random.Generator | None = None,
                extra: Sequence[tuple[Asset, np.ndarray]] = ()) -> View:
         """Render and annotate one view; ``extra`` objects (e.g. a placed occluder) are in it
-        as instances after the scene's, with ``is_target`` False."""
-        with self.placed(extra) as extra_nodes:
-            return self._render(T_world_cam, rgb, realistic, depth_noise, rng, extra,
-                                extra_nodes)
+        as instances after the scene's, with ``is_target`` False.
 
-    def _render(self, T_world_cam, rgb, realistic, depth_noise, rng, extra, extra_nodes
-                ) -> View:
+        The two generators feed what only changes the view's appearance: ``lights_rng`` the
+        realistic lights (fixed lights without it), ``noise_rng`` the depth noise (needed with
+        ``depth_noise``). Neither is drawn from otherwise, so that these options leave every
+        other random choice of a run as it is.
+        """
+        with self.placed(extra) as extra_nodes:
+            return self._render(T_world_cam, rgb, realistic, depth_noise, lights_rng, noise_rng,
+                                extra, extra_nodes)
+
+    def _render(self, T_world_cam, rgb, realistic, depth_noise, lights_rng, noise_rng, extra,
+                extra_nodes) -> View:
         scene = self.scene
         objects = list(scene.objects) + [a for a, _ in extra]
         poses_world = np.concatenate([scene.poses, np.array([T for _, T in extra]).reshape(
@@ -143,12 +151,12 @@ class SceneViews:
         if rgb:
             with self._timed("rgb"):
                 if realistic:
-                    self.renderer.set_lights(key_lights(T_world_cam, rng=rng))
+                    self.renderer.set_lights(key_lights(T_world_cam, rng=lights_rng))
                 colour = self.renderer.rgb(T_world_cam, realistic=realistic)
         with self._timed("instances+depth"):
             instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
             if depth_noise is not None:
-                depth_m = depth_noise.apply(depth_m, K, rng)
+                depth_m = depth_noise.apply(depth_m, K, noise_rng)
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):
