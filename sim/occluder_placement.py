@@ -4,8 +4,8 @@ Occlusion control places an occluder for one view and slides it by s (metres) ac
 from the camera to the target: s = 0 is centred on it, at |s| = ``reach`` it no longer overlaps
 the target. Two kinds (``Placement``):
 
-- ``RestingLine``: in one of its stable poses on the support, between the target and the camera;
-- ``FloatingLine``: in mid-air at a depth between camera and target, in any orientation.
+- ``resting_line``: in one of its stable poses on the support, between target and camera;
+- ``floating_line``: in mid-air at a depth between camera and target, in any orientation.
 
 Poses are (4, 4) object to world; T_world_cam (4, 4) is the camera pose.
 """
@@ -13,7 +13,6 @@ Poses are (4, 4) object to world; T_world_cam (4, 4) is the camera pose.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -24,52 +23,31 @@ from sim.geometry import transform_points
 from sim.occlusion_request import Placement
 
 
-class OccluderLine(Protocol):
-    """Poses of one occluder along a line across the line of sight."""
+@dataclass(frozen=True)
+class OccluderLine:
+    """Poses of one occluder along a line across the line of sight.
+
+    pose(s) = ``frame`` @ ``base`` with base's translation moved by ``start + s * across``
+    (their first 2 or 3 axes): resting, ``base`` is a stable pose with its footprint at the
+    origin, the line lies on the support (2,) and ``frame`` is None (world); floating, ``base``
+    is an orientation, the line (3,) lies in the camera frame and ``frame`` is T_world_cam.
+    """
 
     placement: Placement
-    reach: float
-
-    def pose(self, s: float) -> np.ndarray: ...
-
-
-@dataclass(frozen=True)
-class RestingLine:
-    """``rest`` (4, 4) is a stable pose with its footprint at the origin; the occluder stands at
-    ``ground + s * across`` (2,) on the support."""
-
-    rest: np.ndarray
-    ground: np.ndarray
+    base: np.ndarray
+    start: np.ndarray
     across: np.ndarray
     reach: float
-    placement: Placement = "resting"
+    frame: np.ndarray | None = None
 
     def pose(self, s: float) -> np.ndarray:
-        P = self.rest.copy()
-        P[:2, 3] += self.ground + s * self.across
-        return P
-
-
-@dataclass(frozen=True)
-class FloatingLine:
-    """Orientation ``R`` (3, 3) in the camera frame, centre ``on_ray + s * across`` (3,) in the
-    camera frame of ``T_world_cam``."""
-
-    T_world_cam: np.ndarray
-    R: np.ndarray
-    on_ray: np.ndarray
-    across: np.ndarray
-    reach: float
-    placement: Placement = "floating"
-
-    def pose(self, s: float) -> np.ndarray:
-        P = np.eye(4)
-        P[:3, :3], P[:3, 3] = self.R, self.on_ray + s * self.across
-        return self.T_world_cam @ P
+        P = self.base.copy()
+        P[:len(self.start), 3] += self.start + s * self.across
+        return P if self.frame is None else self.frame @ P
 
 
 def resting_line(asset: Asset, target: Asset, target_pose: np.ndarray,
-                 T_world_cam: np.ndarray, rng: np.random.Generator) -> RestingLine | None:
+                   T_world_cam: np.ndarray, rng: np.random.Generator) -> OccluderLine | None:
     """A random stable pose and yaw of ``asset`` on the support, between the target (at
     ``target_pose``) and the camera; None when the camera is straight above the target."""
     centre = target_pose[:3, 3]
@@ -87,11 +65,11 @@ def resting_line(asset: Asset, target: Asset, target_pose: np.ndarray,
     # from the target, and the occluder must reach it (collisions are checked)
     ground = centre[:2] + towards * rng.uniform(0.6, 1.0) * (
         footprint_radius(target, target_pose) + footprint_radius(asset, rest))
-    return RestingLine(rest, ground, across, radius(target) + radius(asset) + 0.02)
+    return OccluderLine("resting", rest, ground, across, radius(target) + radius(asset) + 0.02)
 
 
 def floating_line(asset: Asset, target: Asset, target_pose: np.ndarray,
-                  T_world_cam: np.ndarray, rng: np.random.Generator) -> FloatingLine | None:
+                  T_world_cam: np.ndarray, rng: np.random.Generator) -> OccluderLine | None:
     """A random orientation of ``asset`` in mid-air, at a depth that lets it cover the target
     but keeps it clear of target and camera; None when there is no such depth."""
     c = transform_points(target_pose[:3, 3], np.linalg.inv(T_world_cam))
@@ -103,5 +81,7 @@ def floating_line(asset: Asset, target: Asset, target_pose: np.ndarray,
     ray = c / D
     across = np.cross(ray, rng.normal(size=3))
     across /= np.linalg.norm(across)
-    R = Rotation.random(random_state=rng).as_matrix()
-    return FloatingLine(T_world_cam, R, ray * depth, across, 1.5 * (r_t * depth / D + r_o))
+    base = np.eye(4)
+    base[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+    return OccluderLine("floating", base, ray * depth, across, 1.5 * (r_t * depth / D + r_o),
+                        frame=T_world_cam)
