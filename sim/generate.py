@@ -28,7 +28,7 @@ from sim.occlusion_control import ControlRecord, OcclusionController
 from sim.occlusion_request import OcclusionRequest, frame_requests
 from sim.physics import Physics, PhysicsSettings
 from sim.render import Renderer
-from sim.scene import SceneConfig, build_scene
+from sim.scene import Scene, SceneConfig, build_scene
 from sim.shards import SCHEMA, ShardWriter, shard_name
 from sim.views import DEPTH_SCALE, SceneViews, View
 
@@ -195,7 +195,7 @@ def control_columns(view: View, request: OcclusionRequest | None,
     }
 
 
-def _view_with_a_target(views: SceneViews, scene, sampler: ViewSampler,
+def _view_with_a_target(views: SceneViews, scene: Scene, sampler: ViewSampler,
                         rng: np.random.Generator, render: dict) -> View:
     targets = np.flatnonzero(scene.is_target)
     for _ in range(VIEW_TRIES):

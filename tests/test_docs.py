@@ -1,0 +1,44 @@
+"""The documentation stands alone: every ``docs/...`` path named in the code and the docs
+exists, and nothing cites a file outside the repository."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FOLDERS = ("sim", "learn", "eval", "scripts", "tests", "docs")
+SUFFIXES = {".py", ".sh", ".md", ".toml", ".yaml", ".yml"}
+DOCS_PATH = re.compile(r"(?<![\w./-])docs/[\w./-]*[\w/]")
+#: a citation of the design page without its folder, or of a path outside the repository
+OUTSIDE = re.compile(r"(?<![\w/.-])design\.md|\.\./shared|/work/shared|(?<![\w.-])shared/design")
+
+
+def texts() -> dict[Path, str]:
+    """Every source and documentation file of the repository but this test (whose patterns
+    would match themselves)."""
+    files = [p for d in FOLDERS for p in sorted((ROOT / d).rglob("*")) if p.suffix in SUFFIXES]
+    files += [ROOT / "README.md", ROOT / "pyproject.toml"]
+    return {p: p.read_text() for p in files
+            if p.is_file() and p != Path(__file__).resolve() and "data" not in p.parts}
+
+
+def test_files_and_docs_paths_are_found():
+    found = {p.relative_to(ROOT).as_posix() for p in texts()}
+    assert {"README.md", "docs/design.md", "sim/generate.py", "learn/rotations.py"} <= found
+    named = {m.group() for text in texts().values() for m in DOCS_PATH.finditer(text)}
+    assert {"docs/format.md", "docs/design.md", "docs/conventions.md"} <= named
+
+
+def test_every_docs_path_exists():
+    missing = sorted({f"{p.relative_to(ROOT)}: {m.group()}" for p, text in texts().items()
+                      for m in DOCS_PATH.finditer(text)
+                      if not (ROOT / m.group().rstrip(".")).exists()})
+    assert not missing, "docs paths that do not exist:\n" + "\n".join(missing)
+
+
+def test_nothing_cites_a_file_outside_the_repository():
+    outside = sorted(f"{p.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}: "
+                     f"{m.group()}" for p, text in texts().items()
+                     for m in OUTSIDE.finditer(text))
+    assert not outside, "citations outside the repository:\n" + "\n".join(outside)
