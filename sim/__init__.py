@@ -2,5 +2,5 @@
 
 from sim.gl import select_platform
 
-# The OpenGL platform must be chosen before anything imports OpenGL (design.md).
+# The OpenGL platform must be chosen before anything imports OpenGL (docs/design.md).
 select_platform()

@@ -1,6 +1,6 @@
 """Cameras: intrinsics, the OpenCV/OpenGL frame conversion, look-at poses, view sampling.
 
-Conventions (design.md): camera frame is OpenCV (x right, y down, z forward); a camera pose
+Conventions (docs/design.md): camera frame is OpenCV (x right, y down, z forward); a camera pose
 ``T_world_cam`` maps camera to world coordinates; an object pose ``T_cam_obj`` maps object to
 camera coordinates.
 """

@@ -1,4 +1,4 @@
-"""Object identity: YCB-Video names, class ids and command-line aliases (design.md)."""
+"""Object identity: YCB-Video names, class ids and command-line aliases (docs/design.md)."""
 
 from __future__ import annotations
 

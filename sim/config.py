@@ -2,7 +2,7 @@
 
 The config hash identifies the data a run produces: it leaves out what does not change the
 data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``), so a run can be extended or
-resumed with other settings of those (design.md).
+resumed with other settings of those (docs/design.md).
 """
 
 from __future__ import annotations

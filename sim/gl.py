@@ -1,4 +1,4 @@
-"""OpenGL platform selection: must run before anything imports OpenGL (design.md)."""
+"""OpenGL platform selection: must run before anything imports OpenGL (docs/design.md)."""
 
 from __future__ import annotations
 

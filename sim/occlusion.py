@@ -1,4 +1,4 @@
-"""Per-instance silhouettes, pixel counts and occlusion factors (design.md).
+"""Per-instance silhouettes, pixel counts and occlusion factors (docs/design.md).
 
 O = 1 - lambda / mu: lambda = the instance's visible pixels in the instance image, mu = its
 pixels when rendered alone at the same pose and camera. Two variants:

@@ -1,7 +1,7 @@
 """Physics with pybullet (DIRECT, one client per instance): drop objects on a support, settle.
 
 Dynamic bodies use the assets' convex collision pieces as one compound shape (a concave
-triangle mesh falls through the floor; design.md). The final poses are what is rendered and
+triangle mesh falls through the floor; docs/design.md). The final poses are what is rendered and
 stored; nothing relies on re-simulating them.
 """
 

@@ -11,7 +11,7 @@ posed meshes. Its passes:
 
 The camera is given as an OpenCV pose and converted to OpenGL here and nowhere else. pyrender
 puts pixel centres half a pixel off OpenCV's convention; the principal point is shifted by half
-a pixel to match (design.md).
+a pixel to match (docs/design.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The shard contract (version 1): HDF5 shards, per-shard sidecars, the manifest (design.md).
+"""The shard contract (version 1): HDF5 shards, per-shard sidecars, the manifest (docs/design.md).
 
 A dataset is a folder: ``manifest.json`` plus ``shard-NNNNN.h5``; shard k holds frames
 [k F, min((k + 1) F, N)). A shard is written under a unique temporary name and renamed when

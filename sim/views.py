@@ -3,7 +3,7 @@
 ``SceneViews`` loads a scene's meshes into one renderer once, then renders any number of
 camera poses. Per view: RGB (flat or realistic), instance image and z-depth in one pass, all
 full silhouettes in one pass (plus border tiles for truncated instances), and the annotation of
-every instance with the shard contract's names (design.md).
+every instance with the shard contract's names (docs/design.md).
 """
 
 from __future__ import annotations

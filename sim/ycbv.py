@@ -1,5 +1,5 @@
 """YCB-Video, both ways: read its frames, lists, models and PoseCNN results; compute the
-occlusion factor of its objects by rendering (design.md, "YCB-Video facts").
+occlusion factor of its objects by rendering (docs/design.md, "YCB-Video and BOP facts").
 
 Layout of a root: ``data/SSSS/FFFFFF-{color,depth,label}.png`` and ``-meta.mat``;
 ``data_syn/NNNNNN-*`` (synthetic frames); ``models/<name>/textured.obj`` and ``points.xyz``;

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import h5py
 import numpy as np
-import pytest
 
 from sim.cli.generate import main
 from sim.generate import ShardStreams
@@ -45,14 +44,15 @@ def test_streams_differ_by_purpose_and_shard():
     assert ShardStreams.spawn(0, 0).scene.integers(2**62) == firsts[0]
 
 
-@pytest.mark.parametrize("extra", [("--depth-noise", "--shading", "realistic"),
-                                   ("--modalities", "depth,instance")])
-def test_appearance_options_leave_the_scenes_alone(reference, tmp_path, extra):
+def test_appearance_options_leave_the_scenes_alone(reference, tmp_path):
+    """Lights drawn, depth noise drawn, no points drawn: each from a stream of its own."""
     out = tmp_path / "other"
-    assert generate(out, *extra) == 0
+    assert generate(out, "--depth-noise", "--shading", "realistic", "--modalities",
+                    "rgb,depth,instance") == 0
     assert_same(geometry(reference), geometry(out))
-    if "--depth-noise" in extra:  # the option did change what it should
-        assert not np.array_equal(depth(reference), depth(out))
+    assert not np.array_equal(depth(reference), depth(out))  # the options did their part
+    with h5py.File(out / "shard-00000.h5", "r") as h5:
+        assert "points" not in h5["instances"]
 
 
 def test_appearance_options_leave_controlled_occlusion_alone(tmp_path):

@@ -4,7 +4,7 @@ Sizes (metres) are the real objects': measured on the scans in ``shared/ycb_samp
 banana, mustard bottle, soup can, cracker box: oriented bounding box) and otherwise the published
 YCB dimensions (Calli et al., "The YCB object and model set", 2015). Masses are the published
 ones. Each object is built in its own frame (z up, bounding-box centre at the origin); the
-frames are not YCB-Video's (design.md, "Synthetic to real").
+frames are not YCB-Video's (docs/design.md, "Synthetic to real").
 """
 
 from __future__ import annotations
