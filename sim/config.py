@@ -3,7 +3,7 @@
 The config hash identifies the data a run produces: it leaves out what does not change the
 data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``, ``compression``: the image
 codec changes the files, not the decoded data), so a run can be extended or resumed with other
-settings of those (design.md).
+settings of those (docs/design.md).
 """
 
 from __future__ import annotations
@@ -13,12 +13,23 @@ import importlib.util
 import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import Literal
 
-from sim.shards import IMAGE_CODECS
+from sim.choices import check_choice
+from sim.shards import ImageCodec
 
 MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
 DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
+
+
+Shading = Literal["flat", "realistic"]
+Support = Literal["random", "table", "bin"]
+Backend = Literal["local", "ray"]
+#: which O occlusion control holds in the band: in-frame (the paper's) or truncation-aware
+OcclusionVariant = Literal["inframe", "trunc"]
+#: how occlusion control may place an occluder (``--occluder``)
+OccluderMode = Literal["auto", "resting", "floating"]
 
 
 class ConfigError(ValueError):
@@ -38,17 +49,17 @@ class GenerateConfig:
     assets: str | None = None
     modalities: tuple[str, ...] = DEFAULT_MODALITIES
     depth_noise: bool = False
-    shading: str = "flat"
-    support: str = "random"
+    shading: Shading = "flat"
+    support: Support = "random"
     max_points: int = 2048
-    backend: str = "local"
+    backend: Backend = "local"
     ray_address: str | None = None
     occlusion: tuple[float, float] | None = None  # every target's O in [LO, HI]
     occlusion_dist: tuple[float, float] | None = None  # O uniform over [LO, HI]
     occlusion_tolerance: float = 0.025  # half width of a uniform level's band
-    occlusion_variant: str = "inframe"
-    occluder: str = "auto"
-    compression: str = "gzip"  # image codec (sim/shards.py IMAGE_CODECS)
+    occlusion_variant: OcclusionVariant = "inframe"
+    occluder: OccluderMode = "auto"
+    compression: ImageCodec = "gzip"  # image codec (sim/shards.py)
 
     def __post_init__(self):
         if self.frames < 1:
@@ -67,12 +78,14 @@ class GenerateConfig:
         if bad or not self.modalities:
             raise ConfigError(f"--modalities: expected some of {','.join(MODALITIES)}, "
                               f"got {','.join(self.modalities) or 'nothing'}")
-        if self.shading not in ("flat", "realistic"):
-            raise ConfigError(f"--shading: expected flat or realistic, got {self.shading}")
-        if self.support not in ("random", "table", "bin"):
-            raise ConfigError(f"--support: expected random, table or bin, got {self.support}")
-        if self.backend not in ("local", "ray"):
-            raise ConfigError(f"--backend: expected local or ray, got {self.backend}")
+        for flag, value, literal in (("--shading", self.shading, Shading),
+                                     ("--support", self.support, Support),
+                                     ("--backend", self.backend, Backend),
+                                     ("--occlusion-variant", self.occlusion_variant,
+                                      OcclusionVariant),
+                                     ("--occluder", self.occluder, OccluderMode),
+                                     ("--compression", self.compression, ImageCodec)):
+            check_choice(flag, value, literal, ConfigError)
         if not self.objects:
             raise ConfigError("--objects: expected at least one target object")
         for flag, band in (("--occlusion", self.occlusion),
@@ -84,15 +97,6 @@ class GenerateConfig:
         if not 0.0 < self.occlusion_tolerance <= 0.5:
             raise ConfigError("--occlusion-tolerance: expected a value in (0, 0.5], got "
                               f"{self.occlusion_tolerance}")
-        if self.occlusion_variant not in ("inframe", "trunc"):
-            raise ConfigError("--occlusion-variant: expected inframe or trunc, got "
-                              f"{self.occlusion_variant}")
-        if self.occluder not in ("auto", "resting", "floating"):
-            raise ConfigError(f"--occluder: expected auto, resting or floating, got "
-                              f"{self.occluder}")
-        if self.compression not in IMAGE_CODECS:
-            raise ConfigError(f"--compression: expected {', '.join(IMAGE_CODECS)}, got "
-                              f"{self.compression}")
         if self.compression == "zstd" and importlib.util.find_spec("hdf5plugin") is None:
             raise ConfigError("--compression zstd: needs the hdf5plugin package (pip install "
                               "'rotsim[zstd]'); gzip and lzf need nothing beyond h5py")

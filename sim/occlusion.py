@@ -1,4 +1,4 @@
-"""Per-instance silhouettes, pixel counts and occlusion factors (design.md).
+"""Per-instance silhouettes, pixel counts and occlusion factors (docs/design.md).
 
 O = 1 - lambda / mu: lambda = the instance's visible pixels in the instance image, mu = its
 pixels when rendered alone at the same pose and camera. Two variants:
@@ -24,6 +24,7 @@ import numpy as np
 
 from sim.camera import Intrinsics
 from sim.render import SILHOUETTE_BITS, Renderer
+from sim.shapes import check_shape
 
 EMPTY_BOX = (-1, -1, 0, 0)
 
@@ -43,7 +44,10 @@ class SilhouetteCounts:
 
 
 def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
-    """O = 1 - visible / full per instance (float32); 1 where full is 0."""
+    """O = 1 - visible / full per instance: (N,) pixel counts -> (N,) float32; 1 where full
+    is 0."""
+    check_shape(np.asarray(visible_px), "visible_px", (None,))
+    check_shape(np.asarray(full_px), "full_px", np.shape(visible_px))
     visible = np.asarray(visible_px, float)
     full = np.asarray(full_px, float)
     ratio = np.divide(visible, full, out=np.zeros_like(visible), where=full > 0)
@@ -51,9 +55,11 @@ def occlusion_factor(visible_px: np.ndarray, full_px: np.ndarray) -> np.ndarray:
 
 
 def projected_outlines(K: Intrinsics, hulls_cam: Sequence[np.ndarray]) -> list:
-    """Per hull (camera-frame convex hull vertices): the (M, 2) float32 convex polygon, in
-    pixels, that holds its projection, or None for a hull that reaches behind the near plane
-    (it may cover anything)."""
+    """Per hull (camera-frame convex hull vertices, (M, 3) each): the (M', 2) float32 convex
+    polygon, in pixels, that holds its projection, or None for a hull that reaches behind the
+    near plane (it may cover anything)."""
+    for i, pts in enumerate(hulls_cam):
+        check_shape(pts, f"hulls_cam[{i}]", (None, 3))
     outlines = []
     for pts in hulls_cam:
         if np.any(pts[:, 2] <= 1e-3):
@@ -100,9 +106,14 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
                       ) -> SilhouetteCounts:
     """Full silhouette pixel counts of every node, in-frame and truncation-aware.
 
-    ``hulls_cam`` are the nodes' convex hull vertices in the camera frame: their projections
-    bound the pixels to look at and tell which instances reach past the image border.
+    ``hulls_cam`` are the nodes' convex hull vertices in the camera frame, (M, 3) each: their
+    projections bound the pixels to look at and tell which instances reach past the image
+    border. T_world_cam : (4, 4).
     """
+    check_shape(T_world_cam, "T_world_cam", (4, 4))
+    if len(hulls_cam) != len(nodes):
+        raise ValueError(f"hulls_cam: expected one hull per node ({len(nodes)}), "
+                         f"got {len(hulls_cam)}")
     K = renderer.intrinsics
     W, H = K.width, K.height
     n = len(nodes)
@@ -150,7 +161,9 @@ def union_box(a, b) -> tuple[int, int, int, int]:
 
 
 def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, int, int, int]:
-    """Tight (x, y, w, h) box of a boolean mask's pixels (plus offset); (-1, -1, 0, 0) if empty."""
+    """Tight (x, y, w, h) box of an (H, W) boolean mask's pixels (plus offset); (-1, -1, 0, 0)
+    if empty."""
+    check_shape(mask, "mask", (None, None))
     rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
         return EMPTY_BOX
@@ -160,7 +173,8 @@ def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, i
 
 
 def visible_counts(instance: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an instance image."""
+    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an (H, W) instance image."""
+    check_shape(instance, "instance", (None, None))
     counts = np.bincount(instance.ravel(), minlength=256)[1:n + 1].astype(np.int64)
     boxes = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
     for i in np.flatnonzero(counts):

@@ -17,7 +17,7 @@ used only through ``sim/pyrender_adapter.py``.
 
 The camera is given as an OpenCV pose and converted to OpenGL here and nowhere else. pyrender
 puts pixel centres half a pixel off OpenCV's convention; the principal point is shifted by half
-a pixel to match (design.md).
+a pixel to match (docs/design.md).
 """
 
 from __future__ import annotations

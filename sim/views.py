@@ -3,7 +3,7 @@
 ``SceneViews`` loads a scene's meshes into one renderer once, then renders any number of
 camera poses. Per view: RGB (flat or realistic), instance image and z-depth in one pass, all
 full silhouettes in one pass (plus border tiles for truncated instances), and the annotation of
-every instance with the shard contract's names (design.md).
+every instance with the shard contract's names (docs/design.md).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from sim.amodal import crop_to_rle
 from sim.assets import Asset
 from sim.camera import Intrinsics
 from sim.depth_noise import DepthNoise
+from sim.geometry import transform_points
 from sim.occlusion import (
     SilhouetteCounts,
     count_silhouettes,
@@ -120,21 +121,29 @@ class SceneViews:
     def _silhouettes(self, T_world_cam, nodes, hulls, poses_cam, keep_masks: bool = False
                      ) -> SilhouetteCounts:
         """count_silhouettes for nodes whose object-frame hulls are at (N, 4, 4) camera poses."""
-        hulls_cam = [h @ P[:3, :3].T + P[:3, 3] for h, P in zip(hulls, poses_cam)]
+        hulls_cam = [transform_points(h, P) for h, P in zip(hulls, poses_cam)]
         return count_silhouettes(self.renderer, T_world_cam, nodes, hulls_cam, keep_masks)
 
     def render(self, T_world_cam: np.ndarray, rgb: bool = True, realistic: bool = False,
-               depth_noise: DepthNoise | None = None, rng: np.random.Generator | None = None,
+               depth_noise: DepthNoise | None = None,
+               lights_rng: np.random.Generator | None = None,
+               noise_rng: np.random.Generator | None = None,
                extra: Sequence[tuple[Asset, np.ndarray]] = (), amodal: bool = False) -> View:
         """Render and annotate one view; ``extra`` objects (e.g. a placed occluder) are in it
         as instances after the scene's, with ``is_target`` False; ``amodal`` keeps every
-        instance's full silhouette (``View.amodal``)."""
-        with self.placed(extra) as extra_nodes:
-            return self._render(T_world_cam, rgb, realistic, depth_noise, rng, extra,
-                                extra_nodes, amodal)
+        instance's full silhouette (``View.amodal``).
 
-    def _render(self, T_world_cam, rgb, realistic, depth_noise, rng, extra, extra_nodes,
-                amodal=False) -> View:
+        The two generators feed what only changes the view's appearance: ``lights_rng`` the
+        realistic lights (fixed lights without it), ``noise_rng`` the depth noise (needed with
+        ``depth_noise``). Neither is drawn from otherwise, so that these options leave every
+        other random choice of a run as it is.
+        """
+        with self.placed(extra) as extra_nodes:
+            return self._render(T_world_cam, rgb, realistic, depth_noise, lights_rng, noise_rng,
+                                extra, extra_nodes, amodal)
+
+    def _render(self, T_world_cam, rgb, realistic, depth_noise, lights_rng, noise_rng, extra,
+                extra_nodes, amodal=False) -> View:
         scene = self.scene
         objects = list(scene.objects) + [a for a, _ in extra]
         poses_world = np.concatenate([scene.poses, np.array([T for _, T in extra]).reshape(
@@ -146,12 +155,12 @@ class SceneViews:
         if rgb:
             with self._timed("rgb"):
                 if realistic:
-                    self.renderer.set_lights(key_lights(T_world_cam, rng=rng))
+                    self.renderer.set_lights(key_lights(T_world_cam, rng=lights_rng))
                 colour = self.renderer.rgb(T_world_cam, realistic=realistic)
         with self._timed("instances+depth"):
             instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
             if depth_noise is not None:
-                depth_m = depth_noise.apply(depth_m, K, rng)
+                depth_m = depth_noise.apply(depth_m, K, noise_rng)
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):

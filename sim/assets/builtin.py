@@ -5,7 +5,7 @@ banana, mustard bottle, soup can, cracker box: oriented bounding box) and otherw
 YCB dimensions (Calli et al., "The YCB object and model set", 2015; scissors 87 x 200 x 14 mm,
 82 g). Masses are the published
 ones. Each object is built in its own frame (z up, bounding-box centre at the origin); the
-frames are not YCB-Video's (design.md, "Synthetic to real").
+frames are not YCB-Video's (docs/design.md, "Synthetic to real").
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ import numpy as np
 from sim.assets import Asset
 from sim.camera import Intrinsics
 from sim.formats.source import ExportError
+from sim.geometry import transform_points
 from sim.occlusion import SilhouetteCounts, count_silhouettes
 from sim.render import Renderer, to_render_mesh
 
@@ -38,7 +39,7 @@ class Silhouettes:
         poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
         nodes = [renderer.add(self._mesh(camera, a), T) for a, T in zip(assets, poses)]
         try:
-            hulls = [np.asarray(a.mesh.convex_hull.vertices) @ T[:3, :3].T + T[:3, 3]
+            hulls = [transform_points(np.asarray(a.mesh.convex_hull.vertices), T)
                      for a, T in zip(assets, poses)]
             return count_silhouettes(renderer, np.eye(4), nodes, hulls, keep_masks)
         finally:
