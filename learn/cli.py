@@ -5,17 +5,34 @@
     torchrun --nproc_per_node=2 -m learn.cli --data data/drill --object drill --out runs/ddp
 
 Rerun with --resume to continue a stopped run exactly where its last checkpoint left it.
+The default recipe (``stable``) and the paper's (``--recipe paper``) are compared in
+docs/learning.md; every checkpoint records its recipe and the hash of its settings.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from typing import get_args
 
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.distributed import init_world
-from learn.train import Run, TrainConfig
+from learn.train import (
+    RECIPES,
+    Arch,
+    Device,
+    DeviceError,
+    LossKind,
+    Recipe,
+    RotationOutput,
+    Run,
+    RunFolderError,
+    Schedule,
+    TrainConfig,
+    TrainingDiverged,
+    Translation,
+)
 from sim.assets import AssetError
 from sim.config import ConfigError, parse_pair
 from sim.ycbv import YCBVError
@@ -32,17 +49,28 @@ def build_parser() -> argparse.ArgumentParser:
     add("--split", default=d.split, help="YCB-Video frame list to train on (default train)")
     add("--with-syn", action="store_true", help="add YCB-Video's data_syn frames")
     add("--object", required=True, help="the object (name or alias, e.g. drill)")
-    add("--arch", choices=["pn", "dg"], default=d.arch)
+    add("--arch", choices=get_args(Arch), default=d.arch)
     add("--out", required=True, metavar="RUN", help="run folder (checkpoints and logs)")
     add("--epochs", type=int, default=d.epochs)
-    add("--batch-size", type=int, default=d.batch_size, help="global batch (all processes)")
-    add("--lr", type=float, default=d.lr)
+    recipe = p.add_argument_group(
+        "recipe", "--recipe sets these; a flag given here overrides it. " + "; ".join(
+            f"{name}: " + ", ".join(f"{k} {v}" for k, v in values.items())
+            for name, values in RECIPES.items()))
+    recipe.add_argument("--recipe", choices=get_args(Recipe), default=d.recipe,
+                        help="stable (default: warm-up, cosine decay, clipping, 6D output) or "
+                        "paper (Adam lr 0.008, batch 128, constant rate, axis-angle)")
+    recipe.add_argument("--batch-size", type=int, help="global batch (all processes)")
+    recipe.add_argument("--lr", type=float, help="peak learning rate (Adam)")
+    recipe.add_argument("--schedule", choices=get_args(Schedule),
+                        help="after the warm-up: constant, or cosine decay to 0")
+    recipe.add_argument("--warmup-epochs", type=float, help="linear warm-up (epochs)")
+    recipe.add_argument("--clip-grad", type=float, help="max gradient norm (0 = off)")
+    recipe.add_argument("--rotation-output", choices=get_args(RotationOutput))
     add("--points", type=int, default=d.points, help="points sampled per segment")
     add("--k", type=int, default=d.k, help="DG's neighbours")
     add("--width", type=float, default=d.width, help="channel multiplier (1 = the paper's)")
-    add("--rotation-output", choices=["axis_angle", "6d"], default=d.rotation_output)
-    add("--loss", choices=["geodesic", "symmetric"], default=d.loss)
-    add("--translation", choices=["gt", "centroid"], default=d.translation,
+    add("--loss", choices=get_args(LossKind), default=d.loss)
+    add("--translation", choices=get_args(Translation), default=d.translation,
         help="translation removed from the points")
     add("--min-points", type=int, default=d.min_points, help="smallest segment used")
     add("--occlusion", default="0:1", metavar="LO:HI", help="occlusion range used")
@@ -56,7 +84,8 @@ def build_parser() -> argparse.ArgumentParser:
     add("--seed", type=int, default=d.seed)
     add("--workers", type=int, default=d.workers, help="DataLoader processes per rank")
     add("--resume", action="store_true", help="continue the run in --out")
-    add("--device", default=d.device, help="auto (a GPU when there is one), cpu or cuda")
+    add("--device", default=d.device, choices=get_args(Device),
+        help="auto (a GPU when there is one), cpu or cuda")
     return p
 
 
@@ -65,18 +94,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         options = vars(args)
         options["occlusion"] = parse_pair(args.occlusion, "--occlusion")
-        for flag in ("epochs", "batch_size", "points", "k"):
-            if options[flag] < 1:
-                raise DataError(f"--{flag.replace('_', '-')} {options[flag]}: expected >= 1")
-        world = init_world(args.device)
-        history = Run(TrainConfig(**options), world).fit()
-    except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, KeyError) as exc:
+        config = TrainConfig.for_recipe(**options)  # validated there
+        world = init_world(config.device)
+        history = Run(config, world).fit()
+    except (DataError, ConfigError, CheckpointError, AssetError, YCBVError) as exc:
         print(f"learn-train: error: {exc}", file=sys.stderr)
+        return 2
+    except (TrainingDiverged, DeviceError, RunFolderError) as exc:
+        print(f"learn-train: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     if world.is_main and history:
         last = history[-1]
-        print(f"learn-train: {len(history)} epochs, train loss {last['train_loss_deg']:.2f} deg, "
-              f"val error {last['val_error_deg']:.2f} deg; checkpoints in {args.out}")
+        print(f"learn-train: {len(history)} epochs ({config.recipe} recipe), train loss "
+              f"{last['train_loss_deg']:.2f} deg, val error {last['val_error_deg']:.2f} deg; "
+              f"checkpoints in {args.out}")
     return 0
 
 

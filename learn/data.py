@@ -109,7 +109,14 @@ def read_manifest(root: str | Path) -> dict:
     path = Path(root) / "manifest.json"
     if not path.exists():
         raise DataError(f"--data {root}: no manifest.json (not a sim-generate dataset)")
-    return json.loads(path.read_text())
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DataError(f"--data {path}: not valid JSON ({exc.msg})") from None
+    missing = [k for k in ("config", "shards") if k not in manifest]
+    if missing:
+        raise DataError(f"--data {path}: malformed manifest, no {' or '.join(missing)}")
+    return manifest
 
 
 class SegmentDataset(torch.utils.data.Dataset):

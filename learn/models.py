@@ -4,12 +4,33 @@ Input: (B, N, C) point segments (C = 3 for XYZ, 6 with RGB), translation removed
 (B, 3) axis-angle (the paper's) or (B, 6) for the continuous 6D representation; ``to_rotmat``
 turns either into (B, 3, 3). Batch norm on every layer, no dropout. ``width`` scales every
 layer's channels (1.0 = the paper's sizes); tests use a narrow copy of the same code.
+
+Two forms of the same mathematics (``fused``, the default, and the direct form, kept as the
+test reference; ``set_fused`` switches a built model):
+
+- A layer followed by a max (over the points, or over the k neighbours of an EdgeConv) takes
+  the max *before* batch norm and the activation; before the max pool over the points, the
+  batch mean and variance of y = W x come from x's: W mean(x) and diag(W cov(x) W^T). Batch
+  norm is a per-channel affine map and ReLU / LeakyReLU are monotone, so max commutes with
+  them where the scale is positive. The channels whose batch-norm weight is negative are
+  computed with the weight rows negated (the max of -y is minus the min of y), which makes
+  every scale positive.
+- EdgeConv's batch-norm statistics over the (B, N, k, C) edges e_ij = a_i + b_j follow from
+  per-point sums over the kNN graph: sum_ij e_ij = k sum_i a_i + sum_j deg_j b_j, and for the
+  centred values sum_ij (a'_i + b'_j)^2 = k sum_i a'_i^2 + 2 sum_i a'_i S'_i + sum_j deg_j b'_j^2,
+  where S'_i is the sum of b' over i's neighbours and deg_j how often j is a neighbour. So no
+  per-edge batch norm, activation or their gradients are computed, and the (B, N, k, C) edge
+  tensor is never formed: the max and the sum over neighbours are gathered and reduced in
+  one kernel each (``embedding_bag``).
 """
 
 from __future__ import annotations
 
 import torch
+import torch.distributed as dist
 from torch import nn
+from torch.distributed.nn.functional import all_reduce
+from torch.nn import functional as F
 
 from learn.rotations import rotation_6d_to_rotmat, rotvec_to_rotmat
 
@@ -18,6 +39,55 @@ OUTPUT_SIZE = {"axis_angle": 3, "6d": 6}
 
 def _c(channels: int, width: float) -> int:
     return max(4, int(round(channels * width)))
+
+
+def max_over(x: torch.Tensor, dim: int) -> torch.Tensor:
+    """Max over one dimension (the points or the neighbours). Two kernels with the same values:
+    in training ``max`` (its backward is a scatter, 3x faster than ``amax``'s), otherwise
+    ``amax`` (10x faster forward: no indices)."""
+    return x.max(dim=dim).values if torch.is_grad_enabled() else x.amax(dim=dim)
+
+
+def _signs(weight: torch.Tensor) -> torch.Tensor:
+    """(C,) +1 where the batch-norm weight is >= 0, -1 where it is negative (no gradient)."""
+    return torch.where(weight.detach() < 0, -1.0, 1.0).to(weight.dtype)
+
+
+def _global_moments(mean: torch.Tensor, var: torch.Tensor, count: int
+                    ) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """(mean, biased variance, count) over all ranks under torchrun, from each rank's own
+    (C,) moments over ``count`` values (two autograd-aware reductions, no cancellation);
+    unchanged in a single process. Batch norm statistics of the global batch, as
+    learn.distributed.SyncBatchNorm1d gives the direct form."""
+    if not (dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1):
+        return mean, var, count
+    total = all_reduce(torch.cat([mean * count, mean.new_tensor([float(count)])]))
+    n = total[-1]
+    global_mean = total[:-1] / n
+    m2 = all_reduce(count * (var + (mean - global_mean) ** 2))
+    return global_mean, m2 / n, float(n)
+
+
+def _positive_affine(bn: nn.BatchNorm1d, mean_s: torch.Tensor | None, var: torch.Tensor | None,
+                     count: int, signs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(scale >= 0, shift), each (C,), of ``bn`` applied to sign-flipped channels s * y.
+
+    In training, mean_s and var are the batch mean of s * y and the (biased) variance over
+    ``count`` values, and bn's running statistics are updated as nn.BatchNorm1d does (running
+    variance unbiased); in eval mode bn's running statistics are used.
+    """
+    if bn.training:
+        mean_s, var, count = _global_moments(mean_s, var, count)
+        with torch.no_grad():
+            bn.num_batches_tracked += 1
+            momentum = bn.momentum if bn.momentum is not None else \
+                1.0 / float(bn.num_batches_tracked)
+            bn.running_mean.lerp_(signs * mean_s, momentum)
+            bn.running_var.lerp_(var * (count / max(count - 1, 1)), momentum)
+    else:
+        mean_s, var = signs * bn.running_mean, bn.running_var
+    scale = bn.weight.abs() * torch.rsqrt(var + bn.eps)
+    return scale, bn.bias - mean_s * scale
 
 
 class PointLinear(nn.Module):
@@ -30,12 +100,42 @@ class PointLinear(nn.Module):
         self.linear = nn.Linear(cin, cout, bias=False)
         self.bn = nn.BatchNorm1d(cout)
         self.act = act if act is not None else nn.ReLU()
+        if not isinstance(self.act, (nn.ReLU, nn.LeakyReLU)):
+            raise TypeError("PointLinear: the activation must be monotone (ReLU, LeakyReLU)")
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.act(self.normalise(self.linear(x)))
 
     def normalise(self, y: torch.Tensor) -> torch.Tensor:
         return self.bn(y.reshape(-1, y.shape[-1])).view(y.shape)
+
+    def signed_weight(self, weight: torch.Tensor | None = None) -> tuple[torch.Tensor,
+                                                                         torch.Tensor]:
+        """(signs (C,), ``weight`` (default this layer's) with the rows of negative
+        batch-norm weight negated)."""
+        s = _signs(self.bn.weight)
+        return s, (self.linear.weight if weight is None else weight) * s[:, None]
+
+
+class PooledPointLinear(PointLinear):
+    """PointLinear, then the max over the points: (B, N, Cin) -> (B, Cout)."""
+
+    fused = True
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.fused:
+            return max_over(super().forward(x), 1)
+        s, weight = self.signed_weight()
+        y = F.linear(x, weight)  # (B, N, C), channels sign-flipped
+        mean_s = var = None
+        if self.bn.training:  # moments of y = W x from those of x: matrix products only
+            flat = x.reshape(-1, x.shape[-1])
+            x_mean = flat.mean(0)
+            centred = flat - x_mean
+            cov = centred.T @ centred / len(flat)  # (Cin, Cin)
+            mean_s, var = weight @ x_mean, ((weight @ cov) * weight).sum(1).clamp_min(0.0)
+        scale, shift = _positive_affine(self.bn, mean_s, var, y.shape[0] * y.shape[1], s)
+        return self.act(max_over(y, 1) * scale + shift)
 
 
 def regression_head(cin: int, out: int, width: float) -> nn.Sequential:
@@ -59,6 +159,13 @@ class RotationNet(nn.Module):
         """(B, 3 or 6) network output -> (B, 3, 3) rotation matrices."""
         return rotvec_to_rotmat(y) if self.output == "axis_angle" else rotation_6d_to_rotmat(y)
 
+    def set_fused(self, fused: bool) -> RotationNet:
+        """Switch every layer between the fused and the direct form (same parameters)."""
+        for module in self.modules():
+            if isinstance(module, (PooledPointLinear, EdgeConv)):
+                module.fused = fused
+        return self
+
 
 class PointNet(RotationNet):
     """PointNet without T-Nets: shared MLP 64-64-64-128-1024, max pool, 512-256-3 head."""
@@ -66,19 +173,13 @@ class PointNet(RotationNet):
     def __init__(self, in_channels: int = 3, output: str = "axis_angle", width: float = 1.0):
         super().__init__(output)
         sizes = [in_channels] + [_c(c, width) for c in (64, 64, 64, 128, 1024)]
-        self.features = nn.Sequential(*[PointLinear(a, b) for a, b in zip(sizes[:-1], sizes[1:])])
+        pairs = list(zip(sizes[:-1], sizes[1:]))
+        self.features = nn.Sequential(*[PointLinear(a, b) for a, b in pairs[:-1]],
+                                      PooledPointLinear(*pairs[-1]))
         self.head = regression_head(sizes[-1], OUTPUT_SIZE[output], width)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        x = self.features(points)  # (B, N, 1024)
-        return self.head(max_over(x, 1))
-
-
-def max_over(x: torch.Tensor, dim: int) -> torch.Tensor:
-    """Max over one dimension (the points or the neighbours). Two kernels with the same values:
-    in training ``max`` (its backward is a scatter, 3x faster than ``amax``'s), otherwise
-    ``amax`` (10x faster forward: no indices)."""
-    return x.max(dim=dim).values if torch.is_grad_enabled() else x.amax(dim=dim)
+        return self.head(self.features(points))  # features: (B, 1024) after the max pool
 
 
 def knn(x: torch.Tensor, k: int) -> torch.Tensor:
@@ -91,10 +192,13 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
 class EdgeConv(nn.Module):
     """EdgeConv on [x_i, x_j - x_i] with the graph of the input features (k neighbours).
 
-    Its linear part W [x_i, x_j - x_i] = (W1 - W2) x_i + W2 x_j is applied per point before the
-    gather: the same layer at a fraction of the work. Then batch norm over the edges,
-    LeakyReLU(0.2), max over the neighbours. Channels-last: (B, N, C) -> (B, N, C').
+    Its linear part W [x_i, x_j - x_i] = (W1 - W2) x_i + W2 x_j = a_i + b_j is applied per point
+    before the gather: the same layer at a fraction of the work. Then batch norm over the
+    edges, LeakyReLU(0.2), max over the neighbours. Channels-last: (B, N, C) -> (B, N, C').
+    The fused form (module docstring) takes the max over neighbours first.
     """
+
+    fused = True
 
     def __init__(self, cin: int, cout: int, k: int):
         super().__init__()
@@ -105,12 +209,31 @@ class EdgeConv(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         B, N, _ = x.shape
-        idx = knn(x, self.k) + (torch.arange(B, device=x.device) * N)[:, None, None]
-        b = self.neighbour.linear(x)
-        cout = b.shape[-1]
-        gathered = b.reshape(B * N, cout)[idx.reshape(-1)].view(B, N, self.k, cout)
-        edges = self.centre(x)[:, :, None, :] + gathered  # (B, N, k, C')
-        return max_over(self.act(self.neighbour.normalise(edges)), 2)
+        idx = (knn(x, self.k) + (torch.arange(B, device=x.device) * N)[:, None, None])
+        idx = idx.reshape(B * N, self.k)  # flat indices of each point's neighbours
+        if not self.fused:
+            b = self.neighbour.linear(x)
+            cout = b.shape[-1]
+            gathered = b.reshape(B * N, cout)[idx].view(B, N, self.k, cout)
+            edges = self.centre(x)[:, :, None, :] + gathered  # (B, N, k, C')
+            return max_over(self.act(self.neighbour.normalise(edges)), 2)
+        s, w_b = self.neighbour.signed_weight()
+        a = F.linear(x, self.centre.weight * s[:, None]).reshape(B * N, -1)  # (BN, C')
+        b = F.linear(x, w_b).reshape(B * N, -1)
+        mean_s = var = None
+        count = B * N * self.k
+        if self.neighbour.bn.training:
+            degree = torch.bincount(idx.reshape(-1), minlength=B * N).to(b.dtype)  # (BN,)
+            a_mean, b_mean = a.mean(0), (degree @ b) / count
+            a_c, b_c = a - a_mean, b - b_mean
+            # sum of b_c over each point's neighbours, gathered and summed in one kernel
+            s_c = F.embedding_bag(idx, b, mode="sum") - self.k * b_mean
+            var = (self.k * (a_c * a_c).sum(0) + 2 * (a_c * s_c).sum(0)
+                   + degree @ (b_c * b_c)) / count
+            mean_s = a_mean + b_mean
+        scale, shift = _positive_affine(self.neighbour.bn, mean_s, var, count, s)
+        top = a + F.embedding_bag(idx, b, mode="max")  # max over the neighbours, no (BN, k, C')
+        return self.act(top * scale + shift).view(B, N, -1)
 
 
 class DGCNN(RotationNet):
@@ -123,7 +246,7 @@ class DGCNN(RotationNet):
         sizes = [in_channels] + [_c(c, width) for c in (64, 64, 128, 256)]
         self.edges = nn.ModuleList([EdgeConv(a, b, k) for a, b in zip(sizes[:-1], sizes[1:])])
         top = _c(1024, width)
-        self.fuse = PointLinear(sum(sizes[1:]), top, nn.LeakyReLU(0.2))
+        self.fuse = PooledPointLinear(sum(sizes[1:]), top, nn.LeakyReLU(0.2))
         self.head = regression_head(top, OUTPUT_SIZE[output], width)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
@@ -131,14 +254,15 @@ class DGCNN(RotationNet):
         for layer in self.edges:
             x = layer(x)
             outs.append(x)
-        x = self.fuse(torch.cat(outs, dim=-1))  # (B, N, 1024)
-        return self.head(max_over(x, 1))
+        return self.head(self.fuse(torch.cat(outs, dim=-1)))  # fuse: (B, 1024) after max pool
 
 
 def build_model(arch: str, in_channels: int = 3, output: str = "axis_angle",
-                width: float = 1.0, k: int = 10) -> RotationNet:
+                width: float = 1.0, k: int = 10, fused: bool = True) -> RotationNet:
     if arch == "pn":
-        return PointNet(in_channels, output, width)
-    if arch == "dg":
-        return DGCNN(in_channels, output, width, k)
-    raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
+        model = PointNet(in_channels, output, width)
+    elif arch == "dg":
+        model = DGCNN(in_channels, output, width, k)
+    else:
+        raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
+    return model.set_fused(fused)

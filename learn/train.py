@@ -8,11 +8,14 @@ A run folder holds ``last.pt``, ``best.pt``, ``metrics.csv`` (one row per epoch)
 from __future__ import annotations
 
 import csv
+import hashlib
+import json
 import math
 import os
 import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import Literal, get_args
 
 import torch
 from tqdm import tqdm
@@ -31,14 +34,53 @@ from learn.data import (
 from learn.distributed import GlobalBatchSampler, World, convert_sync_batchnorm, sum_over_ranks
 from learn.models import RotationNet, build_model
 from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
+from sim.config import ConfigError
 
-#: Fields that may differ between a run and its resumption.
-RESUMABLE = {"epochs", "workers", "resume", "device"}
+#: Fields that may differ between a run and its resumption (left out of the config hash).
+RESUMABLE = ("epochs", "workers", "resume", "device", "out")
+
+Arch = Literal["pn", "dg"]
+RotationOutput = Literal["axis_angle", "6d"]
+LossKind = Literal["geodesic", "symmetric"]
+Translation = Literal["gt", "centroid"]
+Schedule = Literal["constant", "cosine"]
+Recipe = Literal["stable", "paper"]
+Device = Literal["auto", "cpu", "cuda"]
+
+#: What each recipe sets (a flag given on the command line overrides it). ``paper``: the
+#: paper's Adam at lr 0.008, batch 128, constant rate, axis-angle output. ``stable``: the
+#: default, chosen by the comparison in docs/learning.md: warm-up, cosine decay, clipping.
+RECIPES: dict[str, dict] = {
+    "paper": dict(lr=0.008, batch_size=128, schedule="constant", warmup_epochs=0.0,
+                  clip_grad=0.0, rotation_output="axis_angle"),
+    "stable": dict(lr=0.002, batch_size=128, schedule="cosine", warmup_epochs=2.0,
+                   clip_grad=1.0, rotation_output="6d"),
+}
 
 
-@dataclass
+class TrainingDiverged(RuntimeError):
+    """The loss became NaN or infinite: the checkpoints hold the last good epoch."""
+
+
+class DeviceError(RuntimeError):
+    """The device asked for is not available."""
+
+
+class RunFolderError(RuntimeError):
+    """--out already holds a run that --resume was not asked to continue."""
+
+
+def _choice(flag: str, value: str, literal) -> None:
+    allowed = get_args(literal)
+    if value not in allowed:
+        raise ConfigError(f"{flag}: expected {' or '.join(allowed)}, got {value!r}")
+
+
+@dataclass(frozen=True)
 class TrainConfig:
-    """Everything a run depends on (stored in its checkpoints)."""
+    """Everything a run depends on (stored in its checkpoints, with its hash). Validated
+    here, in one place: a bad value raises ConfigError naming the flag. The defaults are
+    the ``stable`` recipe's; build from a recipe with ``TrainConfig.for_recipe``."""
 
     object: str
     out: str
@@ -46,16 +88,20 @@ class TrainConfig:
     ycbv: str | None = None
     split: str = "train"
     with_syn: bool = False
-    arch: str = "pn"
+    arch: Arch = "pn"
+    recipe: Recipe = "stable"
     epochs: int = 50
-    batch_size: int = 128
-    lr: float = 0.008
+    batch_size: int = RECIPES["stable"]["batch_size"]
+    lr: float = RECIPES["stable"]["lr"]
+    schedule: Schedule = RECIPES["stable"]["schedule"]
+    warmup_epochs: float = RECIPES["stable"]["warmup_epochs"]
+    clip_grad: float = RECIPES["stable"]["clip_grad"]  # max gradient norm; 0 = no clipping
     points: int = 256
     k: int = 10
     width: float = 1.0
-    rotation_output: str = "axis_angle"
-    loss: str = "geodesic"
-    translation: str = "gt"
+    rotation_output: RotationOutput = RECIPES["stable"]["rotation_output"]
+    loss: LossKind = "geodesic"
+    translation: Translation = "gt"
     min_points: int = 32
     occlusion: tuple[float, float] = (0.0, 1.0)
     mask_px: int = 0
@@ -66,10 +112,45 @@ class TrainConfig:
     seed: int = 0
     workers: int = 1
     resume: bool = False
-    device: str = "auto"  # auto (cuda when available), cpu, cuda
+    device: Device = "auto"  # auto (cuda when available), cpu, cuda
 
     def __post_init__(self):
-        self.occlusion = tuple(self.occlusion)
+        object.__setattr__(self, "occlusion", tuple(float(x) for x in self.occlusion))
+        for flag, value, literal in (("--arch", self.arch, Arch),
+                                     ("--recipe", self.recipe, Recipe),
+                                     ("--schedule", self.schedule, Schedule),
+                                     ("--rotation-output", self.rotation_output, RotationOutput),
+                                     ("--loss", self.loss, LossKind),
+                                     ("--translation", self.translation, Translation),
+                                     ("--device", self.device, Device)):
+            _choice(flag, value, literal)
+        for name in ("epochs", "batch_size", "points", "k", "min_points"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"--{name.replace('_', '-')}: expected >= 1, got "
+                                  f"{getattr(self, name)}")
+        for name in ("warmup_epochs", "clip_grad", "mask_px", "bleed", "centroid_sigma",
+                     "workers"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"--{name.replace('_', '-')}: expected >= 0, got "
+                                  f"{getattr(self, name)}")
+        if not (self.lr > 0 and math.isfinite(self.lr)):
+            raise ConfigError(f"--lr: expected a positive number, got {self.lr}")
+        if self.width <= 0:
+            raise ConfigError(f"--width: expected > 0, got {self.width}")
+        if not 0.0 <= self.val_fraction < 1.0:
+            raise ConfigError(f"--val-fraction: expected 0 <= F < 1, got {self.val_fraction}")
+        if self.limit is not None and self.limit < 1:
+            raise ConfigError(f"--limit: expected >= 1, got {self.limit}")
+        lo, hi = self.occlusion
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ConfigError(f"--occlusion: expected 0 <= LO <= HI <= 1, got {lo}:{hi}")
+
+    @classmethod
+    def for_recipe(cls, recipe: str = "stable", **options) -> TrainConfig:
+        """The recipe's settings, overridden by the options given (None = not given)."""
+        _choice("--recipe", recipe, Recipe)
+        given = {k: v for k, v in options.items() if v is not None}
+        return cls(**{**RECIPES[recipe], **given, "recipe": recipe})
 
     @property
     def options(self) -> SegmentOptions:
@@ -85,16 +166,41 @@ class TrainConfig:
         d["occlusion"] = list(self.occlusion)
         return d
 
+    def hash(self) -> str:
+        """16 hex digits of sha256 over the settings that decide the trained network (all
+        but RESUMABLE)."""
+        d = {k: v for k, v in self.to_dict().items() if k not in RESUMABLE}
+        blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
+        """From a checkpoint's config; settings newer than the checkpoint take the values
+        that reproduce what trained it (the paper's constant rate, no clipping)."""
         names = {f.name for f in fields(cls)}
+        if "recipe" not in d:  # checkpoints from before recipes existed
+            d = {**RECIPES["paper"], **d, "recipe": "paper"}
         return cls(**{k: v for k, v in d.items() if k in names})
+
+
+def learning_rate(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
+    """The rate at optimizer step ``step`` (0-based): linear warm-up from lr / warm-up steps
+    to lr over ``warmup_epochs``, then constant or a cosine decay to 0 at the last step."""
+    warmup = round(config.warmup_epochs * steps_per_epoch)
+    if step < warmup:
+        return config.lr * (step + 1) / warmup
+    if config.schedule == "constant":
+        return config.lr
+    if config.schedule == "cosine":
+        total = max(config.epochs * steps_per_epoch - warmup, 1)
+        return config.lr * 0.5 * (1 + math.cos(math.pi * min(step - warmup, total) / total))
+    raise AssertionError(config.schedule)
 
 
 def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset | None]:
     """Train and validation sets, split by shard (``--data``) or by sequence (``--ycbv``)."""
     if (config.data is None) == (config.ycbv is None):
-        raise DataError("give exactly one of --data DIR and --ycbv ROOT")
+        raise ConfigError("give exactly one of --data DIR and --ycbv ROOT")
     if config.data is not None:
         n_shards = len(read_manifest(config.data)["shards"])
         train_ids, val_ids = split_by_group(list(range(n_shards)), config.val_fraction,
@@ -201,7 +307,7 @@ class Run:
         if config.resume:
             self._restore()
         elif (self.out / "last.pt").exists():
-            raise DataError(f"--out {self.out}: already holds a run (last.pt); pass --resume "
+            raise RunFolderError(f"--out {self.out}: already holds a run (last.pt); pass --resume "
                             "to continue it or choose another folder")
         self.net = self.model
         if self.world.size > 1:
@@ -225,7 +331,8 @@ class Run:
         self.history, self.best = list(ckpt["history"]), float(ckpt["best"])
 
     def payload(self) -> dict:
-        return {"config": self.config.to_dict(), "arch": self.config.arch,
+        return {"config": self.config.to_dict(), "config_hash": self.config.hash(),
+                "recipe": self.config.recipe, "arch": self.config.arch,
                 "object": self.identity.to_dict(), "model": self.model.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "history": self.history,
                 "best": self.best, "epoch": len(self.history)}
@@ -237,6 +344,7 @@ class Run:
         self.sampler.set_epoch(epoch)
         self.net.train()
         total, count, start = 0.0, 0, time.perf_counter()
+        step = epoch * len(self.sampler)
         bar = tqdm(self.train_loader, total=len(self.sampler),
                    desc=f"epoch {epoch + 1}/{c.epochs}", disable=not self.world.is_main,
                    unit="batch", leave=False)
@@ -245,11 +353,17 @@ class Run:
             angles = self.loss(self.model.to_rotmat(self.net(points)), rotvec_to_rotmat(labels))
             loss = angles.mean()
             if not torch.isfinite(loss):  # stop before a NaN reaches the weights and last.pt
-                raise DataError(f"training diverged in epoch {epoch + 1} (loss {loss.item()}); "
-                                "the checkpoints hold the last good epoch: lower --lr")
+                raise TrainingDiverged(f"training diverged in epoch {epoch + 1} (loss "
+                                       f"{loss.item()}); the checkpoints hold the last good "
+                                       "epoch: lower --lr or use --recipe stable")
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            if c.clip_grad > 0:
+                torch.nn.utils.clip_grad_norm_(self.model.parameters(), c.clip_grad)
+            for group in self.optimizer.param_groups:
+                group["lr"] = learning_rate(c, step, len(self.sampler))
             self.optimizer.step()
+            step += 1
             total, count = total + float(angles.detach().sum()), count + len(labels)
             rate = count * self.world.size / (time.perf_counter() - start)
             bar.set_postfix(loss=f"{math.degrees(total / count):.2f}deg", rate=f"{rate:.0f}/s")
@@ -308,9 +422,10 @@ def resolve_device(name: str, world: World) -> torch.device:
     if name == "auto":
         name = "cuda" if torch.cuda.is_available() else "cpu"
     if name == "cuda" and not torch.cuda.is_available():
-        raise DataError("--device cuda: no CUDA device is available")
-    if name not in ("cpu", "cuda"):
-        raise DataError(f"--device {name}: expected auto, cpu or cuda")
+        build = "with" if torch.version.cuda else "without"
+        raise DeviceError(f"--device cuda: no CUDA device is available (torch "
+                          f"{torch.__version__}, built {build} CUDA)")
+    _choice("--device", name, Device)
     if name == "cuda":
         return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
     return torch.device("cpu")

@@ -2,7 +2,10 @@
 measures, and the data loader's rate on one core.
 
 Ceiling = the machine's float32 matmul rate (FLOP/s, measured here) / the FLOPs per sample
-(counted by torch's FlopCounterMode on one forward pass; training is taken as 3 forwards).
+(counted by torch's FlopCounterMode on one forward pass of the direct form; training is taken
+as 3 forwards). Both forms of each network are timed in the same run: ``direct`` (batch norm
+over every point and edge, the test reference) and ``fused`` (learn/models.py: max before
+batch norm, EdgeConv statistics from per-point sums; the form learn-train uses).
 The loader is timed alone, in this process, on one thread, on a small generated dataset
 (or --data DIR).
 
@@ -107,15 +110,16 @@ def main() -> None:
     results = {"matmul_gflops": matmul / 1e9, "threads": torch.get_num_threads(),
                "batch_size": args.batch_size, "points": args.points, "models": {}}
     for arch in ("pn", "dg"):
-        model = build_model(arch)
-        flops = forward_flops(model, points)
-        results["models"][arch] = {
-            "gflop_per_sample": flops / 1e9,
-            "train": train_rate(model, points, labels, args.steps),
-            "train_ceiling": matmul / (3 * flops),
-            "infer": infer_rate(model, points, args.steps),
-            "infer_ceiling": matmul / flops,
-        }
+        flops = forward_flops(build_model(arch, fused=False), points)
+        for form in ("direct", "fused"):
+            model = build_model(arch, fused=form == "fused")
+            results["models"][f"{arch} {form}"] = {
+                "gflop_per_sample": flops / 1e9,
+                "train": train_rate(model, points, labels, args.steps),
+                "train_ceiling": matmul / (3 * flops),
+                "infer": infer_rate(model, points, args.steps),
+                "infer_ceiling": matmul / flops,
+            }
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or small_dataset(Path(tmp))
         results["loader_one_core"] = loader_rate(data, args.points)
@@ -130,7 +134,11 @@ def main() -> None:
               f"{r['infer']:.0f} | {r['infer_ceiling']:.0f} | "
               f"{r['infer'] / r['infer_ceiling']:.2f} |")
     fastest = max(r["train"] for r in results["models"].values())
-    print(f"\nloader, one core: {results['loader_one_core']:.0f} segments/s = "
+    # the matmul rate again, after the models: how much the machine's speed moved meanwhile
+    results["matmul_gflops_after"] = matmul_flops_per_s() / 1e9
+    print(f"\nmatmul after the models: {results['matmul_gflops_after']:.0f} GFLOP/s (a shared "
+          "machine: ratios are only comparable within one run)")
+    print(f"loader, one core: {results['loader_one_core']:.0f} segments/s = "
           f"{results['loader_one_core'] / fastest:.1f}x what the fastest training consumes")
     with open(args.json, "w") as fh:
         json.dump(results, fh, indent=1)

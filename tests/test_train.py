@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import FrozenInstanceError
 from pathlib import Path
 
 import numpy as np
@@ -18,10 +19,19 @@ import torch
 from learn.checkpoint import CheckpointError, load_checkpoint
 from learn.cli import main as train_main
 from learn.data import ShardSegments, sample_points
+from learn.distributed import World
 from learn.models import build_model
 from learn.predict import Predictor
-from learn.rotations import rotvec_to_rotmat
-from learn.train import Run, TrainConfig, validation_error_deg
+from learn.train import (
+    RECIPES,
+    DeviceError,
+    Run,
+    TrainConfig,
+    learning_rate,
+    resolve_device,
+    validation_error_deg,
+)
+from sim.config import ConfigError
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -120,6 +130,8 @@ def test_checkpoint_identity_and_prediction_api(drill80, tmp_path):
     assert ckpt["object"]["points_hash"] == ds.asset.points_hash()
     assert ckpt["object"]["name"] == "035_power_drill" and ckpt["arch"] == "pn"
     assert ckpt["config"]["batch_size"] == 16 and ckpt["version"] == "0.1.0"
+    assert ckpt["recipe"] == "stable" and ckpt["config"]["rotation_output"] == "6d"
+    assert ckpt["config_hash"] == TrainConfig.from_dict(ckpt["config"]).hash()
     predictor = Predictor.load(out / "best.pt")
     segments = [ds.stored_points(i) - ds.items[i].pose[:3, 3] for i in range(4)]
     R1, R2 = predictor.predict(segments, seed=1), predictor.predict(segments, seed=1)
@@ -128,17 +140,82 @@ def test_checkpoint_identity_and_prediction_api(drill80, tmp_path):
     np.testing.assert_allclose(R1 @ R1.transpose(0, 2, 1), np.tile(np.eye(3), (4, 1, 1)),
                                atol=1e-5)
     # the same as the network built from the checkpoint by hand, on the same sampled points
-    model = build_model("pn", width=0.25)
+    model = build_model("pn", output="6d", width=0.25, fused=False)  # the direct form
     model.load_state_dict(ckpt["model"])
     model.eval()
     points = np.stack([sample_points(s, 64, np.random.default_rng([1, i]))
                        for i, s in enumerate(segments)]).astype(np.float32)
     with torch.no_grad():
-        expected = rotvec_to_rotmat(model(torch.from_numpy(points))).double().numpy()
+        expected = model.to_rotmat(model(torch.from_numpy(points))).double().numpy()
     np.testing.assert_allclose(R1, expected, atol=1e-6)
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="junk.pt: not a readable checkpoint"):
         load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_train_config_is_frozen_validated_and_hashed():
+    config = TrainConfig("drill", "runs/a")
+    with pytest.raises(FrozenInstanceError):
+        config.lr = 0.1
+    for field, value, flag in [("arch", "pm", "--arch"), ("rotation_output", "6D",
+                                                          "--rotation-output"),
+                               ("schedule", "cosin", "--schedule"), ("loss", "geo", "--loss"),
+                               ("translation", "GT", "--translation"), ("device", "gpu",
+                                                                        "--device"),
+                               ("epochs", 0, "--epochs"), ("lr", -1.0, "--lr"),
+                               ("clip_grad", -1.0, "--clip-grad"),
+                               ("occlusion", (0.5, 0.2), "--occlusion")]:
+        with pytest.raises(ConfigError, match=f"^{flag}: expected"):
+            TrainConfig("drill", "runs/a", **{field: value})
+    with pytest.raises(ConfigError, match="^--recipe: expected stable or paper, got 'papr'"):
+        TrainConfig.for_recipe("papr")
+    paper = TrainConfig.for_recipe("paper", object="drill", out="o", lr=None)
+    assert (paper.lr, paper.batch_size, paper.schedule, paper.clip_grad,
+            paper.rotation_output) == (0.008, 128, "constant", 0.0, "axis_angle")
+    assert TrainConfig.for_recipe("paper", object="drill", out="o", lr=0.001).lr == 0.001
+    # the hash leaves out what may change on resume, and nothing else
+    h = config.hash()
+    assert TrainConfig("drill", "runs/b", epochs=3, workers=4).hash() == h
+    assert TrainConfig("drill", "runs/a", lr=0.003).hash() != h
+    assert TrainConfig("drill", "runs/a", recipe="paper").hash() != h
+    assert TrainConfig.from_dict(config.to_dict()) == config
+    # a checkpoint from before recipes: the paper's settings it was trained with
+    old = {k: v for k, v in config.to_dict().items()
+           if k not in ("recipe", "schedule", "warmup_epochs", "clip_grad")}
+    old.update(lr=0.008, rotation_output="axis_angle")
+    restored = TrainConfig.from_dict(old)
+    assert (restored.recipe, restored.schedule, restored.clip_grad) == ("paper", "constant", 0)
+
+
+def test_learning_rate_warm_up_and_cosine():
+    c = TrainConfig("drill", "o", lr=1.0, epochs=4, warmup_epochs=1, schedule="cosine")
+    rates = [learning_rate(c, step, 10) for step in range(40)]
+    np.testing.assert_allclose(rates[:10], np.arange(1, 11) / 10)  # linear warm-up
+    assert rates[10] == 1.0
+    assert rates[25] == pytest.approx(0.5)  # half way through the 30 decay steps
+    assert rates[39] == pytest.approx(0.5 * (1 + np.cos(np.pi * 29 / 30)))
+    constant = TrainConfig("drill", "o", lr=0.008, warmup_epochs=0, schedule="constant")
+    assert {learning_rate(constant, s, 7) for s in range(100)} == {0.008}
+    assert RECIPES["paper"]["schedule"] == "constant" and RECIPES["paper"]["lr"] == 0.008
+
+
+def test_failures_have_their_own_types(drill80, tmp_path, capsys):
+    if not torch.cuda.is_available():
+        with pytest.raises(DeviceError, match="--device cuda: no CUDA device"):
+            resolve_device("cuda", World())
+        assert train_main([*TRAIN_ARGS, "--data", str(drill80), "--epochs", "1", "--device",
+                           "cuda", "--out", str(tmp_path / "gpu")]) == 2
+        assert "DeviceError: --device cuda" in capsys.readouterr().err
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "manifest.json").write_text('{"config": {}}')  # no shard list
+    assert train_main([*TRAIN_ARGS, "--data", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "manifest.json" in err and "shards" in err
+    with pytest.raises(SystemExit) as exit_info:  # a typo in a mode: argparse names the flag
+        train_main([*TRAIN_ARGS, "--data", str(drill80), "--schedule", "cosin", "--out", "o"])
+    assert exit_info.value.code == 2
+    assert "--schedule: invalid choice: 'cosin'" in capsys.readouterr().err
 
 
 def test_trains_on_the_ycbv_fixture(ycbv_fixture, tmp_path):
