@@ -10,6 +10,7 @@ The loader is timed alone, in this process, on one thread, on a small generated 
 (or --data DIR).
 
     .venv/bin/python scripts/bench_train.py [--batch-size 128] [--points 256] [--data DIR]
+        [--device cpu|cuda] [--steps 8] [--json bench_train.json]
 """
 
 from __future__ import annotations
@@ -28,12 +29,19 @@ from learn.models import build_model
 from learn.rotations import geodesic_distance, rotvec_to_rotmat
 
 
-def matmul_flops_per_s(n: int = 2048, repeats: int = 20) -> float:
-    a, b = torch.randn(n, n), torch.randn(n, n)
+def synchronise(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def matmul_flops_per_s(device: torch.device, n: int = 2048, repeats: int = 20) -> float:
+    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
     a @ b
+    synchronise(device)
     start = time.perf_counter()
     for _ in range(repeats):
         a @ b
+    synchronise(device)
     return 2 * n**3 * repeats / (time.perf_counter() - start)
 
 
@@ -56,9 +64,11 @@ def train_rate(model, points, labels, steps: int) -> float:
         opt.step()
 
     step()
+    synchronise(points.device)
     start = time.perf_counter()
     for _ in range(steps):
         step()
+    synchronise(points.device)
     return steps * len(points) / (time.perf_counter() - start)
 
 
@@ -66,9 +76,11 @@ def train_rate(model, points, labels, steps: int) -> float:
 def infer_rate(model, points, steps: int) -> float:
     model.eval()
     model(points)
+    synchronise(points.device)
     start = time.perf_counter()
     for _ in range(steps):
         model(points)
+    synchronise(points.device)
     return steps * len(points) / (time.perf_counter() - start)
 
 
@@ -101,18 +113,21 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=256)
     parser.add_argument("--steps", type=int, default=8, help="timed steps per measurement")
     parser.add_argument("--data", type=Path, help="a drill dataset for the loader timing")
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (scripts/device_check.sh)")
     parser.add_argument("--json", default="bench_train.json")
     args = parser.parse_args()
+    device = torch.device(args.device)
     torch.manual_seed(0)
-    points = torch.randn(args.batch_size, args.points, 3) * 0.05
-    labels = torch.randn(args.batch_size, 3)
-    matmul = matmul_flops_per_s()
-    results = {"matmul_gflops": matmul / 1e9, "threads": torch.get_num_threads(),
+    points = torch.randn(args.batch_size, args.points, 3, device=device) * 0.05
+    labels = torch.randn(args.batch_size, 3, device=device)
+    matmul = matmul_flops_per_s(device)
+    name = torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
+    results = {"device": name, "matmul_gflops": matmul / 1e9, "threads": torch.get_num_threads(),
                "batch_size": args.batch_size, "points": args.points, "models": {}}
     for arch in ("pn", "dg"):
-        flops = forward_flops(build_model(arch, fused=False), points)
+        flops = forward_flops(build_model(arch, fused=False).to(device), points)
         for form in ("direct", "fused"):
-            model = build_model(arch, fused=form == "fused")
+            model = build_model(arch, fused=form == "fused").to(device)
             results["models"][f"{arch} {form}"] = {
                 "gflop_per_sample": flops / 1e9,
                 "train": train_rate(model, points, labels, args.steps),
@@ -124,7 +139,7 @@ def main() -> None:
         data = args.data or small_dataset(Path(tmp))
         results["loader_one_core"] = loader_rate(data, args.points)
 
-    print(f"matmul {matmul / 1e9:.0f} GFLOP/s on {results['threads']} threads; batch "
+    print(f"{name}: matmul {matmul / 1e9:.0f} GFLOP/s ({results['threads']} CPU threads); batch "
           f"{args.batch_size}, {args.points} points\n")
     print("| model | GFLOP/sample | train /s | ceiling | ratio | infer /s | ceiling | ratio |")
     print("|---|---|---|---|---|---|---|---|")
@@ -135,7 +150,7 @@ def main() -> None:
               f"{r['infer'] / r['infer_ceiling']:.2f} |")
     fastest = max(r["train"] for r in results["models"].values())
     # the matmul rate again, after the models: how much the machine's speed moved meanwhile
-    results["matmul_gflops_after"] = matmul_flops_per_s() / 1e9
+    results["matmul_gflops_after"] = matmul_flops_per_s(device) / 1e9
     print(f"\nmatmul after the models: {results['matmul_gflops_after']:.0f} GFLOP/s (a shared "
           "machine: ratios are only comparable within one run)")
     print(f"loader, one core: {results['loader_one_core']:.0f} segments/s = "

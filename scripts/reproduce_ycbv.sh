@@ -24,7 +24,7 @@ for object in $OBJECTS; do
   for arch in $ARCHS; do
     for protocol in paper ours; do
       run="$OUT/runs/${protocol}_${arch}_$object"
-      source=(--ycbv "$ROOT" --split train --with-syn)
+      source=(--ycbv "$ROOT" --split train --with-syn --recipe paper)
       [ "$protocol" = ours ] && source=(--data "$OUT/data/$object")
       resume=()
       [ -f "$run/last.pt" ] && resume=(--resume)
