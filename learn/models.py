@@ -93,7 +93,11 @@ def _positive_affine(bn: nn.BatchNorm1d, mean_s: torch.Tensor | None, var: torch
 class PointLinear(nn.Module):
     """A shared per-point layer on channels-last (..., C) tensors: linear (no bias), batch
     norm over every point of the batch, activation. Equal to a 1x1 convolution, but a plain
-    matrix product on the CPU."""
+    matrix product on the CPU. Fused form: the batch statistics of y = W x come from x's
+    moments (W mean(x), diag(W cov(x) W^T)) and batch norm is folded into the product
+    (one ``addmm`` with weight scale * W and bias shift), so no pass over y normalises it."""
+
+    fused = True
 
     def __init__(self, cin: int, cout: int, act: nn.Module | None = None):
         super().__init__()
@@ -104,38 +108,73 @@ class PointLinear(nn.Module):
             raise TypeError("PointLinear: the activation must be monotone (ReLU, LeakyReLU)")
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.act(self.normalise(self.linear(x)))
+        if not self.fused:
+            return self.act(self.normalise(self.linear(x)))
+        weight, scale, shift = self.folded(x)
+        return self.act(F.linear(x, weight * scale[:, None], shift))
 
     def normalise(self, y: torch.Tensor) -> torch.Tensor:
         return self.bn(y.reshape(-1, y.shape[-1])).view(y.shape)
 
-    def signed_weight(self, weight: torch.Tensor | None = None) -> tuple[torch.Tensor,
-                                                                         torch.Tensor]:
-        """(signs (C,), ``weight`` (default this layer's) with the rows of negative
-        batch-norm weight negated)."""
+    def signed_weight(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(signs (C,), this layer's weight with the rows of negative batch-norm weight
+        negated)."""
         s = _signs(self.bn.weight)
-        return s, (self.linear.weight if weight is None else weight) * s[:, None]
+        return s, self.linear.weight * s[:, None]
 
-
-class PooledPointLinear(PointLinear):
-    """PointLinear, then the max over the points: (B, N, Cin) -> (B, Cout)."""
-
-    fused = True
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if not self.fused:
-            return max_over(super().forward(x), 1)
+    def folded(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(signed weight (C, Cin), scale >= 0 (C,), shift (C,)) with
+        act(bn(W x)) = act(scale * (signed weight @ x) + shift), for x (..., Cin)."""
         s, weight = self.signed_weight()
-        y = F.linear(x, weight)  # (B, N, C), channels sign-flipped
         mean_s = var = None
+        flat = x.reshape(-1, x.shape[-1])
         if self.bn.training:  # moments of y = W x from those of x: matrix products only
-            flat = x.reshape(-1, x.shape[-1])
             x_mean = flat.mean(0)
             centred = flat - x_mean
             cov = centred.T @ centred / len(flat)  # (Cin, Cin)
             mean_s, var = weight @ x_mean, ((weight @ cov) * weight).sum(1).clamp_min(0.0)
-        scale, shift = _positive_affine(self.bn, mean_s, var, y.shape[0] * y.shape[1], s)
-        return self.act(max_over(y, 1) * scale + shift)
+        scale, shift = _positive_affine(self.bn, mean_s, var, len(flat), s)
+        return weight, scale, shift
+
+
+class LinearMaxOverPoints(torch.autograd.Function):
+    """max over the points of x W^T: (B, N, Cin), (C, Cin) -> (B, C), with the gradient of
+    the max written out. Only the arg-max point of each (sample, channel) receives gradient,
+    so the backward gathers those B x C rows of x instead of multiplying the (B, N, C)
+    gradient, mostly zeros, through two full matrix products; the values are the same."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+        values, index = (x @ weight.T).max(dim=1)
+        ctx.save_for_backward(x, weight, index)
+        return values
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad: torch.Tensor):
+        x, weight, index = ctx.saved_tensors
+        index = index[:, :, None].expand(*index.shape, x.shape[-1])  # (B, C, Cin)
+        grad_x = grad_w = None
+        if ctx.needs_input_grad[0]:
+            grad_x = torch.zeros_like(x).scatter_add_(1, index, grad[:, :, None] * weight)
+        if ctx.needs_input_grad[1]:
+            grad_w = (grad[:, :, None] * x.gather(1, index)).sum(0)
+        return grad_x, grad_w
+
+
+class PooledPointLinear(PointLinear):
+    """PointLinear, then the max over the points: (B, N, Cin) -> (B, Cout). Fused form: the
+    max is taken on the signed product, before batch norm and the activation."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.fused:
+            return max_over(super().forward(x), 1)
+        weight, scale, shift = self.folded(x)
+        if torch.is_grad_enabled() and (x.requires_grad or weight.requires_grad):
+            top = LinearMaxOverPoints.apply(x, weight)
+        else:
+            top = F.linear(x, weight).amax(1)
+        return self.act(top * scale + shift)
 
 
 def regression_head(cin: int, out: int, width: float) -> nn.Sequential:
@@ -162,7 +201,7 @@ class RotationNet(nn.Module):
     def set_fused(self, fused: bool) -> RotationNet:
         """Switch every layer between the fused and the direct form (same parameters)."""
         for module in self.modules():
-            if isinstance(module, (PooledPointLinear, EdgeConv)):
+            if isinstance(module, (PointLinear, EdgeConv)):
                 module.fused = fused
         return self
 

@@ -52,10 +52,9 @@ VARIANTS = [
     Variant("paper", "pn", "paper"),
     Variant("paper + warm-up, cosine, clip", "pn", "paper",
             dict(schedule="cosine", warmup_epochs=2.0, clip_grad=1.0)),
-    Variant("paper at lr 0.002", "pn", "paper", dict(lr=0.002)),
     Variant("stable, axis-angle", "pn", "stable", dict(rotation_output="axis_angle")),
     Variant("stable (default)", "pn", "stable"),
-    Variant("DG, stable (default)", "dg", "stable", epochs_factor=0.25),
+    Variant("DG, stable (default)", "dg", "stable", epochs_factor=0.34),
 ]
 
 
@@ -75,8 +74,7 @@ def score(checkpoint: Path, test_dir: Path) -> dict:
     return out
 
 
-def train(variant: Variant, train_dir: Path, run_dir: Path, epochs: int, quick: bool) -> dict:
-    size = dict(width=0.25, points=64, batch_size=32) if quick else {}
+def train(variant: Variant, train_dir: Path, run_dir: Path, epochs: int, size: dict) -> dict:
     config = TrainConfig.for_recipe(
         variant.recipe, object="drill", out=str(run_dir), data=str(train_dir), arch=variant.arch,
         epochs=max(1, round(epochs * variant.epochs_factor)), workers=0,
@@ -150,7 +148,9 @@ def main() -> None:
     p.add_argument("--train", type=Path, required=True, help="training dataset (sim-generate)")
     p.add_argument("--test", type=Path, required=True, help="held-out test set (another seed)")
     p.add_argument("--runs", type=Path, required=True, help="folder for the runs")
-    p.add_argument("--epochs", type=int, default=60, help="PN epochs (DG: a quarter)")
+    p.add_argument("--epochs", type=int, default=30, help="PN epochs (DG: a third)")
+    p.add_argument("--width", type=float, default=0.5, help="channel multiplier of every run")
+    p.add_argument("--points", type=int, default=128, help="points per segment")
     p.add_argument("--only", nargs="*", help="run only the variants with these names")
     p.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
     p.add_argument("--plots", type=Path, default=Path("docs/img"))
@@ -160,6 +160,9 @@ def main() -> None:
         args.epochs = 2
         args.doc = args.runs / "learning_quick.md"
         args.plots = args.runs
+    size = dict(width=args.width, points=args.points)
+    if args.quick:
+        size = dict(width=0.25, points=64, batch_size=32)
     args.runs.mkdir(parents=True, exist_ok=True)
     saved = args.runs / "results.json"
     results = {r["name"]: r for r in json.loads(saved.read_text())} if saved.exists() else {}
@@ -171,7 +174,7 @@ def main() -> None:
         run_dir = args.runs / v.name.replace(" ", "_").replace(",", "").replace("(", "") \
             .replace(")", "").replace("+", "plus").replace(".", "")
         print(f"== {v.name}: {v.flags()}", flush=True)
-        r = train(v, args.train, run_dir, args.epochs, args.quick)
+        r = train(v, args.train, run_dir, args.epochs, size)
         r.update(name=v.name, flags=v.flags(), test=score(run_dir / "best.pt", args.test))
         results[v.name] = r
         saved.write_text(json.dumps(list(results.values()), indent=1))
@@ -181,7 +184,8 @@ def main() -> None:
     plot_path = args.plots / "learning_recipes.png"
     plot(ordered, plot_path)
     command = (f"scripts/study_learning.py --train {args.train} --test {args.test} "
-               f"--runs {args.runs} --epochs {args.epochs}" + (" --quick" if args.quick else ""))
+               f"--runs {args.runs} --epochs {args.epochs} --width {args.width} "
+               f"--points {args.points}" + (" --quick" if args.quick else ""))
     try:
         plot_rel = str(plot_path.resolve().relative_to(args.doc.resolve().parent))
     except ValueError:
