@@ -54,6 +54,7 @@ VARIANTS = [
             dict(schedule="cosine", warmup_epochs=2.0, clip_grad=1.0)),
     Variant("stable, axis-angle", "pn", "stable", dict(rotation_output="axis_angle")),
     Variant("stable (default)", "pn", "stable"),
+    Variant("stable at lr 0.008", "pn", "stable", dict(lr=0.008)),
     Variant("DG, stable (default)", "dg", "stable", epochs_factor=0.34),
 ]
 
