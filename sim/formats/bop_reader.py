@@ -1,4 +1,4 @@
-"""Read a BOP dataset split (bop_toolkit's ``docs/bop_datasets_format.md``): the annotated
+"""Read a BOP dataset split (bop_toolkit's ``bop_datasets_format.md``): the annotated
 instances of an object, their frames, masks, the occlusion factor, the models.
 
 Layout read: ``ROOT/models/obj_NNNNNN.ply`` + ``models_info.json`` (mm; symmetries), and per

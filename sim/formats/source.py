@@ -16,7 +16,7 @@ from sim.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
 from sim.catalog import YCBV_CLASSES
 from sim.shards import open_shard
 
-#: YCB-Video's two cameras (design.md): fx, fy, cx, cy at 640 x 480.
+#: YCB-Video's two cameras (docs/design.md): fx, fy, cx, cy at 640 x 480.
 YCBV_CAMERAS = {1: YCBV_CAMERA_1, 2: YCBV_CAMERA_2}
 CAMERA_TOLERANCE_PX = 1e-3
 
