@@ -28,6 +28,7 @@ from eval.sources import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets import AssetError
+from sim.cli.common import fail
 from sim.formats.bop_reader import BOPError
 from sim.formats.ycbv_reader import YCBVError
 from sim.shards import ShardError
@@ -75,8 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         write_report(Path(args.out), test, records)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
             KeyError) as exc:
-        print(f"eval-run: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("eval-run", exc)
     print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")
     return 0
 

@@ -35,6 +35,7 @@ from learn.train import (
     Translation,
 )
 from sim.assets import AssetError
+from sim.cli.common import fail
 from sim.config import ConfigError, parse_pair
 from sim.formats.bop_reader import BOPError
 from sim.formats.ycbv_reader import YCBVError
@@ -102,8 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         world = init_world(config.device)
         history = Run(config, world).fit()
     except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, BOPError) as exc:
-        print(f"learn-train: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("learn-train", exc)
     except (TrainingDiverged, DeviceError, RunFolderError) as exc:
         print(f"learn-train: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2

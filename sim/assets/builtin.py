@@ -236,24 +236,40 @@ def potted_meat_can() -> list[Part]:
 
 
 # name -> (builder, mass in kg, symmetry as (discrete group, continuous axis))
+Spec = tuple[Callable[[], list[Part]], float, tuple]
 _Z = np.array([0.0, 0.0, 1.0])
 _X = np.array([1.0, 0.0, 0.0])
-BUILTIN_SPECS: dict[str, tuple[Callable[[], list[Part]], float, tuple]] = {
-    "002_master_chef_can": (lambda: can(0.102, 0.139, (0.15, 0.3, 0.6)), 0.414,
-                            (CYLINDER_FLIP, _Z)),
-    "003_cracker_box": (lambda: plain_box((0.164, 0.072, 0.214), (0.85, 0.15, 0.1)), 0.411,
-                        (BOX_GROUP, None)),
-    "004_sugar_box": (lambda: plain_box((0.089, 0.038, 0.175), (0.95, 0.9, 0.55)), 0.514,
-                      (BOX_GROUP, None)),
-    "005_tomato_soup_can": (lambda: can(0.067, 0.102, (0.8, 0.1, 0.1)), 0.349,
-                            (CYLINDER_FLIP, _Z)),
+
+
+def _can_spec(diameter: float, height: float, rgb: tuple, mass: float) -> Spec:
+    """A cylindrical can (metres, kg): free rotation about z, and the flip."""
+    return (lambda: can(diameter, height, rgb)), mass, (CYLINDER_FLIP, _Z)
+
+
+def _carton_spec(size: tuple, rgb: tuple, mass: float) -> Spec:
+    """A labelled carton (``plain_box``) of ``size`` (metres) and mass (kg): the box group."""
+    return (lambda: plain_box(size, rgb)), mass, (BOX_GROUP, None)
+
+
+def _block_spec(size: tuple, rgb: tuple, mass: float, group: np.ndarray) -> Spec:
+    """A bare block of ``size`` (metres) and mass (kg) with the symmetry ``group``."""
+    return (lambda: [Part(box(size), rgb)]), mass, (group, None)
+
+
+def _clamp_spec(size: tuple, mass: float) -> Spec:
+    """A spring clamp of bounding ``size`` (metres): the half turn about y."""
+    return (lambda: spring_clamp(size)), mass, (np.stack([np.eye(3), ROT_Y_180]), None)
+
+
+BUILTIN_SPECS: dict[str, Spec] = {
+    "002_master_chef_can": _can_spec(0.102, 0.139, (0.15, 0.3, 0.6), 0.414),
+    "003_cracker_box": _carton_spec((0.164, 0.072, 0.214), (0.85, 0.15, 0.1), 0.411),
+    "004_sugar_box": _carton_spec((0.089, 0.038, 0.175), (0.95, 0.9, 0.55), 0.514),
+    "005_tomato_soup_can": _can_spec(0.067, 0.102, (0.8, 0.1, 0.1), 0.349),
     "006_mustard_bottle": (mustard_bottle, 0.603, (IDENTITY, None)),
-    "007_tuna_fish_can": (lambda: can(0.085, 0.033, (0.3, 0.5, 0.8)), 0.171,
-                          (CYLINDER_FLIP, _Z)),
-    "008_pudding_box": (lambda: plain_box((0.110, 0.035, 0.089), (0.55, 0.35, 0.2)), 0.187,
-                        (BOX_GROUP, None)),
-    "009_gelatin_box": (lambda: plain_box((0.085, 0.028, 0.073), (0.9, 0.3, 0.5)), 0.097,
-                        (BOX_GROUP, None)),
+    "007_tuna_fish_can": _can_spec(0.085, 0.033, (0.3, 0.5, 0.8), 0.171),
+    "008_pudding_box": _carton_spec((0.110, 0.035, 0.089), (0.55, 0.35, 0.2), 0.187),
+    "009_gelatin_box": _carton_spec((0.085, 0.028, 0.073), (0.9, 0.3, 0.5), 0.097),
     "010_potted_meat_can": (potted_meat_can, 0.370, (np.stack([np.eye(3), ROT_Z_180]), None)),
     "011_banana": (banana, 0.066, (IDENTITY, None)),
     "019_pitcher_base": (pitcher_base, 0.178, (IDENTITY, None)),
@@ -261,14 +277,11 @@ BUILTIN_SPECS: dict[str, tuple[Callable[[], list[Part]], float, tuple]] = {
     "024_bowl": (bowl, 0.147, (IDENTITY, _Z)),
     "025_mug": (mug, 0.118, (IDENTITY, None)),
     "035_power_drill": (power_drill, 0.895, (IDENTITY, None)),
-    "036_wood_block": (lambda: [Part(box((0.085, 0.085, 0.200)), (0.8, 0.65, 0.4))], 0.729,
-                       (SQUARE_PRISM_GROUP, None)),
+    "036_wood_block": _block_spec((0.085, 0.085, 0.200), (0.8, 0.65, 0.4), 0.729,
+                                  SQUARE_PRISM_GROUP),
     "037_scissors": (scissors, 0.082, (IDENTITY, None)),
     "040_large_marker": (marker, 0.016, (IDENTITY, _X)),
-    "051_large_clamp": (lambda: spring_clamp((0.125, 0.165, 0.032)), 0.125,
-                        (np.stack([np.eye(3), ROT_Y_180]), None)),
-    "052_extra_large_clamp": (lambda: spring_clamp((0.165, 0.213, 0.037)), 0.202,
-                              (np.stack([np.eye(3), ROT_Y_180]), None)),
-    "061_foam_brick": (lambda: [Part(box((0.075, 0.050, 0.050)), (0.85, 0.2, 0.15))], 0.028,
-                       (BOX_GROUP, None)),
+    "051_large_clamp": _clamp_spec((0.125, 0.165, 0.032), 0.125),
+    "052_extra_large_clamp": _clamp_spec((0.165, 0.213, 0.037), 0.202),
+    "061_foam_brick": _block_spec((0.075, 0.050, 0.050), (0.85, 0.2, 0.15), 0.028, BOX_GROUP),
 }

@@ -12,6 +12,7 @@ import numpy as np
 
 from sim.assets import AssetError, load_catalog
 from sim.catalog import ALIAS_OF
+from sim.cli.common import fail
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,8 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             show_png(catalog, args.name, Path(args.out))
     except AssetError as exc:
-        print(f"sim-assets: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("sim-assets", exc)
     return 0
 
 

@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from sim.cli.common import fail
 from sim.formats.bop_writer import BOPExportConfig, export_bop
 from sim.formats.source import ExportError
 from sim.formats.ycbv_writer import YCBVExportConfig, export_ycbv
@@ -45,8 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             raise AssertionError(args.format)
     except (ExportError, ShardError) as exc:
-        print(f"sim-export: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("sim-export", exc)
     print(f"sim-export: wrote {frames} frames in {layout} to {args.out}")
     return 0
 

@@ -18,6 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from sim.cli.common import fail
 from sim.inspect import (
     compare_occlusion,
     contact_sheet,
@@ -75,8 +76,7 @@ def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) 
         data.check_frames(ids)
         real = per_class_occlusion(occlusion_table(data, ids))
     except (YCBVError, AssetError) as exc:
-        print(f"sim-inspect: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("sim-inspect", exc)
     names = {c: data.model_name(c) for c in real}
     synth = synthetic_class_occlusion(synthetic) if synthetic is not None else None
     names.update({c: data.model_name(c) for c in synth or {}})

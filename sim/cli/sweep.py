@@ -23,7 +23,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from sim.cli.common import add_generate_flags, generate_options
+from sim.cli.common import add_generate_flags, fail, generate_options
 from sim.cli.generate import main as generate_main
 from sim.sweep import (
     SCHEMA,
@@ -89,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         if not 0.0 < args.tolerance <= 0.5:
             raise ValueError(f"--tolerance {args.tolerance}: expected a value in (0, 0.5]")
     except ValueError as exc:
-        print(f"sim-sweep: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("sim-sweep", exc)
     root = Path(args.out)
     previous = read_sweep(root) if (root / "sweep.json").exists() else None
     if previous is not None and previous.get("tolerance") != args.tolerance:
