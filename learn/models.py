@@ -196,7 +196,12 @@ class RotationNet(nn.Module):
 
     def to_rotmat(self, y: torch.Tensor) -> torch.Tensor:
         """(B, 3 or 6) network output -> (B, 3, 3) rotation matrices."""
-        return rotvec_to_rotmat(y) if self.output == "axis_angle" else rotation_6d_to_rotmat(y)
+        match self.output:
+            case "axis_angle":
+                return rotvec_to_rotmat(y)
+            case "6d":
+                return rotation_6d_to_rotmat(y)
+        raise AssertionError(f"unchecked rotation output {self.output!r}")
 
     def set_fused(self, fused: bool) -> RotationNet:
         """Switch every layer between the fused and the direct form (same parameters)."""
@@ -298,10 +303,11 @@ class DGCNN(RotationNet):
 
 def build_model(arch: str, in_channels: int = 3, output: str = "axis_angle",
                 width: float = 1.0, k: int = 10, fused: bool = True) -> RotationNet:
-    if arch == "pn":
-        model = PointNet(in_channels, output, width)
-    elif arch == "dg":
-        model = DGCNN(in_channels, output, width, k)
-    else:
-        raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
+    match arch:
+        case "pn":
+            model = PointNet(in_channels, output, width)
+        case "dg":
+            model = DGCNN(in_channels, output, width, k)
+        case _:
+            raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
     return model.set_fused(fused)
