@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from sim.assets import AssetError, load_catalog
 from sim.catalog import ALIAS_OF
 from sim.cli.common import fail
+from sim.formats.ycbv_writer import write_models
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,26 +53,10 @@ def list_table(catalog) -> str:
 
 
 def export_models(catalog, out: Path) -> None:
-    """``out/<name>/textured.obj`` + ``points.xyz`` per object, and ``out/models_info.json``
-    (keyed by name, with BOP's ``symmetries_discrete`` and ``symmetries_continuous``, so that
-    loading the folder again keeps each object's symmetry)."""
-    out.mkdir(parents=True, exist_ok=True)
-    info = {}
-    for a in catalog:
-        folder = out / a.name
-        tmp = out / f".{a.name}.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir()
-        a.mesh.export(tmp / "textured.obj")
-        np.savetxt(tmp / "points.xyz", a.model_points, fmt="%.17g")  # full precision
-        shutil.rmtree(folder, ignore_errors=True)
-        tmp.replace(folder)
-        info[a.name] = {"class_id": a.class_id, "mass_kg": a.mass,
-                        "extents_m": np.round(a.extents, 6).tolist(),
-                        "symmetry": a.symmetry.to_json(), "source": catalog.source(a.name),
-                        **a.symmetry.to_bop()}
-    (out / "models_info.json").write_text(json.dumps(info, indent=1))
-    print(f"wrote {len(info)} models to {out}")
+    """The catalogue as a YCB-Video models folder (``sim.formats.ycbv_writer.write_models``:
+    ``<name>/textured.obj``, ``points.xyz`` and ``models_info.json`` with the symmetries)."""
+    write_models(out, list(catalog), catalog.source)
+    print(f"wrote {len(catalog.names)} models to {out}")
 
 
 def show_png(catalog, name: str, out: Path) -> None:

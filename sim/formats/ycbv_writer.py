@@ -22,8 +22,10 @@ the last fifth, at least one), ``trainval.txt`` and ``keyframe.txt`` (the test f
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +34,7 @@ import numpy as np
 import scipy.io
 from tqdm import tqdm
 
+from sim.assets import Asset
 from sim.catalog import YCBV_CLASSES
 from sim.formats.source import (
     Dataset,
@@ -179,15 +182,31 @@ def write_lists(folder: Path, lists: dict[str, list[str]], classes: dict[int, st
         "".join(f"{names.get(i, f'class_{i}')}\n" for i in range(1, max(names) + 1)))
 
 
-def write_models(folder: Path, assets) -> None:
-    """``<name>/textured.obj`` (metres) and ``points.xyz`` (full float64 precision, one point
-    per line, single spaces: what DenseFusion's reader splits on)."""
+def write_models(folder: Path, assets: Iterable[Asset],
+                 source: Callable[[str], str] | None = None) -> None:
+    """A YCB-Video models folder: ``<name>/textured.obj`` (metres) and ``points.xyz`` (full
+    float64 precision, one point per line, single spaces: what DenseFusion's reader splits on),
+    each object folder written whole (temporary name, then renamed); and ``models_info.json``
+    keyed by name (class id, mass, extents, symmetry, also as BOP's ``symmetries_*`` keys), so
+    that loading the folder again keeps each object's own symmetry rather than the YCB-Video
+    declarations, which hold in YCB-Video's model frames only. ``source(name)``, when given,
+    is recorded too."""
+    folder.mkdir(parents=True, exist_ok=True)
+    info = {}
     for asset in assets:
-        target = folder / asset.name
+        target, tmp = folder / asset.name, folder / f".{asset.name}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        asset.mesh.export(tmp / "textured.obj")
+        np.savetxt(tmp / "points.xyz", asset.model_points, fmt="%.17g", delimiter=" ")
         shutil.rmtree(target, ignore_errors=True)
-        target.mkdir(parents=True)
-        asset.mesh.export(target / "textured.obj")
-        np.savetxt(target / "points.xyz", asset.model_points, fmt="%.17g", delimiter=" ")
+        tmp.replace(target)
+        info[asset.name] = {"class_id": asset.class_id, "mass_kg": asset.mass,
+                            "extents_m": np.round(asset.extents, 6).tolist(),
+                            "symmetry": asset.symmetry.to_json(),
+                            **({"source": source(asset.name)} if source else {}),
+                            **asset.symmetry.to_bop()}
+    (folder / "models_info.json").write_text(json.dumps(info, indent=1))
 
 
 def write_frame(base: Path, frame: SourceFrame) -> None:
