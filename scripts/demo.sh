@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole loop at small scale on the built-in assets (about 20 minutes on 2 cores):
+# The whole loop at small scale on the built-in assets (about 12 minutes on 2 cores):
 # the catalogue, a drill training set, a held-out test set and an occlusion sweep
 # (sim-generate, sim-sweep, sim-inspect), PN and DG trained for a few minutes (learn-train),
 # and both evaluated on the test set and on the sweep (eval-run).
@@ -47,6 +47,17 @@ $BIN/eval-run --checkpoint "$OUT/runs/pn/best.pt" --checkpoint "$OUT/runs/dg/bes
   --data "$OUT/drill_test" --object drill --out "$OUT/report_test"
 $BIN/eval-run --checkpoint "$OUT/runs/pn/best.pt" --checkpoint "$OUT/runs/dg/best.pt" \
   --data "$OUT/drill_sweep" --object drill --out "$OUT/report_sweep"
+
+echo "== result: held-out mean rotation error (degrees), low / moderate occlusion"
+$BIN/python - "$OUT/report_test/metrics.json" <<'PY'
+import json, sys
+paper = {"pn": (6.5, 13.0), "dg": (4.3, 2.6)}  # Table 1, drill, "+gt" rows, on YCB-Video
+methods = json.load(open(sys.argv[1]))["methods"]
+for name, (p_low, p_mod) in paper.items():
+    low, mod = methods[name]["rot_err_deg"]["paper_bins"]
+    print(f"  {name}: {low['mean']:.1f} / {mod['mean']:.1f} (n = {low['n']} / {mod['n']}) on our "
+          f"synthetic test set; the paper's {name.upper()}+gt on YCB-Video: {p_low} / {p_mod}")
+PY
 
 cat <<DONE
 
