@@ -98,12 +98,12 @@ def target_points(view: View, K: Intrinsics, max_points: int,
     """Per instance row: (P, 3) float32 camera-frame points of its visible surface (targets
     only, at most ``max_points``, a random subset); (0, 3) for other rows."""
     out = []
-    depth_m = view.depth.astype(np.float64) * DEPTH_SCALE
     for i, is_target in enumerate(view.instances["is_target"]):
         if not is_target:
             out.append(np.zeros((0, 3), np.float32))
             continue
-        pts = backproject(depth_m, K.K, (view.instance == i + 1) & (view.depth > 0))
+        pts = backproject(view.depth, K.K, (view.instance == i + 1) & (view.depth > 0),
+                          DEPTH_SCALE)
         if len(pts) > max_points:
             pts = pts[np.sort(rng.choice(len(pts), max_points, replace=False))]
         out.append(pts)

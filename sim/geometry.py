@@ -25,17 +25,20 @@ def transform_points(points: np.ndarray, T: np.ndarray) -> np.ndarray:
     return points @ T[:3, :3].T + T[:3, 3]
 
 
-def backproject(depth: np.ndarray, K: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def backproject(depth: np.ndarray, K: np.ndarray, mask: np.ndarray,
+                depth_scale: float = 1.0) -> np.ndarray:
     """Camera-frame points of the masked pixels of a z-depth image, in row-major pixel order.
 
-    depth : (H, W) z-depth in metres.  K : (3, 3) intrinsics.  mask : (H, W) bool.
+    depth : (H, W) z-depth, metres = value * ``depth_scale`` (1 for a depth in metres; the
+    shards' 1e-4 for their uint16 depth, scaled at the masked pixels only).
+    K : (3, 3) intrinsics.  mask : (H, W) bool.
     Returns (P, 3) float32, P = the number of masked pixels.
     """
     check_shape(depth, "depth", (None, None))
     check_shape(K, "K", (3, 3))
     check_shape(mask, "mask", depth.shape)
     v, u = np.nonzero(mask)
-    z = depth[v, u].astype(np.float64)
+    z = depth[v, u].astype(np.float64) * depth_scale
     x = (u - K[0, 2]) / K[0, 0] * z
     y = (v - K[1, 2]) / K[1, 1] * z
     return np.stack([x, y, z], axis=1).astype(np.float32)

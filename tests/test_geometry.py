@@ -57,3 +57,13 @@ def test_wrong_shapes_name_the_argument(call, message):
     with pytest.raises(ValueError) as err:
         call()
     assert str(err.value) == message
+
+
+def test_backproject_scales_a_stored_depth_at_the_masked_pixels():
+    rng = np.random.default_rng(5)
+    depth = rng.integers(0, 20000, (48, 64)).astype(np.uint16)
+    mask = rng.random((48, 64)) < 0.3
+    K = Intrinsics.ycbv().K
+    scaled = backproject(depth, K, mask, 1e-4)
+    np.testing.assert_array_equal(scaled, backproject(depth.astype(np.float64) * 1e-4, K, mask))
+    assert scaled.dtype == np.float32 and scaled.shape == (mask.sum(), 3)
