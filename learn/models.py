@@ -21,7 +21,8 @@ test reference; ``set_fused`` switches a built model):
   where S'_i is the sum of b' over i's neighbours and deg_j how often j is a neighbour. So no
   per-edge batch norm, activation or their gradients are computed, and the (B, N, k, C) edge
   tensor is never formed: the max and the sum over neighbours are gathered and reduced in
-  one kernel each (``embedding_bag``).
+  one kernel each (``embedding_bag``), and so are their gradients (``NeighbourMax``,
+  ``NeighbourSum``).
 """
 
 from __future__ import annotations
@@ -139,9 +140,11 @@ class PointLinear(nn.Module):
 
 class LinearMaxOverPoints(torch.autograd.Function):
     """max over the points of x W^T: (B, N, Cin), (C, Cin) -> (B, C), with the gradient of
-    the max written out. Only the arg-max point of each (sample, channel) receives gradient,
-    so the backward gathers those B x C rows of x instead of multiplying the (B, N, C)
-    gradient, mostly zeros, through two full matrix products; the values are the same."""
+    the max written out. Only the arg-max point n(b, c) of each (sample, channel) receives
+    gradient g(b, c), so both gradients are weighted sums of rows, each one ``embedding_bag``:
+    dW[c] = sum_b g(b, c) x[b, n(b, c)], and dx[b, n] = sum of g(b, c) W[c] over the channels
+    c whose arg-max is n. No (B, N, C) gradient and no (B, C, Cin) product is formed; the
+    values are those of the two matrix products autograd would run."""
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
@@ -153,12 +156,18 @@ class LinearMaxOverPoints(torch.autograd.Function):
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad: torch.Tensor):
         x, weight, index = ctx.saved_tensors
-        index = index[:, :, None].expand(*index.shape, x.shape[-1])  # (B, C, Cin)
+        B, N, cin = x.shape
+        rows = index + (torch.arange(B, device=x.device) * N)[:, None]  # (B, C) rows of x
         grad_x = grad_w = None
-        if ctx.needs_input_grad[0]:
-            grad_x = torch.zeros_like(x).scatter_add_(1, index, grad[:, :, None] * weight)
-        if ctx.needs_input_grad[1]:
-            grad_w = (grad[:, :, None] * x.gather(1, index)).sum(0)
+        if ctx.needs_input_grad[0]:  # bag of (b, n): the channels whose arg-max row it is
+            keys, order = rows.reshape(-1).sort()
+            offsets = torch.searchsorted(keys, torch.arange(B * N, device=x.device))
+            grad_x = F.embedding_bag(order % weight.shape[0], weight, offsets, mode="sum",
+                                     per_sample_weights=grad.reshape(-1)[order])
+            grad_x = grad_x.view(B, N, cin)
+        if ctx.needs_input_grad[1]:  # bag of c: its arg-max row in every sample
+            grad_w = F.embedding_bag(rows.T, x.reshape(B * N, cin), mode="sum",
+                                     per_sample_weights=grad.T.contiguous())
         return grad_x, grad_w
 
 
@@ -227,10 +236,64 @@ class PointNet(RotationNet):
 
 
 def knn(x: torch.Tensor, k: int) -> torch.Tensor:
-    """(B, N, C) features -> (B, N, k) indices of each point's k nearest (itself included)."""
+    """(B, N, C) features -> (B, N, k) indices of each point's k nearest (itself included).
+    Ranked by |x_j|^2 - 2 x_i . x_j, the squared distance less |x_i|^2, which is the same for
+    every j of a row: one ``baddbmm`` instead of three passes over the (B, N, N) matrix."""
     sq = (x * x).sum(-1)
-    dist = sq[:, :, None] - 2 * (x @ x.transpose(1, 2)) + sq[:, None, :]
+    dist = torch.baddbmm(sq[:, None, :], x, x.transpose(1, 2), alpha=-2)
     return dist.topk(k, dim=-1, largest=False).indices
+
+
+class NeighbourGraph:
+    """A kNN graph over B N points, flat: ``index`` (BN, k) the flat rows of each point's
+    neighbours, and its transpose as bags for ``embedding_bag``: point j's bag holds the
+    points i that have j as a neighbour (``rev_points``, ``rev_offsets``), ``degree`` (BN,)
+    its size."""
+
+    def __init__(self, index: torch.Tensor):
+        self.index = index
+        rows, k = index.shape
+        keys, order = index.reshape(-1).sort()
+        self.rev_points = order // k
+        self.rev_offsets = torch.searchsorted(keys, torch.arange(rows, device=index.device))
+        self.degree = torch.bincount(keys, minlength=rows)
+
+
+class NeighbourSum(torch.autograd.Function):
+    """(BN, C) features -> (BN, C): each point's sum over its k neighbours. Backward: the
+    transposed graph's sums (one ``embedding_bag`` again, instead of its dense backward)."""
+
+    @staticmethod
+    def forward(ctx, b: torch.Tensor, graph: NeighbourGraph) -> torch.Tensor:
+        ctx.graph = graph
+        return F.embedding_bag(graph.index, b, mode="sum")
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad: torch.Tensor):
+        graph = ctx.graph
+        return F.embedding_bag(graph.rev_points, grad, graph.rev_offsets, mode="sum"), None
+
+
+class NeighbourMax(torch.autograd.Function):
+    """(BN, C) features -> (BN, C): each point's per-channel max over its k neighbours.
+    Backward: the gradient added to each (arg-max row, channel), one ``scatter_add_``
+    (embedding_bag's own max backward loops over the channels)."""
+
+    @staticmethod
+    def forward(ctx, b: torch.Tensor, graph: NeighbourGraph) -> torch.Tensor:
+        rows, k = graph.index.shape
+        offsets = torch.arange(0, rows * k, k, device=b.device)
+        top, _, _, arg = torch.embedding_bag(b, graph.index.reshape(-1), offsets, False, 2)
+        ctx.save_for_backward(arg)  # mode 2 = max; arg: (BN, C) rows of b
+        ctx.rows = b.shape[0]
+        return top
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad: torch.Tensor):
+        (arg,) = ctx.saved_tensors
+        return grad.new_zeros(ctx.rows, grad.shape[1]).scatter_add_(0, arg, grad), None
 
 
 class EdgeConv(nn.Module):
@@ -264,19 +327,19 @@ class EdgeConv(nn.Module):
         s, w_b = self.neighbour.signed_weight()
         a = F.linear(x, self.centre.weight * s[:, None]).reshape(B * N, -1)  # (BN, C')
         b = F.linear(x, w_b).reshape(B * N, -1)
+        graph = NeighbourGraph(idx)
         mean_s = var = None
         count = B * N * self.k
         if self.neighbour.bn.training:
-            degree = torch.bincount(idx.reshape(-1), minlength=B * N).to(b.dtype)  # (BN,)
+            degree = graph.degree.to(b.dtype)  # (BN,)
             a_mean, b_mean = a.mean(0), (degree @ b) / count
             a_c, b_c = a - a_mean, b - b_mean
-            # sum of b_c over each point's neighbours, gathered and summed in one kernel
-            s_c = F.embedding_bag(idx, b, mode="sum") - self.k * b_mean
+            s_c = NeighbourSum.apply(b, graph) - self.k * b_mean  # b_c over the neighbours
             var = (self.k * (a_c * a_c).sum(0) + 2 * (a_c * s_c).sum(0)
                    + degree @ (b_c * b_c)) / count
             mean_s = a_mean + b_mean
         scale, shift = _positive_affine(self.neighbour.bn, mean_s, var, count, s)
-        top = a + F.embedding_bag(idx, b, mode="max")  # max over the neighbours, no (BN, k, C')
+        top = a + NeighbourMax.apply(b, graph)  # max over the neighbours, no (BN, k, C')
         return self.act(top * scale + shift).view(B, N, -1)
 
 
