@@ -48,16 +48,8 @@ $BIN/eval-run --checkpoint "$OUT/runs/pn/best.pt" --checkpoint "$OUT/runs/dg/bes
 $BIN/eval-run --checkpoint "$OUT/runs/pn/best.pt" --checkpoint "$OUT/runs/dg/best.pt" \
   --data "$OUT/drill_sweep" --object drill --out "$OUT/report_sweep"
 
-echo "== result: held-out mean rotation error (degrees), low / moderate occlusion"
-$BIN/python - "$OUT/report_test/metrics.json" <<'PY'
-import json, sys
-paper = {"pn": (6.5, 13.0), "dg": (4.3, 2.6)}  # Table 1, drill, "+gt" rows, on YCB-Video
-methods = json.load(open(sys.argv[1]))["methods"]
-for name, (p_low, p_mod) in paper.items():
-    low, mod = methods[name]["rot_err_deg"]["paper_bins"]
-    print(f"  {name}: {low['mean']:.1f} / {mod['mean']:.1f} (n = {low['n']} / {mod['n']}) on our "
-          f"synthetic test set; the paper's {name.upper()}+gt on YCB-Video: {p_low} / {p_mod}")
-PY
+echo "== result: held-out mean rotation error (degrees), low / moderate occlusion, in Table 1's layout"
+$BIN/python -m eval.paper_table "$OUT/report_test/metrics.json"
 
 cat <<DONE
 
