@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
 import numpy as np
+from checkout_run import measure_in
 
 
 def measure(scenes: int, seed: int) -> dict:
@@ -58,18 +58,6 @@ def measure(scenes: int, seed: int) -> dict:
             "objects_kept": float(np.mean(kept)), "deepest_contact_mm": 1000 * max(deepest)}
 
 
-def run_in(path: str | None, scenes: int, seed: int) -> dict:
-    """``measure`` in a fresh interpreter whose ``sim`` comes from ``path`` (None: this one)."""
-    env = dict(os.environ)
-    here = os.path.dirname(os.path.abspath(__file__))
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (path, here) if p)
-    code = (f"import json, bench_physics; print(json.dumps(bench_physics.measure({scenes}, "
-            f"{seed})))")
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, check=True, cwd=path or os.path.dirname(here))
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -84,9 +72,10 @@ def main() -> None:
     load = os.getloadavg()[0]
     runs: dict[str, list[dict]] = {"this": [], "against": []}
     for _ in range(args.rounds):
-        runs["this"].append(run_in(None, args.scenes, args.seed))
+        runs["this"].append(measure_in(None, "bench_physics", "measure", args.scenes, args.seed))
         if args.against:
-            runs["against"].append(run_in(args.against, args.scenes, args.seed))
+            runs["against"].append(measure_in(args.against, "bench_physics", "measure", args.scenes,
+                                              args.seed))
     print(f"{args.scenes} scenes x {args.rounds} rounds, load average {load:.1f} at the start")
     print("| sim | ms per scene (mean, per round) | steps | objects kept | deepest contact |")
     print("|---|---|---|---|---|")

@@ -16,9 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
-import sys
-import tempfile
 import time
 import types
 from pathlib import Path
@@ -26,6 +23,7 @@ from pathlib import Path
 os.environ["LP_NUM_THREADS"] = "1"
 
 import numpy as np  # noqa: E402
+from checkout_run import measure_in  # noqa: E402
 
 STAGES = ("instances+depth", "silhouettes")
 
@@ -67,19 +65,6 @@ def measure(views: int, views_per_scene: int, seed: int, clock: str) -> dict:
             "truncated_per_view": truncated / views, "full_px": full, "full_px_trunc": trunc}
 
 
-def measure_in(tree: str, args: argparse.Namespace) -> dict:
-    """``measure`` with the ``sim`` package of another checkout, in a subprocess."""
-    with tempfile.NamedTemporaryFile(suffix=".json") as out:
-        code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
-                "from bench_silhouettes import measure; "
-                f"json.dump(measure({args.views}, {args.views_per_scene}, {args.seed}, "
-                f"{args.clock!r}), "
-                f"open({out.name!r}, 'w'))")
-        env = {**os.environ, "PYTHONPATH": str(Path(tree).resolve())}
-        subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, check=True)
-        return json.loads(Path(out.name).read_text())
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -98,7 +83,8 @@ def main() -> None:
 
     runs = {"this tree": measure(args.views, args.views_per_scene, args.seed, args.clock)}
     if args.baseline:
-        runs = {"baseline": measure_in(args.baseline, args), **runs}
+        runs = {"baseline": measure_in(args.baseline, "bench_silhouettes", "measure", args.views,
+                                            args.views_per_scene, args.seed, args.clock), **runs}
     print(f"{args.views} views, {args.clock} time")
     print("| tree | instance pass (ms/view) | silhouettes (ms/view) | silhouettes / instance "
           "pass | instances past the border per view |\n|---|---|---|---|---|")
