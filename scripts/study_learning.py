@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from plot_run import plot_curves
 
 from eval.binning import PAPER_BINS, bin_errors
 from eval.evaluate import evaluate
@@ -87,26 +88,7 @@ def train(variant: Variant, train_dir: Path, run_dir: Path, epochs: int, size: d
 
 
 def plot(results: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for r in results:
-        samples = np.cumsum([h["samples"] for h in r["history"]])
-        axes[0].plot(samples, [h["val_error_deg"] for h in r["history"]], label=r["name"])
-        axes[1].plot(samples, [h["train_loss_deg"] for h in r["history"]], label=r["name"])
-    for ax, title in zip(axes, ("validation error (held-out shards)", "training loss")):
-        ax.set_xlabel("training samples seen")
-        ax.set_ylabel("mean rotation error (deg)")
-        ax.set_title(title)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    plot_curves([(r["name"], r["history"]) for r in results], path)
 
 
 def markdown(results: list[dict], command: str, plot_rel: str) -> str:

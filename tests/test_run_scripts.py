@@ -1,4 +1,5 @@
-"""scripts/run_with_rss.sh counts the whole process tree; scripts/plot_rss.py summarises it."""
+"""Scripts for long runs: run_with_rss.sh counts the whole process tree, plot_rss.py and
+plot_run.py summarise memory and learning curves."""
 
 import subprocess
 import sys
@@ -40,3 +41,15 @@ def test_a_file_without_samples_is_a_one_line_error(tmp_path):
     assert out.returncode == 2
     assert out.stderr.strip() == \
         f"plot_rss: {tsv}: expected at least 2 samples (time<TAB>KiB lines)"
+
+
+def test_plot_run_tables_a_runs_epochs_cumulatively(tmp_path):
+    run = tmp_path / "pn"
+    run.mkdir()
+    (run / "metrics.csv").write_text(
+        "epoch,samples,train_loss_deg,val_error_deg,val_sym_error_deg,samples_per_s,seconds\n"
+        "1,100,90.0,100.0,100.0,50.0,2.0\n2,100,45.04,60.0,60.0,25.0,4.0\n")
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/plot_run.py"), str(run), "--out",
+                          str(tmp_path / "c.png")], capture_output=True, text=True, check=True)
+    assert "| 2 | 200 | 45.0 | 60.0 | 25 | 0.1 |" in out.stdout.splitlines()
+    assert (tmp_path / "c.png").stat().st_size > 0

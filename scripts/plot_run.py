@@ -1,0 +1,88 @@
+"""Learning curves of learn-train runs from their metrics.csv: validation error and training
+loss against the training samples seen.
+
+    .venv/bin/python scripts/plot_run.py RUN [RUN ...] --out docs/img/curve.png
+
+Also prints each run's epochs as a Markdown table (samples seen, train loss, val error,
+samples/s, minutes so far).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def read_history(run: Path) -> list[dict]:
+    """The rows of ``run/metrics.csv`` as dicts of floats (one per epoch)."""
+    path = run / "metrics.csv"
+    try:
+        rows = list(csv.DictReader(path.open()))
+    except OSError as exc:
+        raise ValueError(f"{path}: expected a learn-train run's metrics.csv "
+                         f"({exc.strerror})") from None
+    if not rows:
+        raise ValueError(f"{path}: no epoch recorded yet")
+    return [{k: float(v) for k, v in row.items()} for row in rows]
+
+
+def plot_curves(runs: list[tuple[str, list[dict]]], path: Path) -> None:
+    """Two panels, validation error and training loss (degrees), against samples seen, one
+    line per (name, history); history: per-epoch dicts with samples, val_error_deg and
+    train_loss_deg."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for name, history in runs:
+        samples = np.cumsum([h["samples"] for h in history])
+        axes[0].plot(samples, [h["val_error_deg"] for h in history], marker=".", label=name)
+        axes[1].plot(samples, [h["train_loss_deg"] for h in history], marker=".", label=name)
+    for ax, title in zip(axes, ("validation error (held-out shards)", "training loss")):
+        ax.set_xlabel("training samples seen")
+        ax.set_ylabel("mean rotation error (deg)")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table(name: str, history: list[dict]) -> str:
+    lines = [f"{name}:", "", "| epoch | samples seen | train loss (deg) | val error (deg) | "
+             "samples/s | minutes |", "|---|---|---|---|---|---|"]
+    seen = minutes = 0.0
+    for h in history:
+        seen += h["samples"]
+        minutes += h["seconds"] / 60
+        lines.append(f"| {h['epoch']:.0f} | {seen:,.0f} | {h['train_loss_deg']:.1f} | "
+                     f"{h['val_error_deg']:.1f} | {h['samples_per_s']:.0f} | {minutes:.1f} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="learn-train --out folder")
+    p.add_argument("--out", type=Path, required=True, help="PNG to write")
+    args = p.parse_args(argv)
+    try:
+        runs = [(run.name, read_history(run)) for run in args.runs]
+    except ValueError as exc:
+        print(f"plot_run: {exc}", file=sys.stderr)
+        return 2
+    plot_curves(runs, args.out)
+    print("\n\n".join(table(name, history) for name, history in runs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
