@@ -7,11 +7,12 @@ pixels when rendered alone at the same pose and camera. Two variants:
 - truncation-aware: mu counts the whole silhouette, on the image plane extended by one image
   size on every side (a 3x canvas, as bop_toolkit), rendered tile by tile on the same pixel grid.
 
-An instance with mu = 0 (nothing of it in view) has O = 1. All silhouettes of a frame come from
-one pass (``Renderer.silhouettes``: depth test off, one bit per instance), plus one pass per
-border tile that a truncated instance's projected convex hull reaches; each pass is rasterised
-and read back only in the union of its instances' boxes (their projected hulls clipped to that
-tile).
+An instance with mu = 0 (nothing of it in view) has O = 1. All silhouettes of a frame, border
+tiles included, come from one pass (``Renderer.tiled_silhouettes``: depth test off, one bit per
+(instance, tile) pair, each pair drawn with its tile's projection), or one pass per 24 pairs: an
+instance is drawn on the image and on every border tile its projected convex hull reaches, and
+the pass is rasterised and read back only in the union of the pairs' boxes (the projected hulls
+clipped to each tile, in the tile's own pixels).
 """
 
 from __future__ import annotations
@@ -123,29 +124,27 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
     boxes = [tile_boxes(o, W, H) for o in projected_outlines(K, hulls_cam)]
     bbox_trunc = bbox.copy()
     masks = [(0, 0, np.zeros((0, 0), bool))] * n if keep_masks else None
-    for start in range(0, n, SILHOUETTE_BITS):
-        group = range(start, min(start + SILHOUETTE_BITS, n))
-        for tile in [(tx, ty) for tx in (-1, 0, 1) for ty in (-1, 0, 1)]:
-            members = [i for i in group if tile in boxes[i]]
-            if not members:
-                continue
-            # rasterised only in the union of the members' boxes
-            member_boxes = np.array([boxes[i][tile] for i in members])
-            x0, y0 = member_boxes[:, :2].min(axis=0)
-            x1, y1 = member_boxes[:, 2:].max(axis=0)
-            bits = renderer.silhouettes(T_world_cam, [nodes[i] for i in members], tile,
-                                        box=(int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
-            for b, (i, (u0, v0, u1, v1)) in enumerate(zip(members, member_boxes)):
-                mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] & (1 << b)) != 0
-                count = int(np.count_nonzero(mask))
-                trunc[i] += count
-                bbox_trunc[i] = union_box(bbox_trunc[i],
-                                          mask_box(mask, (u0 + tile[0] * W, v0 + tile[1] * H)))
-                if tile == (0, 0):
-                    full[i] = count
-                    bbox[i] = mask_box(mask, (u0, v0))
-                    if keep_masks:
-                        masks[i] = (int(u0), int(v0), mask.astype(bool))
+    # every (instance, tile) pair its own bit, SILHOUETTE_BITS pairs a pass, rasterised only
+    # in the union of the pairs' boxes (every tile maps onto the same W x H pixels)
+    pairs = [(i, tile, box) for i in range(n) for tile, box in boxes[i].items()]
+    for start in range(0, len(pairs), SILHOUETTE_BITS):
+        chunk = pairs[start:start + SILHOUETTE_BITS]
+        pair_boxes = np.array([box for _, _, box in chunk])
+        x0, y0 = pair_boxes[:, :2].min(axis=0)
+        x1, y1 = pair_boxes[:, 2:].max(axis=0)
+        bits = renderer.tiled_silhouettes(T_world_cam, [(nodes[i], tile) for i, tile, _ in chunk],
+                                          box=(int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
+        for b, ((i, tile, _), (u0, v0, u1, v1)) in enumerate(zip(chunk, pair_boxes)):
+            mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] & (1 << b)) != 0
+            count = int(np.count_nonzero(mask))
+            trunc[i] += count
+            bbox_trunc[i] = union_box(bbox_trunc[i],
+                                      mask_box(mask, (u0 + tile[0] * W, v0 + tile[1] * H)))
+            if tile == (0, 0):
+                full[i] = count
+                bbox[i] = mask_box(mask, (u0, v0))
+                if keep_masks:
+                    masks[i] = (int(u0), int(v0), mask.astype(bool))
     return SilhouetteCounts(full, trunc, bbox, bbox_trunc, masks)
 
 

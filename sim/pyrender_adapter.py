@@ -7,6 +7,9 @@ read, and why:
 - ``Renderer._program_cache`` is replaced by ``StableProgramCache`` (the OSMesa leak);
 - ``Renderer._configure_forward_pass_viewport`` is extended: it sets or clears a scissor box
   and the OR logic operation;
+- ``Renderer._forward_pass`` is replaced, for a pass with a draw list only, by a loop over that
+  list (each mesh with its own colour and projection), which calls pyrender's own
+  ``_get_primitive_program`` and ``_bind_and_draw_primitive`` for every primitive;
 - ``Renderer._read_main_framebuffer`` (offscreen platforms such as EGL) resolves only a region
   pass's box from ``_main_fb_ms`` into ``_main_fb``, where ``Offscreen.render_region`` reads
   it (framebuffer 0 on OSMesa, which has no offscreen framebuffer in pyrender);
@@ -21,12 +24,11 @@ so a pyrender release that renames an internal fails loudly instead of rendering
 from __future__ import annotations
 
 import inspect
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import numpy as np
 import pyrender
 from OpenGL import GL
+from pyrender.constants import ProgramFlags
 from pyrender.shader_program import ShaderProgramCache
 
 TESTED_VERSION = "1.0.1"
@@ -36,6 +38,8 @@ CLASS_INTERNALS = (
     (pyrender.Renderer, "_configure_forward_pass_viewport"),
     (pyrender.Renderer, "_forward_pass"),
     (pyrender.Renderer, "_read_main_framebuffer"),
+    (pyrender.Renderer, "_get_primitive_program"),
+    (pyrender.Renderer, "_bind_and_draw_primitive"),
     (pyrender.OffscreenRenderer, "_create"),
     (ShaderProgramCache, "get_program"),
     (ShaderProgramCache, "clear"),
@@ -119,9 +123,14 @@ class StableProgramCache(ShaderProgramCache):
         self._stable = {}
 
 
+#: one mesh of a draw-list pass: (node, (r, g, b) colour in 0..255, (4, 4) OpenGL projection)
+Draw = tuple[pyrender.Node, tuple[int, int, int], np.ndarray]
+
+
 class RegionRenderer(pyrender.Renderer):
-    """pyrender's renderer with the stable shader cache, an OR-combining mode and region
-    passes (drawn inside a scissor box, into the framebuffer pyrender's whole passes use)."""
+    """pyrender's renderer with the stable shader cache, an OR-combining mode, region passes
+    (drawn inside a scissor box, into the framebuffer pyrender's whole passes use) and
+    draw-list passes (the segmentation pass of given meshes, each with its own projection)."""
 
     def __init__(self, width, height):
         super().__init__(width, height)
@@ -129,6 +138,48 @@ class RegionRenderer(pyrender.Renderer):
         self._program_cache = StableProgramCache()
         self.union_mode = False
         self.region: tuple[int, int, int, int] | None = None  # GL x, y (from bottom), w, h
+        self.draws: list[Draw] | None = None
+
+    def _forward_pass(self, scene, flags, seg_node_map=None):
+        # 1.0.1's segmentation pass, with its loop over the scene's sorted nodes replaced by a
+        # loop over the draw list, which may hold a node more than once (once per projection).
+        # Per primitive it binds the same program and sets the same V, P, color and (through
+        # _bind_and_draw_primitive) M and GL state as 1.0.1, so a mesh covers the same pixels;
+        # the program is bound and V and P set only when they change. The draw order does not
+        # matter to the OR mode this is used with.
+        if self.draws is None:
+            return super()._forward_pass(scene, flags, seg_node_map)
+        if not flags & pyrender.RenderFlags.SEG:
+            raise ValueError("a draw-list pass is a segmentation pass (RenderFlags.SEG)")
+        self._configure_forward_pass_viewport(flags)
+        GL.glClearColor(0.0, 0.0, 0.0, 1.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        GL.glDisable(GL.GL_MULTISAMPLE)
+        V = np.linalg.inv(scene.get_pose(scene.main_camera_node))
+        program = bound_P = None
+        for node, colour, P in self.draws:
+            if not node.mesh.is_visible:
+                continue
+            pose = scene.get_pose(node)
+            for primitive in node.mesh.primitives:
+                primitive_program = self._get_primitive_program(primitive, flags,
+                                                                ProgramFlags.USE_MATERIAL)
+                if primitive_program is not program:
+                    program, bound_P = primitive_program, None
+                    program._bind()
+                    program.set_uniform("V", V)
+                if P is not bound_P:
+                    program.set_uniform("P", P)
+                    bound_P = P
+                program.set_uniform("color", np.asanyarray(colour) / 255.0)
+                self._bind_and_draw_primitive(primitive=primitive, pose=pose, program=program,
+                                              flags=flags)
+        if program is not None:
+            program._unbind()
+        GL.glFlush()
+        if flags & pyrender.RenderFlags.OFFSCREEN:
+            return self._read_main_framebuffer(scene, flags)
+        return None
 
     def _configure_forward_pass_viewport(self, flags):
         # 1.0.1: called by _forward_pass before it clears and draws; it binds the draw
@@ -180,14 +231,17 @@ class Offscreen(pyrender.OffscreenRenderer):
         super()._create()
         self._renderer = RegionRenderer(self.viewport_width, self.viewport_height)
 
-    @contextmanager
-    def union(self) -> Iterator[None]:
-        """Passes inside draw with the depth test off and colours OR-combined."""
-        self._renderer.union_mode = True
+    def render_union(self, scene: pyrender.Scene, draws: list[Draw],
+                     box: tuple[int, int, int, int], channels: int) -> np.ndarray:
+        """A region pass (``render_region``) of the draw list only, each mesh with its own
+        colour and projection, with the depth test off and the colours OR-combined:
+        (h, w, channels) uint8."""
+        renderer = self._renderer
+        renderer.union_mode, renderer.draws = True, draws
         try:
-            yield
+            return self.render_region(scene, pyrender.RenderFlags.SEG, {}, box, channels)
         finally:
-            self._renderer.union_mode = False
+            renderer.union_mode, renderer.draws = False, None
 
     def render_region(self, scene: pyrender.Scene, flags: int, seg_node_map: dict,
                       box: tuple[int, int, int, int], channels: int) -> np.ndarray:

@@ -6,14 +6,15 @@ posed meshes. Its passes:
 
 - ``rgb``: flat shading (base colours, fast) or realistic shading (PBR with lights);
 - ``instances``: instance index image and z-depth, in one pass (pyrender's SEG flag);
-- ``silhouettes``: the full, unoccluded silhouettes of up to 24 meshes in one pass: depth test
-  off, each mesh drawn in its own bit of the 24-bit colour, combined with a logical OR;
-- ``instances_in`` and ``silhouettes`` with a box: region passes, rasterised inside a scissor
-  box and read back for that box only (no depth), into pyrender's own framebuffer on every
-  platform (EGL has no framebuffer 0).
+- ``tiled_silhouettes``: the full, unoccluded silhouettes of up to 24 (mesh, tile) pairs in one
+  pass: depth test off, each pair drawn in its own bit of the 24-bit colour with the projection
+  of its tile of the 3x canvas, combined with a logical OR (``silhouettes``: all on one tile);
+- ``instances_in`` and the silhouette passes with a box: region passes, rasterised inside a
+  scissor box and read back for that box only (no depth), into the framebuffer pyrender's whole
+  passes use on every platform (EGL has no framebuffer 0).
 
-pyrender's private parts (the shader cache fix, the scissor, the OR mode, region passes) are
-used only through ``sim/pyrender_adapter.py``.
+pyrender's private parts (the shader cache fix, the scissor, the OR mode, region passes, draw
+lists) are used only through ``sim/pyrender_adapter.py``.
 
 The camera is given as an OpenCV pose and converted to OpenGL here and nowhere else. pyrender
 puts pixel centres half a pixel off OpenCV's convention; the principal point is shifted by half
@@ -80,6 +81,7 @@ class Renderer:
         self.scene = pyrender.Scene(bg_color=(0.0, 0.0, 0.0, 1.0), ambient_light=(0.3,) * 3)
         self._camera_node = self.scene.add(self._camera(), pose=np.eye(4))
         self._lights: list[pyrender.Node] = []
+        self._projections: dict[tuple[int, int], np.ndarray] = {}
 
     def close(self) -> None:
         if self._gl is not None:
@@ -149,28 +151,42 @@ class Renderer:
     def silhouettes(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
                     tile: tuple[int, int] = (0, 0),
                     box: tuple[int, int, int, int] | None = None) -> np.ndarray:
-        """Full silhouettes of up to 24 meshes, each alone, in one pass.
-
-        ``tile`` = (tx, ty) renders the image-sized tile tx widths right and ty heights down of
-        the image (same pixel grid), for silhouettes that extend past the border. ``box`` =
-        (x, y, w, h) in the tile's pixels rasterises and reads back that crop only (the same
-        pixels as the crop of the whole tile); the whole tile when None.
+        """Full silhouettes of up to 24 meshes, each alone, in one pass, all on one tile
+        (``tiled_silhouettes`` with that tile for every mesh).
 
         Returns
         -------
         bits : (h, w) uint32 (the box; (H, W) without one), bit i set where ``nodes[i]``
             covers the pixel.
         """
-        if len(nodes) > SILHOUETTE_BITS:
-            raise ValueError(f"at most {SILHOUETTE_BITS} silhouettes per pass, got {len(nodes)}")
+        return self.tiled_silhouettes(T_world_cam, [(node, tile) for node in nodes], box)
+
+    def tiled_silhouettes(self, T_world_cam: np.ndarray,
+                          draws: Sequence[tuple[pyrender.Node, tuple[int, int]]],
+                          box: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """Full silhouettes of up to 24 (mesh, tile) pairs, each alone, in one pass.
+
+        A tile (tx, ty) is the image-sized tile tx widths right and ty heights down of the
+        image (same pixel grid), for silhouettes that extend past the border: pair i is drawn
+        with its tile's projection, onto the tile's pixels, which every tile maps to the same
+        (H, W) frame. A mesh may come in several pairs. ``box`` = (x, y, w, h) in those
+        pixels rasterises and reads back that crop only (the same pixels as the crop of the
+        whole tile); the whole tile when None.
+
+        Returns
+        -------
+        bits : (h, w) uint32 (the box; (H, W) without one), bit i set where pair i's mesh
+            covers the pixel of pair i's tile.
+        """
+        if len(draws) > SILHOUETTE_BITS:
+            raise ValueError(f"at most {SILHOUETTE_BITS} silhouettes per pass, got {len(draws)}")
         k = self.intrinsics
-        self._place_camera(T_world_cam, tile)
-        seg = {n: ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255)
-               for i, n in enumerate(nodes)}
-        channels = 1 if len(nodes) <= 8 else 4  # red only, or rgba read as one uint32
-        with self._gl.union():
-            colour = self._gl.render_region(self.scene, pyrender.RenderFlags.SEG, seg,
-                                            box or (0, 0, k.width, k.height), channels)
+        self._place_camera(T_world_cam)
+        gl_draws = [(node, ((1 << i) & 255, (1 << i >> 8) & 255, (1 << i >> 16) & 255),
+                     self._projection(tile)) for i, (node, tile) in enumerate(draws)]
+        channels = 1 if len(draws) <= 8 else 4  # red only, or rgba read as one uint32
+        colour = self._gl.render_union(self.scene, gl_draws, box or (0, 0, k.width, k.height),
+                                       channels)
         if channels == 1:
             return colour[:, :, 0].astype(np.uint32)
         return np.ascontiguousarray(colour).view("<u4")[:, :, 0] & 0xFFFFFF  # alpha dropped
@@ -185,17 +201,20 @@ class Renderer:
         return self._gl.platform_name
 
     # -- camera -----------------------------------------------------------------------------
-    def _camera(self) -> pyrender.IntrinsicsCamera:
+    def _camera(self, tile: tuple[int, int] = (0, 0)) -> pyrender.IntrinsicsCamera:
+        """pyrender's camera for OpenCV's K, its principal point shifted by half a pixel and,
+        for a border tile, by whole images."""
         k = self.intrinsics
-        cx, cy = self._principal_point((0, 0))
+        cx, cy = k.cx + 0.5 - tile[0] * k.width, k.cy + 0.5 - tile[1] * k.height
         return pyrender.IntrinsicsCamera(k.fx, k.fy, cx, cy, znear=Z_NEAR, zfar=Z_FAR)
 
-    def _principal_point(self, tile: tuple[int, int]) -> tuple[float, float]:
-        """pyrender's (cx, cy) for OpenCV's K, shifted by whole images for a border tile."""
-        k = self.intrinsics
-        return k.cx + 0.5 - tile[0] * k.width, k.cy + 0.5 - tile[1] * k.height
+    def _projection(self, tile: tuple[int, int]) -> np.ndarray:
+        """The (4, 4) OpenGL projection of a tile's camera, as pyrender computes it for a whole
+        pass (kept: it depends on the intrinsics only)."""
+        if tile not in self._projections:
+            self._projections[tile] = self._camera(tile).get_projection_matrix(
+                self.intrinsics.width, self.intrinsics.height)
+        return self._projections[tile]
 
-    def _place_camera(self, T_world_cam: np.ndarray, tile: tuple[int, int] = (0, 0)) -> None:
-        cam = self._camera_node.camera
-        cam.cx, cam.cy = self._principal_point(tile)
+    def _place_camera(self, T_world_cam: np.ndarray) -> None:
         self.scene.set_pose(self._camera_node, opencv_to_opengl_pose(T_world_cam))

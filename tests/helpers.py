@@ -27,3 +27,14 @@ def hand_scene(assets, poses) -> Scene:
     far = SupportBox(np.array([0.01, 0.01, 0.01]), np.array([0.0, 0.0, -50.0]))
     return Scene(list(assets), np.stack(poses), np.array([True] + [False] * (len(assets) - 1)),
                  [far], (0.5, 0.5, 0.5), "table", 0)
+
+
+def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
+    """``n`` small random triangles (both sides) spread over the view at about 0.6 m: many
+    silhouette edges, so many pixel centres close to an edge."""
+    centres = np.column_stack([rng.uniform(-0.25, 0.25, n), rng.uniform(-0.2, 0.2, n),
+                               np.full(n, 0.6)])
+    vertices = (centres[:, None, :] + rng.normal(scale=0.006, size=(n, 3, 3)) * [1, 1, 0]
+                + rng.uniform(0, 0.01, (n, 3, 1)) * [0, 0, 1]).reshape(-1, 3)
+    faces = np.arange(3 * n).reshape(-1, 3)
+    return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import trimesh
 
 from sim.assets import load_catalog
 from sim.camera import Intrinsics, ViewSampler
@@ -12,7 +13,7 @@ from sim.occlusion import mask_box, occlusion_factor, projected_outlines, visibl
 from sim.render import Renderer, to_render_mesh
 from sim.scene import SceneConfig, build_scene
 from sim.views import DEPTH_SCALE, SceneViews, render_scene_views
-from tests.helpers import box_asset, hand_scene, translation
+from tests.helpers import box_asset, hand_scene, translation, triangle_soup
 
 K = Intrinsics.ycbv()
 
@@ -130,3 +131,32 @@ def test_wrong_shapes_name_the_argument(call, message):
     with pytest.raises(ValueError) as err:
         call()
     assert str(err.value) == message
+
+
+def test_one_pass_of_many_tiles_equals_pyrender_passes_with_the_principal_point_moved():
+    """A silhouette pass draws each (mesh, tile) pair with its tile's projection: here one
+    mesh (a triangle soup reaching past every border) on all nine tiles, and a second mesh on
+    two, in one pass. Each pair's bit equals pyrender's own instance pass of a renderer whose
+    principal point is moved by that tile (a K whose principal point is exact in binary, so
+    both ways give the same projection to the last bit). Here and not in test_render.py: under
+    EGL, closing a renderer ends the display of any other renderer still open."""
+    W, H = K.width, K.height
+    exact = Intrinsics(K.fx, K.fy, 312.5, 241.25, W, H)
+    rng = np.random.default_rng(3)
+    soup = triangle_soup(3000, rng)
+    soup.vertices *= [1.6, 1.6, 1.0]  # beyond the image on every side at 0.6 m
+    sphere = trimesh.creation.icosphere(3, 0.05)
+    poses = [np.eye(4), translation(0.2, -0.05, 0.5)]  # the sphere cut by the right border
+    tiles = [(tx, ty) for tx in (-1, 0, 1) for ty in (-1, 0, 1)]
+    with Renderer(exact) as renderer:
+        nodes = [renderer.add(to_render_mesh(m), T) for m, T in zip((soup, sphere), poses)]
+        pairs = [(nodes[0], t) for t in tiles] + [(nodes[1], (0, 0)), (nodes[1], (1, 0))]
+        bits = renderer.tiled_silhouettes(np.eye(4), pairs)
+    for b, (node, (tx, ty)) in enumerate(pairs):
+        moved = Intrinsics(exact.fx, exact.fy, exact.cx - tx * W, exact.cy - ty * H, W, H)
+        mesh = soup if node is nodes[0] else sphere
+        with Renderer(moved) as alone:
+            instance, _ = alone.instances(np.eye(4), [alone.add(to_render_mesh(mesh),
+                                                                poses[node is nodes[1]])])
+        assert np.count_nonzero(instance == 1) > 100, (b, tx, ty)  # every pair covers pixels
+        np.testing.assert_array_equal((bits >> b) & 1, instance == 1, err_msg=f"pair {b}")

@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from sim.camera import Intrinsics, look_at
 from sim.occlusion import count_silhouettes
 from sim.render import Renderer, to_render_mesh
-from tests.helpers import translation
+from tests.helpers import translation, triangle_soup
 
 K = Intrinsics.ycbv()
 
@@ -162,17 +162,6 @@ def test_silhouette_counts_of_truncated_instances_equal_solo_renders(renderer):
     assert np.all(trunc[7:10] == full[7:10]) and np.all(full[7:10] > 0)
 
 
-def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
-    """``n`` small random triangles (both sides) spread over the view at about 0.6 m: many
-    silhouette edges, so many pixel centres close to an edge."""
-    centres = np.column_stack([rng.uniform(-0.25, 0.25, n), rng.uniform(-0.2, 0.2, n),
-                               np.full(n, 0.6)])
-    vertices = (centres[:, None, :] + rng.normal(scale=0.006, size=(n, 3, 3)) * [1, 1, 0]
-                + rng.uniform(0, 0.01, (n, 3, 1)) * [0, 0, 1]).reshape(-1, 3)
-    faces = np.arange(3 * n).reshape(-1, 3)
-    return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)
-
-
 def test_region_passes_break_rasterisation_ties_like_whole_passes(renderer):
     """Where an edge passes within rounding of a pixel centre, framebuffer 0 and a framebuffer
     object can disagree (seen under OSMesa: a few pixels in these ten renders, about one
@@ -194,3 +183,4 @@ def test_region_passes_break_rasterisation_ties_like_whole_passes(renderer):
         np.testing.assert_array_equal(bits, whole)
         np.testing.assert_array_equal(bits_in_box, whole[y:y + h, x:x + w])
         np.testing.assert_array_equal(crop == 1, whole[y:y + h, x:x + w])
+
