@@ -3,7 +3,8 @@
 Resume is the default: shards that pass their check (sidecar, size, sha256, frame count) are
 kept; missing, damaged or stale ones are regenerated. Only the driver writes ``manifest.json``:
 at the start (status ``running``, so a crashed run can be resumed and checked against its
-config hash) and at the end (status ``complete``).
+config hash) and at the end (status ``complete``, with the run's start-up when it was timed:
+``StartupClock``).
 """
 
 from __future__ import annotations
@@ -43,6 +44,45 @@ class ShardError(Exception):
 
     def __str__(self) -> str:
         return f"shard {self.shard}: {self.message}"
+
+
+class StartupClock:
+    """Moments of a run's start-up, in seconds since this process started (interpreter start-up
+    and imports included), and CPU seconds: the manifest's ``startup``.
+
+    ``startup_s``, when every worker of the first local pool has its catalogue and renderer
+    (``run``), is the start-up proper: from the launch of ``sim-generate`` to a pool ready to
+    render. ``driver_cpu_s`` + ``worker_cpu_s`` (the driver's CPU until it starts the pool, the
+    slowest worker's until it is ready) is that path's CPU time, which other load on the
+    machine hardly changes.
+    """
+
+    def __init__(self) -> None:
+        self.origin = process_start_time()
+        self.marks: dict[str, float] = {}
+
+    def mark(self, name: str, at: float | None = None) -> None:
+        """Record moment ``name`` (e.g. "imports_s") at epoch time ``at``, now when None."""
+        self.marks[name] = round((time.time() if at is None else at) - self.origin, 3)
+
+    def mark_cpu(self, name: str, seconds: float) -> None:
+        """Record ``seconds`` of CPU time as ``name`` (e.g. "driver_cpu_s")."""
+        self.marks[name] = round(seconds, 3)
+
+
+def process_start_time() -> float:
+    """When this process started, epoch seconds, to a clock tick (10 ms): its start in
+    /proc/self/stat (ticks since boot) against the boot-time clock. (psutil's create_time adds
+    /proc/stat's boot time, which is whole seconds, so it can be up to a second early; it is
+    the fallback where there is no /proc.)"""
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        import psutil
+
+        return psutil.Process().create_time()
+    since_boot = int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22, starttime
+    return time.time() - (time.clock_gettime(time.CLOCK_BOOTTIME) - since_boot)
 
 
 MESSAGE_CHARS = 400  # a worker's error message is cut to this many characters
@@ -102,8 +142,9 @@ def plan(config: GenerateConfig) -> tuple[list[int], dict[int, str]]:
 
 
 def write_manifest(config: GenerateConfig, command: list[str], status: str,
-                   gl_renderer: str = "") -> Path:
-    """Write ``manifest.json`` atomically: provenance and the shard list (complete shards)."""
+                   gl_renderer: str = "", startup: dict[str, float] | None = None) -> Path:
+    """Write ``manifest.json`` atomically: provenance, the shard list (complete shards) and,
+    when given, the run's start-up moments (``StartupClock.marks``)."""
     out = Path(config.out)
     shards = []
     for k in range(config.num_shards):
@@ -132,6 +173,8 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "git_revision": _git_revision(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
+    if startup:
+        manifest["startup"] = startup
     path = out / "manifest.json"
     tmp = temporary_path(path)
     tmp.write_text(json.dumps(manifest, indent=1))
@@ -141,13 +184,25 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
 
 def run(config: GenerateConfig, command: list[str],
         on_frames: Callable[[int], None] = lambda n: None,
-        on_plan: Callable[[list[int], dict], None] = lambda todo, reasons: None) -> list[int]:
-    """Plan, generate what is missing, write the manifest; returns the shards generated."""
+        on_plan: Callable[[list[int], dict], None] = lambda todo, reasons: None,
+        startup: StartupClock | None = None) -> list[int]:
+    """Plan, generate what is missing, write the manifest; returns the shards generated.
+    With ``startup``, the moments the pool starts ("pool_s") and is ready ("startup_s", local
+    backend), and the CPU time before each, are marked on it and its marks go into the
+    manifest."""
     todo, reasons = plan(config)
     on_plan(todo, reasons)
     Path(config.out).mkdir(parents=True, exist_ok=True)
     _clean_temporaries(Path(config.out))
     write_manifest(config, command, "running")
+    clock = startup if startup is not None else StartupClock()  # its marks kept if asked
+    clock.mark("pool_s")
+    clock.mark_cpu("driver_cpu_s", time.process_time())
+
+    def on_ready(t: float, worker_cpu: float) -> None:
+        clock.mark("startup_s", t)
+        clock.mark_cpu("worker_cpu_s", worker_cpu)
+
     try:
         if config.backend == "ray":
             from sim.backends.ray_backend import run_ray
@@ -156,7 +211,7 @@ def run(config: GenerateConfig, command: list[str],
         else:
             from sim.backends.local import run_local
 
-            run_local(config, todo, on_frames)
+            run_local(config, todo, on_frames, on_ready)
     except (ShardError, OSError) as exc:
         done = config.num_shards - len(plan(config)[0])
         if exc.errno == errno.ENOSPC or "No space left" in str(exc):
@@ -166,7 +221,8 @@ def run(config: GenerateConfig, command: list[str],
             raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
                                 "command to resume") from None
         raise
-    write_manifest(config, command, "complete")
+    write_manifest(config, command, "complete",
+                   startup=startup.marks if startup is not None else None)
     return todo
 
 

@@ -52,12 +52,14 @@ class ShardStreams(NamedTuple):
 
 
 class _WorkerState:
-    """What a worker process keeps between shards: the catalogue and one renderer."""
+    """What a worker process keeps between shards: the catalogue and one renderer (its OpenGL
+    context), for the camera of every shard (YCB-Video camera 1)."""
 
-    def __init__(self, config: GenerateConfig, K: Intrinsics):
-        self.key = (config.assets, K)
+    def __init__(self, config: GenerateConfig):
+        self.K = Intrinsics.ycbv()
+        self.key = config.assets
         self.catalog: Catalog = load_catalog(config.assets)
-        self.renderer = Renderer(K)
+        self.renderer = Renderer(self.K)
         self.views = SceneViews(self.renderer)
 
     def gl_renderer(self) -> str:
@@ -67,12 +69,14 @@ class _WorkerState:
 _STATE: _WorkerState | None = None
 
 
-def worker_state(config: GenerateConfig, K: Intrinsics) -> _WorkerState:
+def worker_state(config: GenerateConfig) -> _WorkerState:
+    """This process's worker state for ``config``, built on first use (or when the assets
+    change): a local worker builds it when it starts, before its first shard."""
     global _STATE
-    if _STATE is None or _STATE.key != (config.assets, K):
+    if _STATE is None or _STATE.key != config.assets:
         if _STATE is not None:
             _STATE.renderer.close()
-        _STATE = _WorkerState(config, K)
+        _STATE = _WorkerState(config)
     return _STATE
 
 
@@ -113,8 +117,8 @@ def target_points(view: View, K: Intrinsics, max_points: int,
 def generate_shard(config: GenerateConfig, k: int,
                    progress: Callable[[int], None] | None = None) -> dict:
     """Write shard k of the dataset in ``config.out``; returns its sidecar."""
-    K = Intrinsics.ycbv()
-    state = worker_state(config, K)
+    state = worker_state(config)
+    K = state.K
     streams = ShardStreams.spawn(config.seed, k)
     frames = config.shard_frames(k)
     scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import sys
+import types
 
 BACKENDS = ("osmesa", "egl")
 
@@ -19,3 +21,23 @@ def select_platform(backend: str | None = None) -> str:
     os.environ["PYOPENGL_PLATFORM"] = backend
     os.environ.setdefault("LP_NUM_THREADS", "1")
     return backend
+
+
+class _NoViewer:
+    """pyrender's ``Viewer`` where its module was left out (``leave_out_pyrender_viewer``)."""
+
+    def __init__(self, *args, **kwargs):
+        raise RuntimeError("pyrender's interactive Viewer is left out by sim/gl.py (offscreen "
+                           "rendering only); import pyrender before sim to use it")
+
+
+def leave_out_pyrender_viewer() -> None:
+    """Keep pyrender from importing its interactive viewer (pyglet and its window system),
+    which offscreen rendering never uses and which costs about 0.1 s of CPU in every process
+    that imports pyrender (every generator worker): unless pyrender is imported already, its
+    ``pyrender.viewer`` module is a stub whose ``Viewer`` says so when used."""
+    if "pyrender" in sys.modules or "pyrender.viewer" in sys.modules:
+        return
+    stub = types.ModuleType("pyrender.viewer", "pyrender's viewer, left out (sim/gl.py)")
+    stub.Viewer = _NoViewer
+    sys.modules["pyrender.viewer"] = stub

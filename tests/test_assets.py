@@ -11,7 +11,8 @@ import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from sim.assets import AssetError, builtin_asset, load_catalog
+from sim.assets import BUILTIN_NAMES, AssetError, builtin_asset, load_catalog
+from sim.assets.builtin import BUILTIN_SPECS
 from sim.assets.symmetry import check_symmetry, rotation_about
 from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
 from sim.catalog import PAPER_TARGETS, YCBV_CLASSES, YCBV_IDS
@@ -47,6 +48,8 @@ def test_catalogue_has_targets_and_distractors():
     assert set(PAPER_TARGETS) <= set(names)
     assert len(set(names) - set(PAPER_TARGETS)) >= 8
     assert all(YCBV_IDS[n] == builtin_asset(n).class_id for n in names)
+    # the names the catalogue lists without building anything are the built-ins there are
+    assert set(BUILTIN_NAMES) == set(BUILTIN_SPECS)
 
 
 @pytest.mark.parametrize("name", sorted(load_catalog().names))

@@ -10,22 +10,26 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-import trimesh
-
-from sim.assets.asset import Asset, Symmetry
-from sim.assets.builtin import BUILTIN_SPECS
-from sim.assets.loader import AssetError, load_models_folder
-from sim.assets.shapes import assemble
+from sim.assets.asset import Asset, AssetError, Symmetry
 from sim.catalog import ALIAS_OF, YCBV_IDS, canonical_name
 
 __all__ = ["Asset", "AssetError", "Catalog", "Symmetry", "builtin_asset", "load_catalog"]
 
 MODEL_POINTS = 2620  # as many as a YCB-Video points.xyz holds
+#: the built-ins (sim/assets/builtin.py): one look-alike of every YCB-Video object. Named here so
+#: that the catalogue lists, resolves and numbers them without importing the mesh libraries
+#: (trimesh, manifold3d, scipy), which sim-generate's driver does not need.
+BUILTIN_NAMES = tuple(YCBV_IDS)
 
 
 @cache
 def builtin_asset(name: str) -> Asset:
     """Build one built-in object by full name (deterministic: same mesh and points every time)."""
+    import trimesh
+
+    from sim.assets.builtin import BUILTIN_SPECS
+    from sim.assets.shapes import assemble
+
     builder, mass, (group, axis) = BUILTIN_SPECS[name]
     mesh, collision = assemble(builder())
     seed = YCBV_IDS[name]
@@ -40,11 +44,13 @@ class Catalog:
         self.assets_dir = Path(assets_dir) if assets_dir else None
         self._loaded: dict[str, Asset] = {}
         if self.assets_dir is not None:
+            from sim.assets.loader import load_models_folder
+
             self._loaded = {a.name: a for a in load_models_folder(self.assets_dir)}
 
     @property
     def names(self) -> list[str]:
-        return sorted(set(BUILTIN_SPECS) | set(self._loaded))
+        return sorted(set(BUILTIN_NAMES) | set(self._loaded))
 
     def source(self, name: str) -> str:
         return str(self.assets_dir) if name in self._loaded else "builtin"

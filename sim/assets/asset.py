@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:  # imported where meshes are made: the catalogue's names do not need it
+    import trimesh
+
+
+class AssetError(ValueError):
+    """A model that cannot be used: names the file and the reason."""
 
 
 @dataclass(frozen=True)

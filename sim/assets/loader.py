@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from sim.assets.asset import Asset, Symmetry
+from sim.assets.asset import Asset, AssetError, Symmetry
 from sim.assets.builtin import BUILTIN_SPECS
 from sim.assets.symmetry import check_symmetry
 from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
@@ -33,10 +33,6 @@ from sim.catalog import FIRST_EXTRA_ID, YCBV_IDS
 
 DENSITY = 500.0  # kg/m^3: an unknown model weighs its hull volume x density; known ones as YCB
 POINTS = 2620
-
-
-class AssetError(ValueError):
-    """A model that cannot be used: names the file and the reason."""
 
 
 def load_models_folder(root: str | Path) -> list[Asset]:

@@ -17,10 +17,12 @@ from tqdm import tqdm
 from sim.assets import AssetError, load_catalog
 from sim.cli.common import add_generate_flags, generate_options
 from sim.config import ConfigError, build_config, load_config_file
-from sim.driver import GenerateError, run, target_occlusion
+from sim.driver import GenerateError, StartupClock, run, target_occlusion
 
 
 def main(argv: list[str] | None = None) -> int:
+    startup = StartupClock()
+    startup.mark("imports_s")
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="sim-generate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -32,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
         catalog = load_catalog(config.assets)
         for name in config.objects:
             catalog.resolve(name)
+        startup.mark("catalogue_s")
         bar = None
 
         def on_plan(todo, reasons):
@@ -46,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             run(config, ["sim-generate", *argv], on_frames=lambda n: bar.update(n),
-                on_plan=on_plan)
+                on_plan=on_plan, startup=startup)
         finally:
             if bar is not None:
                 bar.close()
