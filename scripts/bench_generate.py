@@ -40,14 +40,14 @@ COMMAND = [sys.executable, "-m", "sim.cli.generate", "--objects", "drill"]
 
 def sample_workers(stop: threading.Event, samples: dict[int, list[tuple[float, int]]]) -> None:
     """RSS samples of the command's own children (its workers; the command, this process's
-    child, is left out)."""
+    child, is left out, and so are exited workers, whose resident set reads 0)."""
     me = psutil.Process()
     while not stop.is_set():
         for child in me.children(recursive=True):
             try:
-                if child.ppid() != me.pid:
-                    samples.setdefault(child.pid, []).append((time.time(),
-                                                              child.memory_info().rss))
+                rss = child.memory_info().rss
+                if child.ppid() != me.pid and rss > 0:
+                    samples.setdefault(child.pid, []).append((time.time(), rss))
             except psutil.Error:
                 pass
         time.sleep(0.5)
