@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The whole loop at small scale on the built-in assets (about 12 minutes on 2 cores):
-# the catalogue, a drill training set, a held-out test set and an occlusion sweep
-# (sim-generate, sim-sweep, sim-inspect), PN and DG trained for a few minutes (learn-train),
-# and both evaluated on the test set and on the sweep (eval-run).
-# Sizes can be changed: OUT, TRAIN_FRAMES, TEST_FRAMES, SWEEP_FRAMES, PN_EPOCHS, DG_EPOCHS.
+# The whole loop at small scale on the built-in assets (about 20 minutes on 2 cores):
+# the catalogue, a drill training set of 400 scenes, a held-out test set and an occlusion
+# sweep (sim-generate, sim-sweep, sim-inspect), PN and DG trained for 25 epochs each with the
+# default recipe (learn-train), and both evaluated on the test set and on the sweep (eval-run).
+# Sizes can be changed: OUT, TRAIN_FRAMES, TEST_FRAMES, SWEEP_FRAMES, VIEWS_PER_SCENE,
+# PN_EPOCHS, DG_EPOCHS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -12,7 +13,8 @@ TRAIN_FRAMES=${TRAIN_FRAMES:-2000}
 TEST_FRAMES=${TEST_FRAMES:-300}
 SWEEP_FRAMES=${SWEEP_FRAMES:-60}
 PN_EPOCHS=${PN_EPOCHS:-25}
-DG_EPOCHS=${DG_EPOCHS:-5}
+DG_EPOCHS=${DG_EPOCHS:-25}
+VIEWS_PER_SCENE=${VIEWS_PER_SCENE:-5}  # more distinct scenes for the same frames
 BIN=.venv/bin
 mkdir -p "$OUT/previews"
 
@@ -24,9 +26,9 @@ done
 
 echo "== data: training set, held-out test set (another seed), occlusion sweep"
 $BIN/sim-generate --objects drill --frames "$TRAIN_FRAMES" --frames-per-shard 200 \
-  --out "$OUT/drill_train"
+  --views-per-scene "$VIEWS_PER_SCENE" --out "$OUT/drill_train"
 $BIN/sim-generate --objects drill --frames "$TEST_FRAMES" --frames-per-shard 150 --seed 1 \
-  --out "$OUT/drill_test"
+  --views-per-scene "$VIEWS_PER_SCENE" --out "$OUT/drill_test"
 $BIN/sim-sweep --objects drill --levels 0,0.2,0.4,0.6 --frames-per-level "$SWEEP_FRAMES" \
   --frames-per-shard 30 --seed 2 --out "$OUT/drill_sweep"
 $BIN/sim-inspect "$OUT/drill_train" >/dev/null
