@@ -1,6 +1,6 @@
 """Plot the memory of a long run sampled by scripts/run_with_rss.sh, and print its summary.
 
-    .venv/bin/python scripts/plot_rss.py rss.tsv --out docs/img/rss.png [--title TEXT]
+    .venv/bin/python scripts/plot_rss.py rss.tsv --out docs/img/run80k_generate_rss.png
 
 The TSV has one sample per line: unix time (s), summed RSS of the process tree (KiB), and any
 further columns (ignored). Prints a Markdown table of the RSS (MiB) over each fifth of the run,

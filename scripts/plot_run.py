@@ -1,7 +1,7 @@
 """Learning curves of learn-train runs from their metrics.csv: validation error and training
 loss against the training samples seen.
 
-    .venv/bin/python scripts/plot_run.py RUN [RUN ...] --out docs/img/curve.png
+    .venv/bin/python scripts/plot_run.py RUN [RUN ...] --out docs/img/run80k_pn_curve.png
 
 Also prints each run's epochs as a Markdown table (samples seen, train loss, val error,
 samples/s, minutes so far).

@@ -21,7 +21,7 @@ def metrics(name: str = "035_power_drill") -> dict:
 
 
 def test_paper_numbers_are_those_of_docs_design():
-    text = (ROOT / "docs" / "design.md").read_text()
+    text = (ROOT / "docs/design.md").read_text()
     for method, cells in PAPER_TABLE1.items():
         row = re.search(rf"^\| {re.escape(method)} \|(.*)\|$", text, re.M).group(1)
         documented = [tuple(float(v) for v in cell.split("/")) for cell in row.split("|")]
