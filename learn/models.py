@@ -27,6 +27,8 @@ test reference; ``set_fused`` switches a built model):
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import torch
 import torch.distributed as dist
 from torch import nn
@@ -138,6 +140,14 @@ class PointLinear(nn.Module):
         return weight, scale, shift
 
 
+def bags_by_row(targets: torch.Tensor, rows: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Group the entries of ``targets`` (E,), each a row in [0, rows), by that row, as bags for
+    ``embedding_bag``: (order (E,), the entries sorted by row; offsets (rows,), where each
+    row's bag starts in ``order``; an empty bag sums to 0)."""
+    keys, order = targets.sort()
+    return order, torch.searchsorted(keys, torch.arange(rows, device=targets.device))
+
+
 class LinearMaxOverPoints(torch.autograd.Function):
     """max over the points of x W^T: (B, N, Cin), (C, Cin) -> (B, C), with the gradient of
     the max written out. Only the arg-max point n(b, c) of each (sample, channel) receives
@@ -160,8 +170,7 @@ class LinearMaxOverPoints(torch.autograd.Function):
         rows = index + (torch.arange(B, device=x.device) * N)[:, None]  # (B, C) rows of x
         grad_x = grad_w = None
         if ctx.needs_input_grad[0]:  # bag of (b, n): the channels whose arg-max row it is
-            keys, order = rows.reshape(-1).sort()
-            offsets = torch.searchsorted(keys, torch.arange(B * N, device=x.device))
+            order, offsets = bags_by_row(rows.reshape(-1), B * N)
             grad_x = F.embedding_bag(order % weight.shape[0], weight, offsets, mode="sum",
                                      per_sample_weights=grad.reshape(-1)[order])
             grad_x = grad_x.view(B, N, cin)
@@ -246,17 +255,22 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
 
 class NeighbourGraph:
     """A kNN graph over B N points, flat: ``index`` (BN, k) the flat rows of each point's
-    neighbours, and its transpose as bags for ``embedding_bag``: point j's bag holds the
-    points i that have j as a neighbour (``rev_points``, ``rev_offsets``), ``degree`` (BN,)
-    its size."""
+    neighbours. Built on first use (training only): ``degree`` (BN,), how many points have j
+    as a neighbour, and the transposed graph as bags for ``embedding_bag``, point j's bag
+    holding those points (``transposed``: members, offsets)."""
 
     def __init__(self, index: torch.Tensor):
         self.index = index
-        rows, k = index.shape
-        keys, order = index.reshape(-1).sort()
-        self.rev_points = order // k
-        self.rev_offsets = torch.searchsorted(keys, torch.arange(rows, device=index.device))
-        self.degree = torch.bincount(keys, minlength=rows)
+
+    @cached_property
+    def degree(self) -> torch.Tensor:
+        return torch.bincount(self.index.reshape(-1), minlength=self.index.shape[0])
+
+    @cached_property
+    def transposed(self) -> tuple[torch.Tensor, torch.Tensor]:
+        rows, k = self.index.shape
+        order, offsets = bags_by_row(self.index.reshape(-1), rows)
+        return order // k, offsets
 
 
 class NeighbourSum(torch.autograd.Function):
@@ -271,8 +285,8 @@ class NeighbourSum(torch.autograd.Function):
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, grad: torch.Tensor):
-        graph = ctx.graph
-        return F.embedding_bag(graph.rev_points, grad, graph.rev_offsets, mode="sum"), None
+        members, offsets = ctx.graph.transposed
+        return F.embedding_bag(members, grad, offsets, mode="sum"), None
 
 
 class NeighbourMax(torch.autograd.Function):
