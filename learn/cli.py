@@ -19,6 +19,7 @@ from typing import get_args
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.distributed import init_world
+from learn.memory import keep_freed_memory
 from learn.train import (
     RECIPES,
     Arch,
@@ -96,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    keep_freed_memory()
     try:
         options = vars(args)
         options["occlusion"] = parse_pair(args.occlusion, "--occlusion")

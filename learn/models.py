@@ -20,9 +20,11 @@ test reference; ``set_fused`` switches a built model):
   centred values sum_ij (a'_i + b'_j)^2 = k sum_i a'_i^2 + 2 sum_i a'_i S'_i + sum_j deg_j b'_j^2,
   where S'_i is the sum of b' over i's neighbours and deg_j how often j is a neighbour. So no
   per-edge batch norm, activation or their gradients are computed, and the (B, N, k, C) edge
-  tensor is never formed: the max and the sum over neighbours are gathered and reduced in
-  one kernel each (``embedding_bag``), and so are their gradients (``NeighbourMax``,
-  ``NeighbourSum``).
+  tensor is never formed: the sums over neighbours are one ``embedding_bag`` each, forward
+  and backward (``EdgeMoments``), and the max over neighbours, batch norm and the activation
+  are one pass of a C kernel, and so is their backward (learn/kernels.py).
+- The pooled layer's product is taken a few samples at a time, so its max reads it from
+  the CPU's cache (``linear_max_over_points``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from torch import nn
 from torch.distributed.nn.functional import all_reduce
 from torch.nn import functional as F
 
+from learn.kernels import bags_by_row, edge_layer, knn
 from learn.rotations import rotation_6d_to_rotmat, rotvec_to_rotmat
 
 OUTPUT_SIZE = {"axis_angle": 3, "6d": 6}
@@ -93,6 +96,30 @@ def _positive_affine(bn: nn.BatchNorm1d, mean_s: torch.Tensor | None, var: torch
     return scale, bn.bias - mean_s * scale
 
 
+class Moments(torch.autograd.Function):
+    """(mean (Cin,), biased covariance (Cin, Cin)) of the rows of x (n, Cin). The backward is
+    written out: with c = x - mean the centred rows, d/dx = (g_mean + c (G + G^T)) / n, one
+    (n, Cin) x (Cin, Cin) product where autograd's runs two (DG's 512-channel fuse layer:
+    17 GFLOP a step fewer)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean = x.mean(0)
+        centred = x - mean
+        ctx.save_for_backward(centred)
+        return mean, centred.T @ centred / len(x)
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad_mean: torch.Tensor | None, grad_cov: torch.Tensor | None):
+        (centred,) = ctx.saved_tensors
+        grad = centred.new_zeros(centred.shape) if grad_cov is None \
+            else centred @ (grad_cov + grad_cov.T)
+        if grad_mean is not None:
+            grad += grad_mean
+        return grad / len(centred)
+
+
 class PointLinear(nn.Module):
     """A shared per-point layer on channels-last (..., C) tensors: linear (no bias), batch
     norm over every point of the batch, activation. Equal to a 1x1 convolution, but a plain
@@ -132,20 +159,34 @@ class PointLinear(nn.Module):
         mean_s = var = None
         flat = x.reshape(-1, x.shape[-1])
         if self.bn.training:  # moments of y = W x from those of x: matrix products only
-            x_mean = flat.mean(0)
-            centred = flat - x_mean
-            cov = centred.T @ centred / len(flat)  # (Cin, Cin)
+            x_mean, cov = Moments.apply(flat)
             mean_s, var = weight @ x_mean, ((weight @ cov) * weight).sum(1).clamp_min(0.0)
         scale, shift = _positive_affine(self.bn, mean_s, var, len(flat), s)
         return weight, scale, shift
 
 
-def bags_by_row(targets: torch.Tensor, rows: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Group the entries of ``targets`` (E,), each a row in [0, rows), by that row, as bags for
-    ``embedding_bag``: (order (E,), the entries sorted by row; offsets (rows,), where each
-    row's bag starts in ``order``; an empty bag sums to 0)."""
-    keys, order = targets.sort()
-    return order, torch.searchsorted(keys, torch.arange(rows, device=targets.device))
+CACHE_BYTES = 4 << 20  # a product chunk this size stays in the CPU's cache between two passes
+
+
+def linear_max_over_points(x: torch.Tensor, weight: torch.Tensor, with_index: bool
+                           ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """(values (B, C), arg-max points (B, C) int64 or None) of the max over the points of
+    x W^T, for x (B, N, Cin) and W (C, Cin). On the CPU in chunks of samples whose (b, N, C)
+    product fits in CACHE_BYTES: the max reads it from cache, not from memory (3x faster for
+    PN's 128 -> 1024 layer at batch 128, the product's 134 MB written and read otherwise)."""
+    B, N, _ = x.shape
+    C = weight.shape[0]
+    chunk = B if x.device.type != "cpu" else max(1, CACHE_BYTES // (N * C * x.element_size()))
+    values = x.new_empty(B, C)
+    index = torch.empty(B, C, dtype=torch.int64, device=x.device) if with_index else None
+    for start in range(0, B, chunk):
+        part = slice(start, start + chunk)
+        product = x[part] @ weight.T
+        if with_index:
+            torch.max(product, 1, out=(values[part], index[part]))
+        else:
+            torch.amax(product, 1, out=values[part])
+    return values, index
 
 
 class LinearMaxOverPoints(torch.autograd.Function):
@@ -158,7 +199,7 @@ class LinearMaxOverPoints(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-        values, index = (x @ weight.T).max(dim=1)
+        values, index = linear_max_over_points(x, weight, with_index=True)
         ctx.save_for_backward(x, weight, index)
         return values
 
@@ -191,7 +232,7 @@ class PooledPointLinear(PointLinear):
         if torch.is_grad_enabled() and (x.requires_grad or weight.requires_grad):
             top = LinearMaxOverPoints.apply(x, weight)
         else:
-            top = F.linear(x, weight).amax(1)
+            top, _ = linear_max_over_points(x, weight, with_index=False)
         return self.act(top * scale + shift)
 
 
@@ -244,15 +285,6 @@ class PointNet(RotationNet):
         return self.head(self.features(points))  # features: (B, 1024) after the max pool
 
 
-def knn(x: torch.Tensor, k: int) -> torch.Tensor:
-    """(B, N, C) features -> (B, N, k) indices of each point's k nearest (itself included).
-    Ranked by |x_j|^2 - 2 x_i . x_j, the squared distance less |x_i|^2, which is the same for
-    every j of a row: one ``baddbmm`` instead of three passes over the (B, N, N) matrix."""
-    sq = (x * x).sum(-1)
-    dist = torch.baddbmm(sq[:, None, :], x, x.transpose(1, 2), alpha=-2)
-    return dist.topk(k, dim=-1, largest=False).indices
-
-
 class NeighbourGraph:
     """A kNN graph over B N points, flat: ``index`` (BN, k) the flat rows of each point's
     neighbours. Built on first use (training only): ``degree`` (BN,), how many points have j
@@ -273,41 +305,42 @@ class NeighbourGraph:
         return order // k, offsets
 
 
-class NeighbourSum(torch.autograd.Function):
-    """(BN, C) features -> (BN, C): each point's sum over its k neighbours. Backward: the
-    transposed graph's sums (one ``embedding_bag`` again, instead of its dense backward)."""
+class EdgeMoments(torch.autograd.Function):
+    """(mean (C,), biased variance (C,)) of the E = BN k edge values e_ij = a_i + b_j of a kNN
+    graph, for a, b (BN, C), from per-point sums (module docstring): the (BN, k, C) edges are
+    never formed. The backward is written out, with a' = a - mean(a), b' = b - sum_j deg_j
+    b_j / E, S'_i the sum of b' over i's neighbours and T_j the sum of a' over the points
+    that have j as a neighbour (the transposed graph):
+    d mean / d a_i = 1 / BN, d mean / d b_j = deg_j / E,
+    d var / d a_i = 2 (k a'_i + S'_i) / E, d var / d b_j = 2 (deg_j b'_j + T_j) / E
+    (the terms through the mean vanish: the centred edges sum to zero)."""
 
     @staticmethod
-    def forward(ctx, b: torch.Tensor, graph: NeighbourGraph) -> torch.Tensor:
-        ctx.graph = graph
-        return F.embedding_bag(graph.index, b, mode="sum")
-
-    @staticmethod
-    @torch.autograd.function.once_differentiable
-    def backward(ctx, grad: torch.Tensor):
-        members, offsets = ctx.graph.transposed
-        return F.embedding_bag(members, grad, offsets, mode="sum"), None
-
-
-class NeighbourMax(torch.autograd.Function):
-    """(BN, C) features -> (BN, C): each point's per-channel max over its k neighbours.
-    Backward: the gradient added to each (arg-max row, channel), one ``scatter_add_``
-    (embedding_bag's own max backward loops over the channels)."""
-
-    @staticmethod
-    def forward(ctx, b: torch.Tensor, graph: NeighbourGraph) -> torch.Tensor:
+    def forward(ctx, a: torch.Tensor, b: torch.Tensor, graph: NeighbourGraph):
         rows, k = graph.index.shape
-        offsets = torch.arange(0, rows * k, k, device=b.device)
-        top, _, _, arg = torch.embedding_bag(b, graph.index.reshape(-1), offsets, False, 2)
-        ctx.save_for_backward(arg)  # mode 2 = max; arg: (BN, C) rows of b
-        ctx.rows = b.shape[0]
-        return top
+        edges = rows * k
+        degree = graph.degree.to(b.dtype)  # (BN,)
+        a_mean, b_mean = a.mean(0), (degree @ b) / edges
+        a_c, b_c = a - a_mean, b - b_mean
+        s_c = F.embedding_bag(graph.index, b_c, mode="sum")  # (BN, C) b' over the neighbours
+        var = ((a_c * (k * a_c + 2 * s_c)).sum(0) + degree @ (b_c * b_c)) / edges
+        ctx.save_for_backward(a_c, b_c, s_c, degree)
+        ctx.graph = graph
+        return a_mean + b_mean, var.clamp_min(0.0)
 
     @staticmethod
     @torch.autograd.function.once_differentiable
-    def backward(ctx, grad: torch.Tensor):
-        (arg,) = ctx.saved_tensors
-        return grad.new_zeros(ctx.rows, grad.shape[1]).scatter_add_(0, arg, grad), None
+    def backward(ctx, grad_mean: torch.Tensor | None, grad_var: torch.Tensor | None):
+        a_c, b_c, s_c, degree = ctx.saved_tensors
+        rows, k = ctx.graph.index.shape
+        edges = rows * k
+        grad_mean = torch.zeros_like(a_c[0]) if grad_mean is None else grad_mean
+        w = (torch.zeros_like(a_c[0]) if grad_var is None else grad_var) * (2.0 / edges)
+        members, offsets = ctx.graph.transposed
+        t = F.embedding_bag(members, a_c, offsets, mode="sum")  # (BN, C) a' over T_j's points
+        grad_a = (k * a_c + s_c).mul_(w).add_(grad_mean / rows)
+        grad_b = (w * b_c).add_(grad_mean / edges).mul_(degree[:, None]).addcmul_(t, w)
+        return grad_a, grad_b, None
 
 
 class EdgeConv(nn.Module):
@@ -342,19 +375,10 @@ class EdgeConv(nn.Module):
         a = F.linear(x, self.centre.weight * s[:, None]).reshape(B * N, -1)  # (BN, C')
         b = F.linear(x, w_b).reshape(B * N, -1)
         graph = NeighbourGraph(idx)
-        mean_s = var = None
-        count = B * N * self.k
-        if self.neighbour.bn.training:
-            degree = graph.degree.to(b.dtype)  # (BN,)
-            a_mean, b_mean = a.mean(0), (degree @ b) / count
-            a_c, b_c = a - a_mean, b - b_mean
-            s_c = NeighbourSum.apply(b, graph) - self.k * b_mean  # b_c over the neighbours
-            var = (self.k * (a_c * a_c).sum(0) + 2 * (a_c * s_c).sum(0)
-                   + degree @ (b_c * b_c)) / count
-            mean_s = a_mean + b_mean
-        scale, shift = _positive_affine(self.neighbour.bn, mean_s, var, count, s)
-        top = a + NeighbourMax.apply(b, graph)  # max over the neighbours, no (BN, k, C')
-        return self.act(top * scale + shift).view(B, N, -1)
+        mean_s, var = EdgeMoments.apply(a, b, graph) if self.neighbour.bn.training \
+            else (None, None)
+        scale, shift = _positive_affine(self.neighbour.bn, mean_s, var, B * N * self.k, s)
+        return edge_layer(a, b, idx, scale, shift, self.act.negative_slope).view(B, N, -1)
 
 
 class DGCNN(RotationNet):

@@ -25,6 +25,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from learn.data import SegmentOptions, ShardSegments
+from learn.memory import keep_freed_memory
 from learn.models import build_model
 from learn.rotations import geodesic_distance, rotvec_to_rotmat
 
@@ -116,6 +117,7 @@ def main() -> None:
     parser.add_argument("--device", default="cpu", help="cpu or cuda (scripts/device_check.sh)")
     parser.add_argument("--json", default="bench_train.json")
     args = parser.parse_args()
+    keep_freed_memory()  # as learn-train does
     device = torch.device(args.device)
     torch.manual_seed(0)
     points = torch.randn(args.batch_size, args.points, 3, device=device) * 0.05

@@ -29,6 +29,7 @@ from plot_run import plot_curves
 from eval.binning import PAPER_BINS, bin_errors
 from eval.evaluate import evaluate
 from eval.sources import synthetic_test_set
+from learn.memory import keep_freed_memory
 from learn.train import Run, TrainConfig
 
 BEGIN, END = "<!-- study:begin -->", "<!-- study:end -->"
@@ -139,6 +140,7 @@ def main() -> None:
     p.add_argument("--plots", type=Path, default=Path("docs/img"))
     p.add_argument("--quick", action="store_true", help="tiny networks, 2 epochs, scratch doc")
     args = p.parse_args()
+    keep_freed_memory()  # as learn-train does
     if args.quick:
         args.epochs = 2
         args.doc = args.runs / "learning_quick.md"

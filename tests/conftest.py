@@ -54,3 +54,13 @@ def ycbv_fixture(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("ycbv") / "YCB_Video_Dataset"
     return root, write_fixture(root)
+
+
+@pytest.fixture(params=["c", "torch"])
+def backend(request):
+    """Run the test with each of learn/kernels.py's backends."""
+    from learn import kernels
+
+    kernels.set_backend(request.param)
+    yield request.param
+    kernels.set_backend("auto")

@@ -1,6 +1,7 @@
 """The fused forms of PN and DG (max before batch norm, EdgeConv statistics from per-point
 sums) against the direct form, the test reference: outputs within 1e-5 and gradients within
-1e-4 in float32, in training and in eval mode, running statistics included."""
+1e-4 in float32, in training and in eval mode, running statistics included, with each of
+learn/kernels.py's backends."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ def points(seed: int, batch: int = 6, n: int = 48) -> torch.Tensor:
 
 
 @pytest.mark.parametrize("arch", ["pn", "dg"])
-def test_fused_equals_direct_in_training(arch):
+def test_fused_equals_direct_in_training(arch, backend):
     fused, direct = twins(arch)
     for step in range(3):  # several steps: running statistics accumulate alike
         x = points(step)
@@ -51,7 +52,7 @@ def test_fused_equals_direct_in_training(arch):
 
 
 @pytest.mark.parametrize("arch", ["pn", "dg"])
-def test_fused_equals_direct_in_eval(arch):
+def test_fused_equals_direct_in_eval(arch, backend):
     fused, direct = twins(arch, seed=1)
     for model in (fused, direct):  # running statistics that are not the initial ones
         model.train()

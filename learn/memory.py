@@ -1,0 +1,37 @@
+"""The training and evaluation processes' allocator policy: freed memory is kept for reuse.
+
+glibc hands every block over its mmap threshold (32 MB at most) back to the kernel when it is
+freed, so each step's large tensors (DG's (B N, C) activations are 33 MB and more at batch
+128) come back as fresh pages, faulted in one page at a time on first touch: 290,000 faults
+and a fifth of a DG training step on this machine (docs/learning.md, "Training speed").
+``mallopt(M_MMAP_MAX, 0)`` serves them from the heap and a high ``M_TRIM_THRESHOLD`` keeps the
+freed heap, which the following steps reuse (no faults after the first few steps). The price
+is memory: the heap keeps its fragments, and a DG training step at batch 128 holds 1.6 GB
+instead of 0.8 GB (measured with psutil over 12 steps). Called by learn-train, eval-run and
+the benchmarks; ``ROTSIM_KEEP_FREED_MEMORY=0`` leaves glibc's default; glibc only, elsewhere
+nothing changes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+
+M_TRIM_THRESHOLD = -1  # glibc's malloc.h
+M_MMAP_MAX = -4
+KEEP_BYTES = 2**31 - 1  # the largest threshold mallopt takes (an int)
+
+
+def keep_freed_memory() -> bool:
+    """Set the policy for this process (and the workers it forks). True where it took."""
+    if os.environ.get("ROTSIM_KEEP_FREED_MEMORY", "1") == "0":
+        return False
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, TypeError):  # not glibc (musl, macOS): nothing to set
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, KEEP_BYTES))

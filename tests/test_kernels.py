@@ -1,0 +1,214 @@
+"""learn/kernels.py: the C kernels against torch's (the fallback), and against plain formulas
+worked out with dense tensors; the fallback when no compiler is found; the chunked max over
+the points and the written-out moment gradients of learn/models.py; the allocator policy of
+learn/memory.py, by the page faults it saves."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import pytest
+import torch
+
+from learn import kernels
+from learn.models import EdgeMoments, Moments, NeighbourGraph, linear_max_over_points
+
+
+def graph_inputs(seed: int, samples: int = 3, n: int = 40, k: int = 7, channels: int = 24):
+    """(a (R, C), b (R, C), index (R, k) flat kNN rows, scale > 0 (C,), shift (C,))."""
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(samples, n, 5, generator=g)
+    index = (kernels.knn(x, k) + (torch.arange(samples) * n)[:, None, None]).reshape(-1, k)
+    rows = samples * n
+    a, b = torch.randn(rows, channels, generator=g), torch.randn(rows, channels, generator=g)
+    scale = torch.rand(channels, generator=g) + 0.2
+    return a, b, index, scale, torch.randn(channels, generator=g)
+
+
+def dense_edge_layer(a, b, index, scale, shift, slope):
+    """The definition with the (R, k, C) gathered tensor formed."""
+    top = b[index].max(dim=1).values
+    return torch.nn.functional.leaky_relu((a + top) * scale + shift, slope)
+
+
+def test_edge_layer_equals_the_dense_definition_with_gradients(backend):
+    a, b, index, scale, shift = graph_inputs(0)
+    weights = torch.randn(a.shape)
+    grads = []
+    for form in (kernels.edge_layer, dense_edge_layer):
+        leaves = [t.clone().requires_grad_(True) for t in (a, b, scale, shift)]
+        y = form(leaves[0], leaves[1], index, leaves[2], leaves[3], 0.2)
+        (y * weights).sum().backward()
+        grads.append((y.detach(), [t.grad for t in leaves]))
+    (y_kernel, g_kernel), (y_dense, g_dense) = grads
+    torch.testing.assert_close(y_kernel, y_dense, atol=1e-6, rtol=1e-6)
+    for name, got, want in zip(("base", "b", "scale", "shift"), g_kernel, g_dense):
+        torch.testing.assert_close(got, want, atol=1e-4, rtol=1e-5, msg=name)
+    with torch.no_grad():  # eval mode: no arg-max rows kept, same values
+        torch.testing.assert_close(kernels.edge_layer(a, b, index, scale, shift, 0.2), y_dense,
+                                   atol=1e-6, rtol=1e-6)
+
+
+def test_edge_layer_sends_the_gradient_to_the_first_of_equal_maxima():
+    """Two neighbours with equal values (duplicate points): the whole gradient goes to one
+    row, as the direct form's max does; not split, not doubled."""
+    b = torch.tensor([[1.0], [3.0], [3.0]], requires_grad=True)
+    index = torch.tensor([[0, 1, 2]])
+    kernels.set_backend("c")
+    try:
+        y = kernels.edge_layer(torch.zeros(1, 1), b, index, torch.ones(1), torch.zeros(1), 0.2)
+    finally:
+        kernels.set_backend("auto")
+    y.sum().backward()
+    assert y.item() == 3.0
+    assert b.grad.flatten().tolist() == [0.0, 1.0, 0.0]
+
+
+def test_edge_layer_refuses_a_slope_that_is_not_positive():
+    a, b, index, scale, shift = graph_inputs(1)
+    with pytest.raises(ValueError, match="slope"):
+        kernels.edge_layer(a, b, index, scale, shift, 0.0)
+
+
+@pytest.mark.parametrize("shape", [(1, 12, 3), (4, 33, 7), (2, 64, 130)])
+def test_knn_equals_the_sorted_distances(backend, shape):
+    g = torch.Generator().manual_seed(sum(shape))
+    x = torch.randn(*shape, generator=g)
+    k = 6
+    got = kernels.knn(x, k)
+    assert got.shape == (*shape[:2], k) and got.dtype == torch.int64
+    dist = torch.cdist(x.double(), x.double())  # float64, another formula
+    expected = dist.argsort(dim=-1)[..., :k]
+    torch.testing.assert_close(dist.gather(-1, got), dist.gather(-1, expected),
+                               atol=1e-5, rtol=0)  # the same distances, nearest first
+    assert (got[..., 0] == torch.arange(shape[1])).all()  # each point is its own nearest
+
+
+def test_knn_refuses_more_neighbours_than_points():
+    with pytest.raises(ValueError, match="k must be in 1..5"):
+        kernels.knn(torch.randn(2, 5, 3), 6)
+
+
+def test_knn_outside_the_c_kernel_takes_torch():
+    """float64 and non-contiguous inputs (and k > 64) go to torch, with the same neighbours."""
+    x = torch.randn(2, 80, 4, dtype=torch.float64)
+    expected = kernels.knn(x.float(), 5)
+    assert torch.equal(kernels.knn(x, 5), expected)
+    assert torch.equal(kernels.knn(x.float().transpose(0, 1).contiguous().transpose(0, 1), 5),
+                       expected)
+    assert kernels.knn(x.float(), 70).shape == (2, 80, 70)
+
+
+def test_bags_by_row_hold_each_entry_once_in_its_row(backend):
+    targets = torch.tensor([3, 0, 3, 1, 3, 0, 5])
+    order, offsets = kernels.bags_by_row(targets, 6)
+    assert offsets.tolist() == [0, 2, 3, 3, 6, 6]  # rows 2 and 4 are empty
+    ends = offsets.tolist()[1:] + [len(targets)]
+    for row, (start, end) in enumerate(zip(offsets.tolist(), ends)):
+        assert sorted(order[start:end].tolist()) == [i for i, t in enumerate(targets) if t == row]
+
+
+def test_without_a_compiler_torch_is_used_with_one_warning(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path / "cache"))
+    kernels._library.cache_clear()
+    kernels._warn_once.cache_clear()
+    try:
+        x = torch.randn(2, 30, 3)
+        with pytest.warns(UserWarning, match="no C compiler"):
+            first = kernels.knn(x, 4)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the second call is silent
+            second = kernels.knn(x, 4)
+        assert torch.equal(first, second)
+        kernels.set_backend("c")
+        with pytest.raises(OSError, match="no C compiler"):
+            kernels.knn(x, 4)
+    finally:
+        kernels.set_backend("auto")
+        kernels._library.cache_clear()
+        kernels._warn_once.cache_clear()
+
+
+def test_an_unknown_backend_is_refused():
+    with pytest.raises(ValueError, match="ROTSIM_KERNELS: expected one of auto, c, torch"):
+        kernels.set_backend("fast")
+
+
+def test_the_library_is_compiled_into_the_cache_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path))
+    kernels._library.cache_clear()
+    try:
+        kernels._library()
+        built = list((tmp_path / "kernels").glob("kernels-*.so"))
+        assert len(built) == 1
+        stamp = built[0].stat().st_mtime_ns
+        kernels._library.cache_clear()
+        kernels._library()  # a new process would load it, not compile again
+        assert built[0].stat().st_mtime_ns == stamp
+        assert list((tmp_path / "kernels").iterdir()) == built  # no partial files left
+    finally:
+        kernels._library.cache_clear()
+
+
+@pytest.mark.parametrize("with_index", [True, False])
+def test_chunked_max_over_points_equals_one_product(monkeypatch, with_index):
+    import learn.models
+
+    monkeypatch.setattr(learn.models, "CACHE_BYTES", 3 * 50 * 16 * 4)  # 3 samples a chunk
+    g = torch.Generator().manual_seed(4)
+    x, weight = torch.randn(8, 50, 6, generator=g), torch.randn(16, 6, generator=g)
+    values, index = linear_max_over_points(x, weight, with_index)
+    expected = (x @ weight.T).max(dim=1)
+    torch.testing.assert_close(values, expected.values, atol=1e-6, rtol=0)
+    if with_index:
+        assert torch.equal(index, expected.indices)
+    else:
+        assert index is None
+
+
+def test_moment_gradients_equal_autograd_of_the_formulas():
+    g = torch.Generator().manual_seed(5)
+    x = torch.randn(30, 4, dtype=torch.float64, generator=g, requires_grad=True)
+    assert torch.autograd.gradcheck(Moments.apply, (x,))
+    a, b, index, _, _ = graph_inputs(6, samples=2, n=12, k=4, channels=3)
+    a, b = (t.double().requires_grad_(True) for t in (a, b))
+    graph = NeighbourGraph(index)
+    assert torch.autograd.gradcheck(lambda a, b: EdgeMoments.apply(a, b, graph), (a, b))
+    mean, var = EdgeMoments.apply(a, b, graph)
+    edges = a[:, None, :] + b[index]  # (R, k, C): the definition
+    torch.testing.assert_close(mean, edges.mean((0, 1)))
+    torch.testing.assert_close(var, edges.var((0, 1), unbiased=False))
+
+
+def test_keep_freed_memory_saves_the_page_faults_of_the_next_steps():
+    """In a fresh process, steps that allocate tensors of 4 to 128 MB (kept, then freed in
+    reverse, as a training step's activations are): under glibc's default policy every step
+    faults its pages in again; with learn.memory's, the steps after the first two reuse the
+    freed heap and fault (almost) nothing."""
+    script = textwrap.dedent("""
+        import resource, sys, torch
+        from learn.memory import keep_freed_memory
+        if sys.argv[1] == "keep":
+            assert keep_freed_memory()
+        def faults():
+            return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        counts = [0] * 8
+        for step in range(8):
+            before = faults()
+            kept = [torch.ones(n << 18) for n in (40, 64, 4, 40, 128, 8, 64)]  # MB
+            while kept:
+                kept.pop()
+            counts[step] = faults() - before
+        print(sum(counts[3:]))
+    """)
+    faults = {}
+    for mode in ("default", "keep"):
+        done = subprocess.run([sys.executable, "-c", script, mode], capture_output=True,
+                              text=True, check=True)
+        faults[mode] = int(done.stdout.split()[-1])
+    assert faults["default"] > 5 * 80_000  # 348 MB a step: 89,000 pages of 4 KiB
+    assert faults["keep"] < 0.01 * faults["default"], faults
