@@ -97,30 +97,38 @@ def markdown(results: list[dict], command: str, plot_rel: str) -> str:
             "low O mean / median | low O acc@10/20/30 | moderate O mean / median | "
             "moderate O acc@10/20/30 |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lo, mo = r["test"]["low"], r["test"]["moderate"]
         samples = sum(h["samples"] for h in r["history"])
-        rows.append(
-            f"| {r['name']} | `{r['flags']}` | {len(r['history'])} | {samples} | "
-            f"{r['seconds'] / 60:.1f} | {r['history'][-1]['val_error_deg']:.1f} | "
+        rows.append(f"| {r['name']} | `{r['flags']}` | {len(r['history'])} | {samples} | "
+                    f"{run_cells(r)} |")
+    return "\n".join([BEGIN, "", f"Command: `{command}`", "", test_set_note(results), "",
+                      *rows, "", f"![learning curves]({plot_rel})", "", END])
+
+
+def run_cells(r: dict) -> str:
+    """The table cells every study row ends with: wall-clock, val, then the held-out test
+    errors at low and moderate O (mean / median, accuracy at 10/20/30 degrees)."""
+    lo, mo = r["test"]["low"], r["test"]["moderate"]
+    return (f"{r['seconds'] / 60:.1f} | {r['history'][-1]['val_error_deg']:.1f} | "
             f"{lo['mean']:.1f} / {lo['median']:.1f} | "
             f"{lo['acc10']:.2f} / {lo['acc20']:.2f} / {lo['acc30']:.2f} | "
             f"{mo['mean']:.1f} / {mo['median']:.1f} | "
-            f"{mo['acc10']:.2f} / {mo['acc20']:.2f} / {mo['acc30']:.2f} |")
+            f"{mo['acc10']:.2f} / {mo['acc20']:.2f} / {mo['acc30']:.2f}")
+
+
+def test_set_note(results: list[dict]) -> str:
     n_lo, n_mo = results[0]["test"]["low"]["n"], results[0]["test"]["moderate"]["n"]
-    return "\n".join([
-        BEGIN, "", f"Command: `{command}`", "",
-        f"Held-out test set: {n_lo} segments at low O (< 0.2), {n_mo} at moderate O (>= 0.2). "
-        "Errors in degrees; accuracy = fraction below 10/20/30 degrees; val = the last "
-        "epoch's mean error on the held-out shards of the training set.", "",
-        *rows, "", f"![learning curves]({plot_rel})", "", END])
+    return (f"Held-out test set: {n_lo} segments at low O (< 0.2), {n_mo} at moderate O "
+            "(>= 0.2). Errors in degrees; accuracy = fraction below 10/20/30 degrees; val = "
+            "the last epoch's mean error on the held-out shards of the training set.")
 
 
-def write_section(doc: Path, section: str) -> None:
-    """Replace the study section of ``doc`` (between the markers), or append it."""
+def write_section(doc: Path, section: str, begin: str = BEGIN, end: str = END) -> None:
+    """Replace the section of ``doc`` between the markers ``begin`` and ``end`` (with which
+    ``section`` starts and ends), or append it."""
     text = doc.read_text() if doc.exists() else "# Learning\n"
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        text = head + section + rest.split(END, 1)[1]
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        text = head + section + rest.split(end, 1)[1]
     else:
         text = text.rstrip("\n") + "\n\n" + section + "\n"
     doc.write_text(text)
