@@ -35,8 +35,9 @@ def synchronise(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-def matmul_flops_per_s(device: torch.device, n: int = 2048, repeats: int = 20) -> float:
-    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
+def matmul_flops_per_s(device: torch.device, n: int = 2048, repeats: int = 20,
+                       dtype: torch.dtype = torch.float32) -> float:
+    a, b = (torch.randn(n, n, device=device).to(dtype) for _ in range(2))
     a @ b
     synchronise(device)
     start = time.perf_counter()
@@ -155,6 +156,11 @@ def main() -> None:
     results["matmul_gflops_after"] = matmul_flops_per_s(device) / 1e9
     print(f"\nmatmul after the models: {results['matmul_gflops_after']:.0f} GFLOP/s (a shared "
           "machine: ratios are only comparable within one run)")
+    # what bf16 products would offer (AMX / tensor cores); the networks train in float32
+    results["matmul_bf16_gflops"] = matmul_flops_per_s(device, dtype=torch.bfloat16) / 1e9
+    print(f"matmul in bf16: {results['matmul_bf16_gflops']:.0f} GFLOP/s, "
+          f"{results['matmul_bf16_gflops'] / results['matmul_gflops_after']:.1f}x float32's "
+          "(not used: training is float32)")
     print(f"loader, one core: {results['loader_one_core']:.0f} segments/s = "
           f"{results['loader_one_core'] / fastest:.1f}x what the fastest training consumes")
     with open(args.json, "w") as fh:
