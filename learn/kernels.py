@@ -121,6 +121,13 @@ def _warn_once(reason: str) -> None:
     warnings.warn(f"learn.kernels: {reason}; using torch's kernels (slower)", stacklevel=3)
 
 
+def _check_rows(index: torch.Tensor, rows: int, name: str) -> None:
+    """Indices into ``rows`` rows (the C kernels read and write through them unchecked)."""
+    if index.numel() and not (0 <= int(index.min()) and int(index.max()) < rows):
+        raise ValueError(f"{name}: rows must be in [0, {rows}), got "
+                         f"{int(index.min())}..{int(index.max())}")
+
+
 def _edge_forward(base, b, index, scale, shift, slope: float, train: bool):
     """learn/kernels.c's edge_layer: (out, base + top, arg-max rows), the last two only if
     ``train``."""
@@ -172,6 +179,13 @@ def edge_layer(base: torch.Tensor, b: torch.Tensor, index: torch.Tensor, scale: 
     rows and base + top)."""
     if slope <= 0:
         raise ValueError(f"edge_layer: the LeakyReLU slope must be > 0, got {slope}")
+    rows, channels = base.shape
+    if b.ndim != 2 or b.shape[1] != channels or index.shape[0] != rows or index.ndim != 2 \
+            or scale.shape != (channels,) or shift.shape != (channels,):
+        raise ValueError(f"edge_layer: expected base (R, C), b (M, C), index (R, k), scale and "
+                         f"shift (C,); got {tuple(base.shape)}, {tuple(b.shape)}, "
+                         f"{tuple(index.shape)}, {tuple(scale.shape)}, {tuple(shift.shape)}")
+    _check_rows(index, b.shape[0], "edge_layer: index")
     if _c_library((base, b, scale, shift), (index,)) is None:
         top = F.embedding_bag(index, b, mode="max")
         return F.leaky_relu((base + top) * scale + shift, slope)
@@ -186,6 +200,8 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
     distance less |x_i|^2, which is the same for every j of a row; C: one ``bmm`` and
     nearest_k on its (B, N, N) products (no distance matrix written); torch: ``baddbmm`` and
     ``topk``."""
+    if x.ndim != 3:
+        raise ValueError(f"knn: expected (B, N, C) features, got shape {tuple(x.shape)}")
     B, N, _ = x.shape
     if not 0 < k <= N:
         raise ValueError(f"knn: k must be in 1..{N} (the points per sample), got {k}")
@@ -206,6 +222,7 @@ def bags_by_row(targets: torch.Tensor, rows: int) -> tuple[torch.Tensor, torch.T
     bags for ``embedding_bag``: (order (E,), the entries sorted by row; offsets (rows,), where
     each row's bag starts in ``order``; an empty bag sums to 0). C: a stable counting sort;
     torch: ``sort`` and ``searchsorted``."""
+    _check_rows(targets, rows, "bags_by_row: targets")
     lib = _c_library((), (targets,))
     if lib is None:
         keys, order = targets.sort()

@@ -67,10 +67,19 @@ def test_edge_layer_sends_the_gradient_to_the_first_of_equal_maxima():
     assert b.grad.flatten().tolist() == [0.0, 1.0, 0.0]
 
 
-def test_edge_layer_refuses_a_slope_that_is_not_positive():
+def test_edge_layer_refuses_bad_slopes_shapes_and_rows():
     a, b, index, scale, shift = graph_inputs(1)
     with pytest.raises(ValueError, match="slope"):
         kernels.edge_layer(a, b, index, scale, shift, 0.0)
+    with pytest.raises(ValueError, match=r"expected base \(R, C\)"):
+        kernels.edge_layer(a, b[:, :-1], index, scale, shift, 0.2)
+    with pytest.raises(ValueError, match=r"rows must be in \[0, 120\), got 0..120"):
+        kernels.edge_layer(a, b, index.clone().fill_(0).index_fill_(1, torch.tensor([0]), 120),
+                           scale, shift, 0.2)
+    with pytest.raises(ValueError, match="targets: rows must be in"):
+        kernels.bags_by_row(torch.tensor([0, 3]), 3)
+    with pytest.raises(ValueError, match=r"expected \(B, N, C\)"):
+        kernels.knn(torch.randn(5, 3), 2)
 
 
 @pytest.mark.parametrize("shape", [(1, 12, 3), (4, 33, 7), (2, 64, 130)])
