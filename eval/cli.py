@@ -30,6 +30,7 @@ from learn.data import DataError
 from learn.memory import keep_freed_memory
 from sim.assets import AssetError
 from sim.cli.common import fail
+from sim.config import ConfigError
 from sim.formats.bop_reader import BOPError
 from sim.formats.ycbv_reader import YCBVError
 from sim.shards import ShardError
@@ -61,8 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
-    keep_freed_memory()
     try:
+        keep_freed_memory()
         if not args.checkpoint and not args.posecnn_results:
             raise DataError("give at least one --checkpoint (or --posecnn-results for the "
                             "PoseCNN rows alone)")
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         records = evaluate(args.checkpoint, test, args.seed)
         write_report(Path(args.out), test, records)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
-            KeyError) as exc:
+            ConfigError, KeyError) as exc:
         return fail("eval-run", exc)
     print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")
     return 0

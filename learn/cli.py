@@ -97,8 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
-    keep_freed_memory()
     try:
+        keep_freed_memory()
         options = vars(args)
         options["occlusion"] = parse_pair(args.occlusion, "--occlusion")
         config = TrainConfig.for_recipe(**options)  # validated there

@@ -7,8 +7,10 @@ learn/kernels.c is compiled at first use with the system C compiler (``$CC``, el
 -O3 -march=native, pthreads) into ``$ROTSIM_CACHE/kernels`` (default ~/.cache/rotsim), keyed
 by the source, the flags and the CPU. Without a compiler the torch kernels are used, with one
 warning. ``ROTSIM_KERNELS`` picks the backend: ``auto`` (the default: C where it compiles),
-``c`` (C or an error) or ``torch``. Both give the same values (tests/test_models.py checks
-them against each other); among equal values C takes the first, torch its own choice. The C
+``c`` (C or an error) or ``torch``; another value is a ConfigError at the first kernel call.
+Both give the same values (tests/test_kernels.py and tests/test_models.py check them against
+each other and against dense formulas); among equal values C takes the first, torch its own
+choice. The C
 path takes contiguous float32 CPU tensors; anything else (CUDA, other dtypes) goes to torch.
 """
 
@@ -27,6 +29,8 @@ from pathlib import Path
 import torch
 from torch.nn import functional as F
 
+from sim.config import ConfigError
+
 BACKENDS = ("auto", "c", "torch")
 MAX_K = 64  # learn/kernels.c's nearest_k keeps the k best on the stack
 SOURCE = Path(__file__).with_name("kernels.c")
@@ -39,7 +43,8 @@ def set_backend(name: str) -> None:
     """Choose ``auto``, ``c`` or ``torch`` for the rest of the process (tests, benchmarks)."""
     global _backend
     if name not in BACKENDS:
-        raise ValueError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, got {name!r}")
+        raise ConfigError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, "
+                          f"got {name!r}")
     _backend = name
 
 
@@ -100,8 +105,8 @@ def _c_library(floats: tuple[torch.Tensor, ...], indices: tuple[torch.Tensor, ..
         case "auto" | "c":
             pass
         case _:
-            raise ValueError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, "
-                             f"got {_backend!r}")
+            raise ConfigError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, "
+                              f"got {_backend!r}")
     tensors = floats + indices
     if not (all(t.device.type == "cpu" and t.is_contiguous() for t in tensors)
             and all(t.dtype == torch.float32 for t in floats)

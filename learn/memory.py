@@ -18,15 +18,23 @@ import ctypes
 import ctypes.util
 import os
 
+from sim.config import ConfigError
+
 M_TRIM_THRESHOLD = -1  # glibc's malloc.h
 M_MMAP_MAX = -4
 KEEP_BYTES = 2**31 - 1  # the largest threshold mallopt takes (an int)
 
 
 def keep_freed_memory() -> bool:
-    """Set the policy for this process (and the workers it forks). True where it took."""
-    if os.environ.get("ROTSIM_KEEP_FREED_MEMORY", "1") == "0":
-        return False
+    """Set the policy for this process (and the workers it forks). True where it took;
+    ConfigError for a ROTSIM_KEEP_FREED_MEMORY other than 0 or 1."""
+    match os.environ.get("ROTSIM_KEEP_FREED_MEMORY", "1"):
+        case "0":
+            return False
+        case "1":
+            pass
+        case other:
+            raise ConfigError(f"ROTSIM_KEEP_FREED_MEMORY: expected 0 or 1, got {other!r}")
     name = ctypes.util.find_library("c")
     try:
         libc = ctypes.CDLL(name)

@@ -5,6 +5,7 @@ learn/memory.py, by the page faults it saves."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -221,3 +222,18 @@ def test_keep_freed_memory_saves_the_page_faults_of_the_next_steps():
         faults[mode] = int(done.stdout.split()[-1])
     assert faults["default"] > 5 * 80_000  # 348 MB a step: 89,000 pages of 4 KiB
     assert faults["keep"] < 0.01 * faults["default"], faults
+
+
+@pytest.mark.parametrize("variable, value, expected", [
+    ("ROTSIM_KERNELS", "fast", "ROTSIM_KERNELS: expected one of auto, c, torch, got 'fast'"),
+    ("ROTSIM_KEEP_FREED_MEMORY", "yes", "ROTSIM_KEEP_FREED_MEMORY: expected 0 or 1, got 'yes'"),
+])
+def test_a_bad_environment_value_is_a_one_line_error_of_learn_train(tmp_path, variable, value,
+                                                                     expected, drill80):
+    env = {**os.environ, variable: value}
+    done = subprocess.run([sys.executable, "-m", "learn.cli", "--data", str(drill80),
+                           "--object", "drill", "--arch", "dg", "--width", "0.25", "--epochs",
+                           "1", "--batch-size", "16", "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, env=env)
+    assert done.returncode == 2, done.stderr[-1500:]
+    assert expected in done.stderr and "Traceback" not in done.stderr
