@@ -124,7 +124,7 @@ static void edge_backward_channels(const void *p, int64_t start, int64_t end) {
         const float *restrict t = a->t + o;
         float *restrict grad_base = a->grad_base + o;
         for (int64_t c = start; c < end; ++c) {
-            const float g = out[c] >= 0.0f ? grad[c] : a->slope * grad[c];
+            const float g = out[c] > 0.0f ? grad[c] : a->slope * grad[c]; /* as torch's */
             sum_scale[c] += (double)(g * t[c]);
             sum_shift[c] += g;
             grad_base[c] = g * a->scale[c];
@@ -134,8 +134,8 @@ static void edge_backward_channels(const void *p, int64_t start, int64_t end) {
     }
 }
 
-/* grad_b, grad_scale and grad_shift (float64) must come zeroed; slope > 0 (out >= 0 exactly
-   where the pre-activation is). */
+/* grad_b, grad_scale and grad_shift (float64) must come zeroed; slope > 0, so out > 0 exactly
+   where the pre-activation is (at 0 the gradient takes the slope, as torch's leaky_relu). */
 void edge_layer_backward(const float *grad, const float *out, const float *t,
                          const int64_t *arg, const float *scale, int64_t rows,
                          int64_t channels, float slope, float *grad_base, float *grad_b,

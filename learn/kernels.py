@@ -6,12 +6,13 @@ of learn/models.py use.
 learn/kernels.c is compiled at first use with the system C compiler (``$CC``, else ``cc``;
 -O3 -march=native, pthreads) into ``$ROTSIM_CACHE/kernels`` (default ~/.cache/rotsim), keyed
 by the source, the flags and the CPU. Without a compiler the torch kernels are used, with one
-warning. ``ROTSIM_KERNELS`` picks the backend: ``auto`` (the default: C where it compiles),
-``c`` (C or an error) or ``torch``; another value is a ConfigError at the first kernel call.
-Both give the same values (tests/test_kernels.py and tests/test_models.py check them against
-each other and against dense formulas); among equal values C takes the first, torch its own
-choice. The C
-path takes contiguous float32 CPU tensors; anything else (CUDA, other dtypes) goes to torch.
+warning (a failed compile is not tried again in that process). ``ROTSIM_KERNELS`` picks the
+backend: ``auto`` (the default: C where it compiles), ``c`` (a missing compiler is an error)
+or ``torch``; another value is a ConfigError at the first kernel call. The C path takes
+contiguous float32 CPU tensors (and k <= 64 for the kNN); anything else (CUDA, other dtypes)
+goes to torch under every backend. The two agree to float rounding (tests/test_kernels.py and
+tests/test_models.py check them against each other and against dense formulas); among equal
+values C takes the first, torch its own choice.
 """
 
 from __future__ import annotations
@@ -57,10 +58,32 @@ def _cpu_key() -> str:
     return "".join(sorted({line for line in lines if line.startswith(("model name", "flags"))}))
 
 
-@cache
+_failure: OSError | None = None  # why the library cannot be had, once found (not retried)
+
+
 def _library() -> ctypes.CDLL:
     """learn/kernels.c compiled (once per source, flags and CPU) and loaded; OSError if it
-    cannot be."""
+    cannot be, raised again on every later call without trying again."""
+    global _failure
+    if _failure is not None:
+        raise _failure
+    try:
+        return _loaded()
+    except OSError as error:
+        _failure = error
+        raise
+
+
+def reset_library() -> None:
+    """Forget the loaded library and any failure (tests that change $CC or $ROTSIM_CACHE)."""
+    global _failure
+    _failure = None
+    _loaded.cache_clear()
+    _warn_once.cache_clear()
+
+
+@cache
+def _loaded() -> ctypes.CDLL:
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None:
         raise OSError(f"no C compiler ({os.environ.get('CC', 'cc')}) on PATH")
@@ -70,18 +93,13 @@ def _library() -> ctypes.CDLL:
     folder = Path(os.environ.get("ROTSIM_CACHE", Path.home() / ".cache" / "rotsim")) / "kernels"
     library = folder / f"kernels-{key}.so"
     if not library.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, partial = tempfile.mkstemp(suffix=".so", dir=folder)
-        os.close(fd)
-        try:
-            done = subprocess.run([compiler, *FLAGS, str(SOURCE), "-o", partial],
-                                  capture_output=True, text=True)
-            if done.returncode != 0:
-                raise OSError(f"{compiler} failed on {SOURCE.name}: {done.stderr.strip()[-300:]}")
-            os.replace(partial, library)  # atomic: concurrent processes see all or nothing
-        finally:
-            Path(partial).unlink(missing_ok=True)
-    lib = ctypes.CDLL(str(library))
+        _compile(compiler, library)
+    try:
+        lib = ctypes.CDLL(str(library))
+    except OSError:  # a damaged file in the cache: built again, once
+        library.unlink(missing_ok=True)
+        _compile(compiler, library)
+        lib = ctypes.CDLL(str(library))
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     f32, threads = ctypes.c_float, ctypes.c_int
     lib.edge_layer.argtypes = [ptr, ptr, ptr, i64, i64, i64, ptr, ptr, f32, ptr, ptr, ptr,
@@ -93,6 +111,21 @@ def _library() -> ctypes.CDLL:
     for function in (lib.edge_layer, lib.edge_layer_backward, lib.nearest_k, lib.bags_by_row):
         function.restype = None
     return lib
+
+
+def _compile(compiler: str, library: Path) -> None:
+    """learn/kernels.c -> ``library``, written whole or not at all (concurrent processes)."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(suffix=".so", dir=library.parent)
+    os.close(fd)
+    try:
+        done = subprocess.run([compiler, *FLAGS, str(SOURCE), "-o", partial],
+                              capture_output=True, text=True)
+        if done.returncode != 0:
+            raise OSError(f"{compiler} failed on {SOURCE.name}: {done.stderr.strip()[-300:]}")
+        os.replace(partial, library)
+    finally:
+        Path(partial).unlink(missing_ok=True)
 
 
 def _c_library(floats: tuple[torch.Tensor, ...], indices: tuple[torch.Tensor, ...] = ()
@@ -184,11 +217,11 @@ def edge_layer(base: torch.Tensor, b: torch.Tensor, index: torch.Tensor, scale: 
     rows and base + top)."""
     if slope <= 0:
         raise ValueError(f"edge_layer: the LeakyReLU slope must be > 0, got {slope}")
-    rows, channels = base.shape
-    if b.ndim != 2 or b.shape[1] != channels or index.shape[0] != rows or index.ndim != 2 \
-            or scale.shape != (channels,) or shift.shape != (channels,):
-        raise ValueError(f"edge_layer: expected base (R, C), b (M, C), index (R, k), scale and "
-                         f"shift (C,); got {tuple(base.shape)}, {tuple(b.shape)}, "
+    if base.ndim != 2 or b.ndim != 2 or index.ndim != 2 or b.shape[1] != base.shape[1] \
+            or index.shape[0] != base.shape[0] or index.shape[1] < 1 \
+            or scale.shape != base.shape[1:] or shift.shape != base.shape[1:]:
+        raise ValueError(f"edge_layer: expected base (R, C), b (M, C), index (R, k >= 1), scale "
+                         f"and shift (C,); got {tuple(base.shape)}, {tuple(b.shape)}, "
                          f"{tuple(index.shape)}, {tuple(scale.shape)}, {tuple(shift.shape)}")
     _check_rows(index, b.shape[0], "edge_layer: index")
     if _c_library((base, b, scale, shift), (index,)) is None:
@@ -227,6 +260,8 @@ def bags_by_row(targets: torch.Tensor, rows: int) -> tuple[torch.Tensor, torch.T
     bags for ``embedding_bag``: (order (E,), the entries sorted by row; offsets (rows,), where
     each row's bag starts in ``order``; an empty bag sums to 0). C: a stable counting sort;
     torch: ``sort`` and ``searchsorted``."""
+    if targets.ndim != 1:
+        raise ValueError(f"bags_by_row: expected targets (E,), got shape {tuple(targets.shape)}")
     _check_rows(targets, rows, "bags_by_row: targets")
     lib = _c_library((), (targets,))
     if lib is None:

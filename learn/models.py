@@ -176,7 +176,8 @@ def linear_max_over_points(x: torch.Tensor, weight: torch.Tensor, with_index: bo
     PN's 128 -> 1024 layer at batch 128, the product's 134 MB written and read otherwise)."""
     B, N, _ = x.shape
     C = weight.shape[0]
-    chunk = B if x.device.type != "cpu" else max(1, CACHE_BYTES // (N * C * x.element_size()))
+    chunk = B if x.device.type != "cpu" \
+        else max(1, CACHE_BYTES // max(1, N * C * x.element_size()))
     values = x.new_empty(B, C)
     index = torch.empty(B, C, dtype=torch.int64, device=x.device) if with_index else None
     for start in range(0, B, chunk):

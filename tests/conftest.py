@@ -61,6 +61,11 @@ def backend(request):
     """Run the test with each of learn/kernels.py's backends."""
     from learn import kernels
 
+    if request.param == "c":
+        try:
+            kernels._library()
+        except OSError as exc:
+            pytest.skip(f"no C kernels here: {exc}")
     kernels.set_backend(request.param)
     yield request.param
     kernels.set_backend("auto")

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import warnings
+from pathlib import Path
 
 import pytest
 import torch
@@ -58,6 +59,10 @@ def test_edge_layer_sends_the_gradient_to_the_first_of_equal_maxima():
     row, as the direct form's max does; not split, not doubled."""
     b = torch.tensor([[1.0], [3.0], [3.0]], requires_grad=True)
     index = torch.tensor([[0, 1, 2]])
+    try:
+        kernels._library()
+    except OSError as exc:
+        pytest.skip(f"no C kernels here: {exc}")
     kernels.set_backend("c")
     try:
         y = kernels.edge_layer(torch.zeros(1, 1), b, index, torch.ones(1), torch.zeros(1), 0.2)
@@ -66,6 +71,17 @@ def test_edge_layer_sends_the_gradient_to_the_first_of_equal_maxima():
     y.sum().backward()
     assert y.item() == 3.0
     assert b.grad.flatten().tolist() == [0.0, 1.0, 0.0]
+
+
+def test_at_a_zero_pre_activation_the_gradient_takes_the_slope(backend):
+    """As torch's leaky_relu (and so the direct form): y = 0 passes slope x the gradient."""
+    base, b = torch.zeros(2, 3, requires_grad=True), torch.zeros(2, 3, requires_grad=True)
+    index = torch.tensor([[0, 1], [1, 0]])
+    y = kernels.edge_layer(base, b, index, torch.ones(3), torch.zeros(3), 0.2)
+    y.sum().backward()
+    assert (y == 0).all()
+    assert torch.allclose(base.grad, torch.full((2, 3), 0.2))
+    assert torch.allclose(b.grad.sum(0), torch.full((3,), 0.4))  # each row's max is one of them
 
 
 def test_edge_layer_refuses_bad_slopes_shapes_and_rows():
@@ -79,6 +95,10 @@ def test_edge_layer_refuses_bad_slopes_shapes_and_rows():
                            scale, shift, 0.2)
     with pytest.raises(ValueError, match="targets: rows must be in"):
         kernels.bags_by_row(torch.tensor([0, 3]), 3)
+    with pytest.raises(ValueError, match=r"expected targets \(E,\)"):
+        kernels.bags_by_row(torch.tensor([[0, 1]]), 3)
+    with pytest.raises(ValueError, match=r"index \(R, k >= 1\)"):
+        kernels.edge_layer(a, b, index[:, :0], scale, shift, 0.2)
     with pytest.raises(ValueError, match=r"expected \(B, N, C\)"):
         kernels.knn(torch.randn(5, 3), 2)
 
@@ -103,12 +123,15 @@ def test_knn_refuses_more_neighbours_than_points():
 
 
 def test_knn_outside_the_c_kernel_takes_torch():
-    """float64 and non-contiguous inputs (and k > 64) go to torch, with the same neighbours."""
-    x = torch.randn(2, 80, 4, dtype=torch.float64)
-    expected = kernels.knn(x.float(), 5)
-    assert torch.equal(kernels.knn(x, 5), expected)
-    assert torch.equal(kernels.knn(x.float().transpose(0, 1).contiguous().transpose(0, 1), 5),
-                       expected)
+    """float64 and non-contiguous inputs (and k > 64) go to torch: the same neighbours, as
+    distances (a near tie may swap two of them)."""
+    x = torch.randn(2, 80, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(7))
+    dist = torch.cdist(x, x)
+    expected = dist.gather(-1, kernels.knn(x.float(), 5))
+    strided = x.float().transpose(0, 1).contiguous().transpose(0, 1)
+    assert not strided.is_contiguous()
+    for got in (kernels.knn(x, 5), kernels.knn(strided, 5)):
+        torch.testing.assert_close(dist.gather(-1, got), expected, atol=1e-5, rtol=0)
     assert kernels.knn(x.float(), 70).shape == (2, 80, 70)
 
 
@@ -124,8 +147,7 @@ def test_bags_by_row_hold_each_entry_once_in_its_row(backend):
 def test_without_a_compiler_torch_is_used_with_one_warning(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path / "cache"))
-    kernels._library.cache_clear()
-    kernels._warn_once.cache_clear()
+    kernels.reset_library()
     try:
         x = torch.randn(2, 30, 3)
         with pytest.warns(UserWarning, match="no C compiler"):
@@ -139,8 +161,29 @@ def test_without_a_compiler_torch_is_used_with_one_warning(tmp_path, monkeypatch
             kernels.knn(x, 4)
     finally:
         kernels.set_backend("auto")
-        kernels._library.cache_clear()
-        kernels._warn_once.cache_clear()
+        kernels.reset_library()
+
+
+def test_a_compiler_that_fails_is_tried_once(tmp_path, monkeypatch):
+    """A cc that exists but fails: one attempt and one warning for the process, not one
+    compile a kernel call."""
+    calls = tmp_path / "calls"
+    compiler = tmp_path / "failing-cc"
+    compiler.write_text(f"#!/bin/sh\necho x >> {calls}\necho 'fatal: no headers' >&2\nexit 1\n")
+    compiler.chmod(0o755)
+    monkeypatch.setenv("CC", str(compiler))
+    monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path / "cache"))
+    kernels.reset_library()
+    try:
+        x = torch.randn(2, 30, 3)
+        with pytest.warns(UserWarning, match="failing-cc failed on kernels.c: fatal: no headers"):
+            kernels.knn(x, 4)
+        kernels.knn(x, 4)
+        kernels.bags_by_row(torch.tensor([1, 0]), 2)
+        assert calls.read_text().count("x") == 1
+        assert not list((tmp_path / "cache" / "kernels").iterdir())  # no partial file left
+    finally:
+        kernels.reset_library()
 
 
 def test_an_unknown_backend_is_refused():
@@ -150,18 +193,18 @@ def test_an_unknown_backend_is_refused():
 
 def test_the_library_is_compiled_into_the_cache_once(tmp_path, monkeypatch):
     monkeypatch.setenv("ROTSIM_CACHE", str(tmp_path))
-    kernels._library.cache_clear()
+    kernels.reset_library()
     try:
         kernels._library()
         built = list((tmp_path / "kernels").glob("kernels-*.so"))
         assert len(built) == 1
         stamp = built[0].stat().st_mtime_ns
-        kernels._library.cache_clear()
+        kernels.reset_library()
         kernels._library()  # a new process would load it, not compile again
         assert built[0].stat().st_mtime_ns == stamp
         assert list((tmp_path / "kernels").iterdir()) == built  # no partial files left
     finally:
-        kernels._library.cache_clear()
+        kernels.reset_library()
 
 
 @pytest.mark.parametrize("with_index", [True, False])
@@ -199,6 +242,9 @@ def test_keep_freed_memory_saves_the_page_faults_of_the_next_steps():
     reverse, as a training step's activations are): under glibc's default policy every step
     faults its pages in again; with learn.memory's, the steps after the first two reuse the
     freed heap and fault (almost) nothing."""
+    thp = Path("/sys/kernel/mm/transparent_hugepage/enabled")
+    if thp.exists() and "[always]" in thp.read_text():
+        pytest.skip("transparent huge pages always on: glibc's default faults 2 MB at a time")
     script = textwrap.dedent("""
         import resource, sys, torch
         from learn.memory import keep_freed_memory
