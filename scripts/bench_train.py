@@ -3,9 +3,12 @@ measures, and the data loader's rate on one core.
 
 Ceiling = the machine's float32 matmul rate (FLOP/s, measured here) / the FLOPs per sample
 (counted by torch's FlopCounterMode on one forward pass of the direct form; training is taken
-as 3 forwards). Both forms of each network are timed in the same run: ``direct`` (batch norm
-over every point and edge, the test reference) and ``fused`` (learn/models.py: max before
-batch norm, EdgeConv statistics from per-point sums; the form learn-train uses).
+as 3 forwards). The matmul rate is measured right before and right after each timing and
+the two averaged, so each ratio is against the machine's speed of that moment (a shared
+machine's speed moves by tens of percent within a run); the table shows it per row. Both
+forms of each network are timed in the same run: ``direct`` (batch norm over every point and
+edge, the test reference) and ``fused`` (learn/models.py: max before batch norm, EdgeConv
+statistics from per-point sums, the C kernels of learn/kernels.py; the form learn-train uses).
 The loader is timed alone, in this process, on one thread, on a small generated dataset
 (or --data DIR).
 
@@ -45,6 +48,14 @@ def matmul_flops_per_s(device: torch.device, n: int = 2048, repeats: int = 20,
         a @ b
     synchronise(device)
     return 2 * n**3 * repeats / (time.perf_counter() - start)
+
+
+def beside_matmul(device: torch.device, timing, *args) -> tuple[float, float]:
+    """(timing(*args), the matmul rate (FLOP/s) averaged from right before and right after
+    it)."""
+    before = matmul_flops_per_s(device, repeats=8)
+    rate = timing(*args)
+    return rate, (before + matmul_flops_per_s(device, repeats=8)) / 2
 
 
 def forward_flops(model: torch.nn.Module, points: torch.Tensor) -> float:
@@ -131,12 +142,15 @@ def main() -> None:
         flops = forward_flops(build_model(arch, fused=False).to(device), points)
         for form in ("direct", "fused"):
             model = build_model(arch, fused=form == "fused").to(device)
+            train, train_matmul = beside_matmul(device, train_rate, model, points, labels,
+                                                args.steps)
+            infer, infer_matmul = beside_matmul(device, infer_rate, model, points, args.steps)
             results["models"][f"{arch} {form}"] = {
                 "gflop_per_sample": flops / 1e9,
-                "train": train_rate(model, points, labels, args.steps),
-                "train_ceiling": matmul / (3 * flops),
-                "infer": infer_rate(model, points, args.steps),
-                "infer_ceiling": matmul / flops,
+                "train": train, "train_matmul_gflops": train_matmul / 1e9,
+                "train_ceiling": train_matmul / (3 * flops),
+                "infer": infer, "infer_matmul_gflops": infer_matmul / 1e9,
+                "infer_ceiling": infer_matmul / flops,
             }
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or small_dataset(Path(tmp))
@@ -144,12 +158,14 @@ def main() -> None:
 
     print(f"{name}: matmul {matmul / 1e9:.0f} GFLOP/s ({results['threads']} CPU threads); batch "
           f"{args.batch_size}, {args.points} points\n")
-    print("| model | GFLOP/sample | train /s | ceiling | ratio | infer /s | ceiling | ratio |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| model | GFLOP/sample | train /s | matmul GFLOP/s | ceiling | ratio | infer /s | "
+          "matmul GFLOP/s | ceiling | ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for arch, r in results["models"].items():
         print(f"| {arch} | {r['gflop_per_sample']:.3f} | {r['train']:.0f} | "
-              f"{r['train_ceiling']:.0f} | {r['train'] / r['train_ceiling']:.2f} | "
-              f"{r['infer']:.0f} | {r['infer_ceiling']:.0f} | "
+              f"{r['train_matmul_gflops']:.0f} | {r['train_ceiling']:.0f} | "
+              f"{r['train'] / r['train_ceiling']:.2f} | {r['infer']:.0f} | "
+              f"{r['infer_matmul_gflops']:.0f} | {r['infer_ceiling']:.0f} | "
               f"{r['infer'] / r['infer_ceiling']:.2f} |")
     fastest = max(r["train"] for r in results["models"].values())
     # the matmul rate again, after the models: how much the machine's speed moved meanwhile
