@@ -93,15 +93,18 @@ def plot(results: list[dict], path: Path) -> None:
 
 
 def markdown(results: list[dict], command: str, plot_rel: str) -> str:
-    rows = ["| run | flags | epochs | samples | wall-clock (min) | val (deg) | "
-            "low O mean / median | low O acc@10/20/30 | moderate O mean / median | "
-            "moderate O acc@10/20/30 |", "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [f"| run | flags | epochs | samples | {RUN_COLUMNS} |",
+            "|---|---|---|---|" + "---|" * RUN_COLUMNS.count("|") + "---|"]
     for r in results:
         samples = sum(h["samples"] for h in r["history"])
         rows.append(f"| {r['name']} | `{r['flags']}` | {len(r['history'])} | {samples} | "
                     f"{run_cells(r)} |")
     return "\n".join([BEGIN, "", f"Command: `{command}`", "", test_set_note(results), "",
                       *rows, "", f"![learning curves]({plot_rel})", "", END])
+
+
+RUN_COLUMNS = ("wall-clock (min) | val (deg) | low O mean / median | low O acc@10/20/30 | "
+               "moderate O mean / median | moderate O acc@10/20/30")  # run_cells' headers
 
 
 def run_cells(r: dict) -> str:
@@ -120,6 +123,14 @@ def test_set_note(results: list[dict]) -> str:
     return (f"Held-out test set: {n_lo} segments at low O (< 0.2), {n_mo} at moderate O "
             "(>= 0.2). Errors in degrees; accuracy = fraction below 10/20/30 degrees; val = "
             "the last epoch's mean error on the held-out shards of the training set.")
+
+
+def relative_to_doc(path: Path, doc: Path) -> str:
+    """``path`` as the Markdown file ``doc`` links it: relative to doc's folder where it can be."""
+    try:
+        return str(path.resolve().relative_to(doc.resolve().parent))
+    except ValueError:
+        return str(path)
 
 
 def write_section(doc: Path, section: str, begin: str = BEGIN, end: str = END) -> None:
@@ -179,11 +190,7 @@ def main() -> None:
     command = (f"scripts/study_learning.py --train {args.train} --test {args.test} "
                f"--runs {args.runs} --epochs {args.epochs} --width {args.width} "
                f"--points {args.points}" + (" --quick" if args.quick else ""))
-    try:
-        plot_rel = str(plot_path.resolve().relative_to(args.doc.resolve().parent))
-    except ValueError:
-        plot_rel = str(plot_path)
-    write_section(args.doc, markdown(ordered, command, plot_rel))
+    write_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)))
     print(f"study: {len(ordered)} runs; {args.doc}, {plot_path}")
 
 

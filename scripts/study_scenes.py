@@ -25,7 +25,16 @@ from pathlib import Path
 
 import numpy as np
 from plot_run import plot_curves
-from study_learning import Variant, run_cells, score, test_set_note, train, write_section
+from study_learning import (
+    RUN_COLUMNS,
+    Variant,
+    relative_to_doc,
+    run_cells,
+    score,
+    test_set_note,
+    train,
+    write_section,
+)
 
 from learn.data import DataError, read_manifest
 from learn.memory import keep_freed_memory
@@ -69,9 +78,8 @@ def plot(results: list[dict], path: Path) -> None:
 
 
 def markdown(results: list[dict], command: str, plot_rel: str) -> str:
-    rows = ["| scenes x views | frames | segments seen | wall-clock (min) | val (deg) | "
-            "low O mean / median | low O acc@10/20/30 | moderate O mean / median | "
-            "moderate O acc@10/20/30 |", "|---|---|---|---|---|---|---|---|---|"]
+    rows = [f"| scenes x views | frames | segments seen | {RUN_COLUMNS} |",
+            "|---|---|---|" + "---|" * RUN_COLUMNS.count("|") + "---|"]
     for r in results:
         seen = sum(h["samples"] for h in r["history"])
         rows.append(f"| {r['scenes']} x {r['views']} | {r['frames']} | {seen} | {run_cells(r)} |")
@@ -127,11 +135,8 @@ def main() -> None:
     command = (f"scripts/study_scenes.py --train {' '.join(map(str, args.train))} "
                f"--test {args.test} --runs {args.runs} --arch {args.arch} "
                f"--epochs {args.epochs} --batch-size {args.batch_size}")
-    try:
-        plot_rel = str(plot_path.resolve().relative_to(args.doc.resolve().parent))
-    except ValueError:
-        plot_rel = str(plot_path)
-    write_section(args.doc, markdown(ordered, command, plot_rel), BEGIN, END)
+    write_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)),
+                  BEGIN, END)
     print(f"study: {len(ordered)} runs; {args.doc}, {plot_path}; "
           f"mean low O by scenes: {np.round([r['test']['low']['mean'] for r in ordered], 1)}")
 
