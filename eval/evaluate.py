@@ -17,7 +17,7 @@ import numpy as np
 
 from eval.metrics import add, adds, rotation_error_deg
 from eval.sources import TestSet
-from learn.checkpoint import SAME_POINTS_M, CheckpointError
+from learn.checkpoint import CheckpointError
 from learn.predict import Predictor
 
 #: the errors of a record; all ``inf`` for a miss
@@ -30,12 +30,11 @@ def check_compatible(predictor: Predictor, test: TestSet) -> None:
     if mine.name != theirs.name:
         raise CheckpointError(f"--checkpoint {predictor.path}: trained for {mine.name}, but "
                               f"the test object is {theirs.name}")
-    if not mine.same_frame(theirs):
+    mismatch = mine.frame_mismatch(theirs)
+    if mismatch is not None:
         raise CheckpointError(
             f"--checkpoint {predictor.path}: its object frame ({mine.asset_source}) differs "
-            f"from the test data's ({theirs.asset_source}): model points differ by more than "
-            f"{SAME_POINTS_M * 1000:g} mm (hash {mine.points_hash[:12]} != "
-            f"{theirs.points_hash[:12]})")
+            f"from the test data's ({theirs.asset_source}): {mismatch}")
 
 
 def method_name(path: str | Path, taken: set[str]) -> str:

@@ -11,11 +11,22 @@ from pathlib import Path
 import numpy as np
 import torch
 
-FORMAT = "rotsim.checkpoint/1"
-#: Two models are in the same object frame when their points agree within this (metres): text
-#: round trips (points.xyz) and float32 storage change the bytes, not the geometry.
-SAME_POINTS_M = 1e-5
+from sim.geometry import surface_distance
 
+FORMAT = "rotsim.checkpoint/1"
+#: Model points that agree within this (metres) are the same geometry whatever their order:
+#: text round trips (points.xyz) and float32 storage change the bytes, not the points.
+SAME_POINTS_M = 1e-5
+#: Two models are the same object in the same frame when each one's points lie on the other's
+#: surface within this (metres). A re-triangulation of the same solid moves its surface by less
+#: than 0.05 mm (manifold3d 3.x against 4.x, tests/test_object_identity.py), and points sampled
+#: on it by up to 13 mm; scaling the drill by 1 % moves its surface by up to 1.2 mm.
+SAME_SURFACE_M = 3e-4
+#: ... and when the points of each cover the other's: no point of one is farther than this
+#: fraction of the object's diameter from the nearest point of the other (a part missing on
+#: one side leaves a hole). Two independent samples of 2,620 points on the same surface stay
+#: within about 3 % on the built-ins.
+COVER_FRACTION = 0.08
 
 def rotsim_version() -> str:
     try:
@@ -33,8 +44,10 @@ class ObjectIdentity:
     """What fixes the object frame a network predicts in.
 
     symmetry: the asset's ``Symmetry.to_json()``; points_hash: sha256 of its model points;
-    points: the model points themselves ((N, 3) float32 metres; a tensor in checkpoints),
-    which decide ``same_frame`` (checkpoints written before they were stored have None)."""
+    points: the model points themselves ((N, 3) float32 metres; a tensor in checkpoints;
+    None in checkpoints written before they were stored); mesh: the object's surface
+    (``trimesh.Trimesh``, metres) where the identity comes from an asset, never stored. The
+    points and the surface decide ``same_frame``."""
 
     name: str
     class_id: int
@@ -42,6 +55,7 @@ class ObjectIdentity:
     points_hash: str
     symmetry: dict
     points: np.ndarray | torch.Tensor | None = field(default=None, compare=False, repr=False)
+    mesh: object | None = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> dict:
         """The identity for reports (without the points)."""
@@ -57,21 +71,48 @@ class ObjectIdentity:
     @classmethod
     def of_asset(cls, asset, source: str) -> ObjectIdentity:
         return cls(asset.name, asset.class_id, source, asset.points_hash(),
-                   asset.symmetry.to_json(), np.asarray(asset.model_points, np.float32))
+                   asset.symmetry.to_json(), np.asarray(asset.model_points, np.float32),
+                   getattr(asset, "mesh", None))
 
     def same_frame(self, other: ObjectIdentity) -> bool:
-        """Whether both describe the same geometry in the same frame: the same number of
-        points, every point of each within SAME_POINTS_M of a point of the other (in any
-        order). Without points on either side, the points hashes decide."""
+        """Whether both describe the same surface in the same frame (``frame_mismatch`` is
+        None)."""
+        return self.frame_mismatch(other) is None
+
+    def frame_mismatch(self, other: ObjectIdentity) -> str | None:
+        """Why the two are not the same object in the same frame, None when they are.
+
+        The same points (every point of each within SAME_POINTS_M of one of the other's, in
+        any order) decide at once. Otherwise the surface decides, so that a re-triangulation
+        of the same solid (which moves sampled points by millimetres) is still the same
+        object: the points of the side without a mesh must lie on the other side's mesh
+        within SAME_SURFACE_M, and the two point sets must cover each other
+        (COVER_FRACTION). Without points on either side, the points hashes decide."""
         if self.points is None or other.points is None:
-            return self.points_hash == other.points_hash
+            return None if self.points_hash == other.points_hash else \
+                f"model points hash {self.points_hash[:12]} != {other.points_hash[:12]}"
         a, b = (np.asarray(p, np.float64).reshape(-1, 3) for p in (self.points, other.points))
-        if len(a) != len(b):
-            return False
         from scipy.spatial import cKDTree
 
-        return bool(cKDTree(b).query(a)[0].max() <= SAME_POINTS_M
-                    and cKDTree(a).query(b)[0].max() <= SAME_POINTS_M)
+        tree_a, tree_b = cKDTree(a), cKDTree(b)
+        b_to_a, a_to_b = tree_a.query(b)[0], tree_b.query(a)[0]
+        if len(a) == len(b) and max(b_to_a.max(), a_to_b.max()) <= SAME_POINTS_M:
+            return None
+        surface, points = (other.mesh, a) if other.mesh is not None else (self.mesh, b)
+        if surface is None:
+            return (f"model points differ by up to {1000 * max(b_to_a.max(), a_to_b.max()):.2f}"
+                    " mm and neither side has a surface to compare them with")
+        off = surface_distance(surface.vertices, surface.faces, points).max()
+        if off > SAME_SURFACE_M:
+            return (f"model points lie up to {1000 * off:.2f} mm off the other's surface "
+                    f"(at most {1000 * SAME_SURFACE_M:g} mm)")
+        diameter = np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))
+        gap = max(b_to_a.max(), a_to_b.max())
+        if gap > COVER_FRACTION * diameter:
+            return (f"model points leave a gap of {1000 * gap:.1f} mm in the other's (at most "
+                    f"{100 * COVER_FRACTION:g} % of the {1000 * diameter:.0f} mm diameter): "
+                    "a part of one is missing on the other")
+        return None
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:

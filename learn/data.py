@@ -79,8 +79,10 @@ def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
 
 
 def finish(points: np.ndarray, pose: np.ndarray, options: SegmentOptions, augment: Augment,
-           rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """Sample n points, remove the translation, and make the axis-angle label."""
+           rng: np.random.Generator, rotvec: np.ndarray | None = None
+           ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sample n points, remove the translation, and make the axis-angle label (``rotvec``,
+    the (3,) axis-angle of ``pose``'s rotation, when the caller has it already)."""
     pts = sample_points(points, options.points, rng).astype(np.float64)
     match options.translation:
         case "gt":
@@ -91,7 +93,7 @@ def finish(points: np.ndarray, pose: np.ndarray, options: SegmentOptions, augmen
             assert_never(options.translation)
     if augment.centroid_sigma > 0:
         t = t + rng.normal(0.0, augment.centroid_sigma, 3)
-    label = Rotation.from_matrix(pose[:3, :3]).as_rotvec()
+    label = Rotation.from_matrix(pose[:3, :3]).as_rotvec() if rotvec is None else rotvec
     return torch.from_numpy((pts - t).astype(np.float32)), torch.from_numpy(
         label.astype(np.float32))
 
@@ -217,11 +219,15 @@ class ShardSegments(SegmentDataset):
             raise DataError(f"--data {self.root}: no segments of {self.asset.name} with at least "
                             f"{options.min_points} points and occlusion in [{lo}, {hi}]")
         self.items: list[ShardItem] = rows
+        #: (N, 3) axis-angle labels of the items, computed at once (scipy's per-matrix call
+        #: costs about a millisecond a read)
+        self.rotvecs = Rotation.from_matrix(np.stack([r.pose[:3, :3] for r in rows])).as_rotvec()
         self._files: dict[int, h5py.File] = {}
+        self._points: dict[int, h5py.Dataset] = {}
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        state["_files"] = {}
+        state["_files"], state["_points"] = {}, {}
         return state
 
     def _file(self, k: int) -> h5py.File:
@@ -230,9 +236,15 @@ class ShardSegments(SegmentDataset):
         return self._files[k]
 
     def stored_points(self, index: int) -> np.ndarray:
-        """(P, 3) float32 camera-frame points stored for item ``index`` (all of them)."""
+        """(P, 3) float32 camera-frame points stored for item ``index`` (all of them).
+
+        Each shard's points dataset is opened once and kept: HDF5's chunk cache belongs to the
+        open dataset, so segments read again (every epoch) are not decompressed again while
+        their chunks stay in it."""
         item = self.items[index]
-        return self._file(item.shard)["instances/points"][item.start:item.stop]
+        if item.shard not in self._points:
+            self._points[item.shard] = self._file(item.shard)["instances/points"]
+        return self._points[item.shard][item.start:item.stop]
 
     def source(self, index: int) -> str:
         """``shard-NNNNN.h5:frame`` of item ``index``."""
@@ -249,7 +261,8 @@ class ShardSegments(SegmentDataset):
                                 self.options.points)
         else:
             pts = self.stored_points(index)
-        points, label = finish(pts, item.pose, self.options, self.augment, rng)
+        points, label = finish(pts, item.pose, self.options, self.augment, rng,
+                               self.rotvecs[index])
         meta = {"source": self.source(index), "occlusion": item.occlusion, "index": index}
         return points, label, meta
 

@@ -1,11 +1,9 @@
 #!/usr/bin/env bash
-# Install rotsim and everything it needs: system OpenGL (OSMesa, EGL), a virtual environment in
-# .venv, the CPU build of PyTorch, then the package in editable mode with its dev extras.
-# Idempotent: rerunning it only installs what is missing.
+# Install rotsim and everything it needs: system OpenGL (OSMesa, EGL), then a virtual environment
+# in .venv holding exactly requirements.lock (the CPU build of PyTorch included), then the
+# package in editable mode. Idempotent: rerunning it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-
-TORCH_SPEC="torch==2.13.0"   # the CPU build on local disk; an open range pulls a multi-GB CUDA build
 
 # OSMesa (the default platform) and Mesa's EGL (PYOPENGL_PLATFORM=egl, the GPU code path, which
 # also runs on the CPU): installed where missing.
@@ -26,16 +24,26 @@ if [ ${#missing[@]} -gt 0 ]; then
   fi
 fi
 
-if [ ! -x .venv/bin/python ]; then
-  echo "setup: creating .venv"
-  python3 -m venv .venv
-fi
+# .venv holds exactly requirements.lock (scripts/lock.sh): built from it with hashes required and
+# no dependency resolution, rebuilt from scratch when the lock changes, checked by pip check.
+# Nothing is upgraded: pip is the one the venv comes with. The project itself is installed
+# editable on top, without its dependencies (they are the lock's) and with the lock's setuptools.
 PY=.venv/bin/python
-stamp=.venv/.rotsim-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ "$0" -nt "$stamp" ]; then
-  $PY -m pip install -q --upgrade pip
-  $PY -m pip install -q "$TORCH_SPEC"
-  $PY -m pip install -q -e ".[dev]"
-  touch "$stamp"
+lock_sha=$(sha256sum requirements.lock | cut -d' ' -f1)
+stamp=.venv/.rotsim-lock
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$lock_sha" ]; then
+  if [ -d .venv ]; then echo "setup: requirements.lock changed: rebuilding .venv"; fi
+  rm -rf .venv
+  echo "setup: creating .venv from requirements.lock"
+  python3 -m venv .venv
+  $PY -m pip install -q --no-deps --require-hashes --no-compile -r requirements.lock
+  echo "$lock_sha" > "$stamp"
+  rm -f .venv/.rotsim-project
 fi
-echo "setup: ok ($($PY -c 'import sys; print(sys.version.split()[0])'), $($PY -c 'import torch; print("torch", torch.__version__)'))"
+project_sha=$(cat pyproject.toml "$0" | sha256sum | cut -d' ' -f1)
+if [ ! -f .venv/.rotsim-project ] || [ "$(cat .venv/.rotsim-project)" != "$project_sha" ]; then
+  $PY -m pip install -q --no-deps --no-build-isolation -e .
+  echo "$project_sha" > .venv/.rotsim-project
+fi
+$PY -m pip check >/dev/null || { $PY -m pip check >&2; echo "setup: pip check failed" >&2; exit 1; }
+echo "setup: ok ($($PY -c 'import sys; print(sys.version.split()[0])'), $($PY -c 'import torch; print("torch", torch.__version__)'), the lock's $(grep -c '^[a-zA-Z0-9_.-]*==' requirements.lock) packages)"

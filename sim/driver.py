@@ -17,16 +17,23 @@ import subprocess
 import time
 import traceback
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from sim.config import ConfigError, GenerateConfig
+from sim.provenance import (
+    DATA_PACKAGES,
+    GL_RENDERER,
+    VersionChange,
+    installed_versions,
+    probe_gl_renderer,
+    version_changes,
+)
 from sim.shards import check_shard, shard_name, sidecar_path, temporary_path
 
-PACKAGES = ("numpy", "pybullet", "pyrender-maintained", "PyOpenGL", "trimesh", "h5py",
-            "manifold3d")
+#: the versions a manifest records: those that change the data, and h5py (the files)
+RECORDED_PACKAGES = (*DATA_PACKAGES, "h5py")
 
 
 class GenerateError(RuntimeError):
@@ -141,11 +148,44 @@ def plan(config: GenerateConfig) -> tuple[list[int], dict[int, str]]:
     return todo, reasons
 
 
+def check_versions(config: GenerateConfig, kept: int, allow: bool) -> list[VersionChange]:
+    """Compare the dataset's recorded versions (``DATA_PACKAGES`` and the GL renderer) with
+    this install's before a resume adds to its ``kept`` complete shards. A difference raises
+    ConfigError, one line naming each package and both versions, unless ``allow``; the changes
+    are returned (for the manifest). Nothing is compared when no shard is kept."""
+    manifest = Path(config.out) / "manifest.json"
+    if kept == 0 or not manifest.exists():
+        return []
+    old = json.loads(manifest.read_text())
+    changes = version_changes(old.get("versions", {}), installed_versions())
+    if old.get(GL_RENDERER):
+        now = probe_gl_renderer()
+        if now is not None:
+            changes += version_changes({GL_RENDERER: old[GL_RENDERER]}, {GL_RENDERER: now})
+    if changes and not allow:
+        raise ConfigError(
+            f"--out {config.out}: its {kept} complete shards were made with "
+            f"{'; '.join(c.describe() for c in changes)}: resuming would mix data of both; "
+            "install the versions it was made with, use a new --out, or pass "
+            "--allow-version-change to go on (recorded in its manifest)")
+    return changes
+
+
 def write_manifest(config: GenerateConfig, command: list[str], status: str,
-                   gl_renderer: str = "", startup: dict[str, float] | None = None) -> Path:
+                   gl_renderer: str = "", startup: dict[str, float] | None = None,
+                   version_change: list[VersionChange] | None = None) -> Path:
     """Write ``manifest.json`` atomically: provenance, the shard list (complete shards) and,
-    when given, the run's start-up moments (``StartupClock.marks``)."""
+    when given, the run's start-up moments (``StartupClock.marks``). The record of version
+    changes that were allowed on resume (``allowed_version_changes``) is carried over from the
+    manifest there, with ``version_change``'s added."""
     out = Path(config.out)
+    allowed = _allowed_changes(out / "manifest.json")
+    if version_change:
+        allowed.append({"written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                        "frames_before": sum(config.shard_frames(k)
+                                             for k in range(config.num_shards)
+                                             if sidecar_path(out / shard_name(k)).exists()),
+                        "changes": [c.to_json() for c in version_change]})
     shards = []
     for k in range(config.num_shards):
         side = sidecar_path(out / shard_name(k))
@@ -168,13 +208,16 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "compression": config.compression,
         "classes": catalog.class_table(),
         "shards": shards,
-        "versions": {"python": platform.python_version(), **_versions()},
-        "gl_renderer": gl_renderer,
+        "versions": {"python": platform.python_version(),
+                     **installed_versions(RECORDED_PACKAGES)},
+        GL_RENDERER: gl_renderer,
         "git_revision": _git_revision(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     if startup:
         manifest["startup"] = startup
+    if allowed:
+        manifest["allowed_version_changes"] = allowed
     path = out / "manifest.json"
     tmp = temporary_path(path)
     tmp.write_text(json.dumps(manifest, indent=1))
@@ -185,16 +228,19 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
 def run(config: GenerateConfig, command: list[str],
         on_frames: Callable[[int], None] = lambda n: None,
         on_plan: Callable[[list[int], dict], None] = lambda todo, reasons: None,
-        startup: StartupClock | None = None) -> list[int]:
+        startup: StartupClock | None = None, allow_version_change: bool = False) -> list[int]:
     """Plan, generate what is missing, write the manifest; returns the shards generated.
-    With ``startup``, the moments the pool starts ("pool_s") and is ready ("startup_s", local
-    backend), and the CPU time before each, are marked on it and its marks go into the
-    manifest."""
+    A resume made by other versions than the kept shards is refused unless
+    ``allow_version_change`` (``check_versions``). With ``startup``, the moments the pool
+    starts ("pool_s") and is ready ("startup_s", local backend), and the CPU time before each,
+    are marked on it and its marks go into the manifest."""
     todo, reasons = plan(config)
+    changes = check_versions(config, config.num_shards - len(todo), allow_version_change) \
+        if todo else []
     on_plan(todo, reasons)
     Path(config.out).mkdir(parents=True, exist_ok=True)
     _clean_temporaries(Path(config.out))
-    write_manifest(config, command, "running")
+    write_manifest(config, command, "running", version_change=changes)
     clock = startup if startup is not None else StartupClock()  # its marks kept if asked
     clock.mark("pool_s")
     clock.mark_cpu("driver_cpu_s", time.process_time())
@@ -248,14 +294,14 @@ def process_alive(pid: int) -> bool:
         return True
 
 
-def _versions() -> dict:
-    out = {}
-    for name in PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+def _allowed_changes(manifest: Path) -> list[dict]:
+    """The ``allowed_version_changes`` of an existing manifest (empty when there is none)."""
+    if not manifest.exists():
+        return []
+    try:
+        return list(json.loads(manifest.read_text()).get("allowed_version_changes", []))
+    except (OSError, ValueError):
+        return []
 
 
 def _git_revision() -> str:

@@ -1,8 +1,11 @@
-"""Object identity by geometry (issue 11, defect 8): a checkpoint trained on shards is accepted
-on their own sim-export, whose points.xyz is text, and refused on another object frame."""
+"""Object identity by geometry (issue 11, defect 8; by the surface since issue 20): a checkpoint
+trained on shards is accepted on their own sim-export, whose points.xyz is text, and on the
+same object built by another manifold3d (other sampled points, the same surface); refused on
+another object frame, a scaled object or a part of it."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -35,7 +38,7 @@ def test_checkpoint_accepted_on_its_own_export(drill, tmp_path):
 
 def test_text_rounding_is_the_same_frame_but_a_shift_is_not(drill):
     """Points written with %.6f (what the export did) hash differently yet are the same
-    geometry; a 0.1 mm shift or a reordering within 1e-5 m are decided by geometry too."""
+    geometry; a reordering is the same points; a 1 mm shift is off the surface."""
     mine = trained_on(drill)
     rounded = SimpleNamespace(model_points=np.round(drill.model_points, 6), name=drill.name,
                               class_id=drill.class_id, symmetry=drill.symmetry,
@@ -46,10 +49,12 @@ def test_text_rounding_is_the_same_frame_but_a_shift_is_not(drill):
     shuffled = drill.model_points[np.random.default_rng(0).permutation(len(drill.model_points))]
     assert ObjectIdentity(**{**mine.identity.to_checkpoint(), "points": shuffled}
                           ).same_frame(mine.identity)
-    shifted = ObjectIdentity(**{**mine.identity.to_checkpoint(),
-                                "points": drill.model_points + [1e-4, 0, 0]})
-    with pytest.raises(CheckpointError, match="differ by more than 0.01 mm"):
-        check_compatible(mine, SimpleNamespace(identity=shifted))
+    shifted = ObjectIdentity.of_asset(drill, "builtin")
+    shifted = SimpleNamespace(identity=ObjectIdentity(
+        **{**shifted.to_checkpoint(), "points": drill.model_points + [1e-3, 0, 0]},
+        mesh=drill.mesh.copy().apply_translation([1e-3, 0, 0])))
+    with pytest.raises(CheckpointError, match=r"lie up to 1\.\d+ mm off the other's surface"):
+        check_compatible(mine, shifted)
 
 
 def test_old_checkpoints_without_points_fall_back_to_the_hash(drill):
@@ -58,3 +63,37 @@ def test_old_checkpoints_without_points_fall_back_to_the_hash(drill):
     assert ObjectIdentity(**old).same_frame(ObjectIdentity.of_asset(drill, "builtin"))
     assert not ObjectIdentity(**{**old, "points_hash": "other"}).same_frame(
         ObjectIdentity.of_asset(drill, "builtin"))
+
+
+RECORDS = sorted((Path(__file__).parent / "data" / "builtin_shapes").glob("manifold3d-*.npz"))
+
+
+@pytest.mark.parametrize("record", RECORDS, ids=lambda p: p.stem)
+def test_checkpoint_of_either_manifold3d_build_is_accepted(drill, record):
+    """A checkpoint trained on the drill as manifold3d 3.5.5 or 4.0.0 built it stores that
+    build's model points (which differ by millimetres between the builds): eval accepts it on
+    the drill of this install."""
+    old = np.load(record)["035_power_drill/model_points"]
+    stored = {**ObjectIdentity.of_asset(drill, "builtin").to_checkpoint(), "points": old,
+              "points_hash": "trained-before"}
+    ckpt = SimpleNamespace(identity=ObjectIdentity(**stored), path="runs/old/best.pt")
+    check_compatible(ckpt, SimpleNamespace(identity=ObjectIdentity.of_asset(drill, "builtin")))
+
+
+def _checkpoint_with(points: np.ndarray, drill) -> SimpleNamespace:
+    stored = {**ObjectIdentity.of_asset(drill, "builtin").to_checkpoint(), "points": points}
+    return SimpleNamespace(identity=ObjectIdentity(**stored), path="runs/x/best.pt")
+
+
+def test_scaled_other_or_partial_object_is_refused(drill):
+    test = SimpleNamespace(identity=ObjectIdentity.of_asset(drill, "builtin"))
+    with pytest.raises(CheckpointError, match="off the other's surface"):
+        check_compatible(_checkpoint_with(drill.model_points * 1.01, drill), test)
+    pitcher = load_catalog(None).get("pitcher").model_points
+    with pytest.raises(CheckpointError, match="off the other's surface"):
+        check_compatible(_checkpoint_with(pitcher, drill), test)
+    # the drill without its front: every point on the surface, but a part is missing
+    points = drill.model_points
+    front = points[:, 0] > np.quantile(points[:, 0], 0.8)
+    with pytest.raises(CheckpointError, match="a part of one is missing on the other"):
+        check_compatible(_checkpoint_with(points[~front], drill), test)

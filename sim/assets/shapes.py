@@ -118,8 +118,17 @@ def weld(vertices: np.ndarray, faces: np.ndarray, distance: float
     return vertices[first], faces[kept], kept
 
 
-def _cross_section(polygon) -> m3.CrossSection:
-    return m3.CrossSection([np.asarray(polygon, float)], m3.FillRule.NonZero)
+def _cross_section(polygon: Sequence[Sequence[float]]) -> m3.CrossSection:
+    """The polygon read by the non-zero winding rule, under manifold3d 3.x and 4.x alike.
+
+    3.x takes the rule as an argument (``FillRule.NonZero``); 4.0 dropped it, its plain
+    constructor applies the positive rule (which drops mirrored, clockwise polygons: the
+    clamps would lose a quarter of their volume) and offers ``CrossSection.non_zero``.
+    """
+    contours = [np.asarray(polygon, float)]
+    if hasattr(m3.CrossSection, "non_zero"):  # manifold3d >= 4.0
+        return m3.CrossSection.non_zero(contours)
+    return m3.CrossSection(contours, m3.FillRule.NonZero)
 
 
 def _hull_vertices(solid: m3.Manifold) -> np.ndarray:

@@ -43,6 +43,9 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
         help="which O is controlled: in-frame (default) or truncation-aware")
     add("--occluder", choices=["auto", "resting", "floating"],
         help="occluders rest on the support, float, or auto: resting, else floating")
+    add("--allow-version-change", action="store_const", const=True,
+        help="resume a dataset made with other package versions or another GL renderer "
+             "(refused by default: the data would mix; the change is recorded in the manifest)")
     add("--compression", choices=["gzip", "lzf", "zstd"],
         help="image codec: gzip (default, any HDF5 reader), lzf (faster, larger files, "
              "plain h5py), zstd (fastest and smallest; needs hdf5plugin to write and read)")

@@ -49,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             run(config, ["sim-generate", *argv], on_frames=lambda n: bar.update(n),
-                on_plan=on_plan, startup=startup)
+                on_plan=on_plan, startup=startup,
+                allow_version_change=bool(args.allow_version_change))
         finally:
             if bar is not None:
                 bar.close()

@@ -102,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
                  for v in levels]}
     write_sweep(root, sweep)
     common = generate_argv(generate_options(args)) + (
-        ["--config", args.config] if args.config else [])
+        ["--config", args.config] if args.config else []) + (
+        ["--allow-version-change"] if args.allow_version_change else [])
     chosen = {e["level"]: e.get("occluder") for e in (previous or {}).get("levels", [])}
     for entry in sweep["levels"]:
         folder = root / entry["dir"]
