@@ -17,15 +17,16 @@ FORMAT = "rotsim.checkpoint/1"
 #: Model points that agree within this (metres) are the same geometry whatever their order:
 #: text round trips (points.xyz) and float32 storage change the bytes, not the points.
 SAME_POINTS_M = 1e-5
-#: Two models are the same object in the same frame when each one's points lie on the other's
-#: surface within this (metres). A re-triangulation of the same solid moves its surface by less
-#: than 0.05 mm (manifold3d 3.x against 4.x, tests/test_object_identity.py), and points sampled
-#: on it by up to 13 mm; scaling the drill by 1 % moves its surface by up to 1.2 mm.
+#: Two models are the same object in the same frame when their points lie on the object's
+#: surface within this (metres). The built-ins as manifold3d 3.5.5 and 4.0.0 triangulate them
+#: have the same surfaces (each build's points lie within 1e-7 m of the other's mesh), while
+#: points sampled on them differ by millimetres; scaling the drill by 1 % moves its points up to
+#: 1.3 mm off the surface, by 0.3 % up to 0.4 mm (tests/test_builtin_shapes.py).
 SAME_SURFACE_M = 3e-4
 #: ... and when the points of each cover the other's: no point of one is farther than this
 #: fraction of the object's diameter from the nearest point of the other (a part missing on
-#: one side leaves a hole). Two independent samples of 2,620 points on the same surface stay
-#: within about 3 % on the built-ins.
+#: one side leaves a hole). The 3.5.5 and 4.0.0 samples of 2,620 points of every built-in
+#: leave gaps of at most 4.2 % of its diameter in each other.
 COVER_FRACTION = 0.08
 
 def rotsim_version() -> str:
@@ -85,9 +86,10 @@ class ObjectIdentity:
         The same points (every point of each within SAME_POINTS_M of one of the other's, in
         any order) decide at once. Otherwise the surface decides, so that a re-triangulation
         of the same solid (which moves sampled points by millimetres) is still the same
-        object: the points of the side without a mesh must lie on the other side's mesh
-        within SAME_SURFACE_M, and the two point sets must cover each other
-        (COVER_FRACTION). Without points on either side, the points hashes decide."""
+        object: both sides' points must lie within SAME_SURFACE_M of each mesh there is (a
+        side's own points off its own mesh, e.g. a moved points.xyz, are another frame too),
+        and the two point sets must cover each other (COVER_FRACTION). Without points on
+        either side, the points hashes decide."""
         if self.points is None or other.points is None:
             return None if self.points_hash == other.points_hash else \
                 f"model points hash {self.points_hash[:12]} != {other.points_hash[:12]}"
@@ -98,14 +100,15 @@ class ObjectIdentity:
         b_to_a, a_to_b = tree_a.query(b)[0], tree_b.query(a)[0]
         if len(a) == len(b) and max(b_to_a.max(), a_to_b.max()) <= SAME_POINTS_M:
             return None
-        surface, points = (other.mesh, a) if other.mesh is not None else (self.mesh, b)
-        if surface is None:
+        surfaces = [mesh for mesh in (other.mesh, self.mesh) if mesh is not None]
+        if not surfaces:
             return (f"model points differ by up to {1000 * max(b_to_a.max(), a_to_b.max()):.2f}"
                     " mm and neither side has a surface to compare them with")
-        off = surface_distance(surface.vertices, surface.faces, points).max()
-        if off > SAME_SURFACE_M:
-            return (f"model points lie up to {1000 * off:.2f} mm off the other's surface "
-                    f"(at most {1000 * SAME_SURFACE_M:g} mm)")
+        for mesh in surfaces:  # both point sets on each surface there is
+            off = max(surface_distance(mesh.vertices, mesh.faces, p).max() for p in (a, b))
+            if off > SAME_SURFACE_M:
+                return (f"model points lie up to {1000 * off:.2f} mm off the object's surface "
+                        f"(at most {1000 * SAME_SURFACE_M:g} mm)")
         diameter = np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))
         gap = max(b_to_a.max(), a_to_b.max())
         if gap > COVER_FRACTION * diameter:

@@ -6,4 +6,4 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export HDF5_USE_FILE_LOCKING=FALSE
 .venv/bin/ruff check sim learn eval tests scripts
-exec .venv/bin/python -m pytest "$@"
+exec .venv/bin/python -m pytest -n auto --dist worksteal "$@"

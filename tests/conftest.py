@@ -1,10 +1,20 @@
-"""Shared fixtures: the real YCB sample meshes."""
+"""Shared fixtures: the real YCB sample meshes, the tiny generation jobs.
+
+Under pytest-xdist (``scripts/test.sh`` runs one worker per core) each worker computes on one
+thread: torch's OpenMP threads of two workers on two cores wait on each other, which made the
+training tests four times slower than run alone. Set before torch is imported, so that the
+processes the tests start (learn-train, torchrun) inherit it too.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ["OMP_NUM_THREADS"] = "1"
 
 YCB_SAMPLE = Path(__file__).parent / "data" / "ycb_sample" / "models"
 

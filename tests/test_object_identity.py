@@ -53,7 +53,7 @@ def test_text_rounding_is_the_same_frame_but_a_shift_is_not(drill):
     shifted = SimpleNamespace(identity=ObjectIdentity(
         **{**shifted.to_checkpoint(), "points": drill.model_points + [1e-3, 0, 0]},
         mesh=drill.mesh.copy().apply_translation([1e-3, 0, 0])))
-    with pytest.raises(CheckpointError, match=r"lie up to 1\.\d+ mm off the other's surface"):
+    with pytest.raises(CheckpointError, match=r"lie up to 1\.\d+ mm off the object's surface"):
         check_compatible(mine, shifted)
 
 
@@ -87,10 +87,10 @@ def _checkpoint_with(points: np.ndarray, drill) -> SimpleNamespace:
 
 def test_scaled_other_or_partial_object_is_refused(drill):
     test = SimpleNamespace(identity=ObjectIdentity.of_asset(drill, "builtin"))
-    with pytest.raises(CheckpointError, match="off the other's surface"):
+    with pytest.raises(CheckpointError, match="off the object's surface"):
         check_compatible(_checkpoint_with(drill.model_points * 1.01, drill), test)
     pitcher = load_catalog(None).get("pitcher").model_points
-    with pytest.raises(CheckpointError, match="off the other's surface"):
+    with pytest.raises(CheckpointError, match="off the object's surface"):
         check_compatible(_checkpoint_with(pitcher, drill), test)
     # the drill without its front: every point on the surface, but a part is missing
     points = drill.model_points

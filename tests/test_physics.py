@@ -93,13 +93,18 @@ def test_settled_scenes_do_not_interpenetrate_and_stay_at_rest(support):
 def test_ten_objects_settle_within_two_seconds_of_simulated_time():
     """Low drops onto the heap and rolling/spinning resistance: a 10-object scene comes to
     rest (the same rest test) in under 2.5 s of simulated time on average (it took 4.2 s when
-    objects were dropped in a column and cans rocked on the spot; 2.1 s with these seeds and
-    the 21-object catalogue)."""
+    objects were dropped in a column and cans rocked on the spot). Averaged over 30 scenes
+    (seeds 3 to 7, six scenes each): the time of one scene is chaotic (1.3 to 4.8 s), so six
+    scenes alone gave 2.1 s under manifold3d 3.5.5 and 2.9 s under 4.0.0, whose
+    re-triangulated meshes start other trajectories; over these 30, 1.96 +- 0.17 s and
+    2.12 +- 0.20 s (issue 20)."""
     catalog = load_catalog()
     config = SceneConfig(distractors=(9, 9))
-    rng = np.random.default_rng(3)
-    seconds = [build_scene(catalog, config, rng).settle_steps * config.physics.timestep
-               for _ in range(6)]
+    seconds = []
+    for seed in range(3, 8):
+        rng = np.random.default_rng(seed)
+        seconds += [build_scene(catalog, config, rng).settle_steps * config.physics.timestep
+                    for _ in range(6)]
     assert np.mean(seconds) < 2.5
 
 
