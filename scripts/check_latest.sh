@@ -25,10 +25,10 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 bash scripts/compile_requirements.sh "$work/latest.txt" --resolution "$resolution"
 
-pins() { grep -oE '^[A-Za-z0-9_.-]+==[^ ]+' "$1" | tr 'A-Z_' 'a-z-' | sort; }
+pins() { grep -oE '^[A-Za-z0-9_.-]+==[^ ]+' "$1" | tr 'A-Z_' 'a-z-' | sed 's/==/=/' | LC_ALL=C sort -t= -k1,1; }
 label=$([ "$resolution" = highest ] && echo "newest" || echo "lowest")
-changed=$(join -t= -a1 -a2 -e '-' -o 0,1.2,2.2 <(pins requirements.lock | sed 's/==/=/') \
-  <(pins "$work/latest.txt" | sed 's/==/=/') | awk -F= '$2 != $3')
+changed=$(LC_ALL=C join -t= -a1 -a2 -e '-' -o 0,1.2,2.2 <(pins requirements.lock) \
+  <(pins "$work/latest.txt") | awk -F= '$2 != $3')
 if [ -z "$changed" ]; then
   echo "check_latest: the $label releases are the lock's"
 else
