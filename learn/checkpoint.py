@@ -21,13 +21,15 @@ SAME_POINTS_M = 1e-5
 #: surface within this (metres). The built-ins as manifold3d 3.5.5 and 4.0.0 triangulate them
 #: have the same surfaces (each build's points lie within 1e-7 m of the other's mesh), while
 #: points sampled on them differ by millimetres; scaling the drill by 1 % moves its points up to
-#: 1.3 mm off the surface, by 0.3 % up to 0.4 mm (tests/test_builtin_shapes.py).
+#: 1.3 mm off the surface, by 0.3 % up to 0.4 mm (measured on the 2,620 model points;
+#: tests/test_object_identity.py refuses 1 %).
 SAME_SURFACE_M = 3e-4
 #: ... and when the points of each cover the other's: no point of one is farther than this
-#: fraction of the object's diameter from the nearest point of the other (a part missing on
-#: one side leaves a hole). The 3.5.5 and 4.0.0 samples of 2,620 points of every built-in
-#: leave gaps of at most 4.2 % of its diameter in each other.
-COVER_FRACTION = 0.08
+#: fraction of the object's size (the smaller bounding-box diagonal of the two point sets) from
+#: the nearest point of the other (a part missing on one side leaves a hole). The 3.5.5 and
+#: 4.0.0 samples of 2,620 points of every built-in leave gaps of at most 4.2 % of its size in
+#: each other.
+COVER_FRACTION = 0.06
 
 def rotsim_version() -> str:
     try:
@@ -109,7 +111,7 @@ class ObjectIdentity:
             if off > SAME_SURFACE_M:
                 return (f"model points lie up to {1000 * off:.2f} mm off the object's surface "
                         f"(at most {1000 * SAME_SURFACE_M:g} mm)")
-        diameter = np.linalg.norm(np.ptp(np.vstack([a, b]), axis=0))
+        diameter = min(np.linalg.norm(np.ptp(p, axis=0)) for p in (a, b))
         gap = max(b_to_a.max(), a_to_b.max())
         if gap > COVER_FRACTION * diameter:
             return (f"model points leave a gap of {1000 * gap:.1f} mm in the other's (at most "

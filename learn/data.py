@@ -173,7 +173,7 @@ class SegmentDataset(torch.utils.data.Dataset):
 
 class ShardItem(NamedTuple):
     """One target segment of a shard: its points are ``instances/points[start:stop]``;
-    pose (4, 4) float64 object to camera."""
+    pose (4, 4) float64 object to camera; rotvec (3,) its rotation's axis-angle (the label)."""
 
     shard: int
     start: int
@@ -182,6 +182,7 @@ class ShardItem(NamedTuple):
     occlusion: float
     frame: int
     instance_id: int
+    rotvec: np.ndarray | None = None
 
 
 class ShardSegments(SegmentDataset):
@@ -218,10 +219,9 @@ class ShardSegments(SegmentDataset):
         if not rows:
             raise DataError(f"--data {self.root}: no segments of {self.asset.name} with at least "
                             f"{options.min_points} points and occlusion in [{lo}, {hi}]")
-        self.items: list[ShardItem] = rows
-        #: (N, 3) axis-angle labels of the items, computed at once (scipy's per-matrix call
-        #: costs about a millisecond a read)
-        self.rotvecs = Rotation.from_matrix(np.stack([r.pose[:3, :3] for r in rows])).as_rotvec()
+        # the axis-angle labels at once: scipy's per-matrix call costs about 1 ms a read
+        rotvecs = Rotation.from_matrix(np.stack([r.pose[:3, :3] for r in rows])).as_rotvec()
+        self.items: list[ShardItem] = [r._replace(rotvec=v) for r, v in zip(rows, rotvecs)]
         self._files: dict[int, h5py.File] = {}
         self._points: dict[int, h5py.Dataset] = {}
 
@@ -261,8 +261,7 @@ class ShardSegments(SegmentDataset):
                                 self.options.points)
         else:
             pts = self.stored_points(index)
-        points, label = finish(pts, item.pose, self.options, self.augment, rng,
-                               self.rotvecs[index])
+        points, label = finish(pts, item.pose, self.options, self.augment, rng, item.rotvec)
         meta = {"source": self.source(index), "occlusion": item.occlusion, "index": index}
         return points, label, meta
 

@@ -8,7 +8,9 @@
 #   bash scripts/check_latest.sh --lowest  # the same with the floors (uv's lowest-direct)
 #
 # A difference is information, not a failure; a failing test on the newest set is: fix it, or
-# bound the range in pyproject.toml, then refresh the lock (scripts/lock.sh).
+# bound the range in pyproject.toml, then refresh the lock (scripts/lock.sh). torch stays at the
+# lock's CPU build (scripts/compile_requirements.sh's TORCH_PIN): a newer torch is a CUDA build
+# of gigabytes here. uv resolves against PyPI, not this machine's pip configuration.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -44,5 +46,5 @@ python3 -m venv "$venv"
 "$venv/bin/python" -m pip check
 export HDF5_USE_FILE_LOCKING=FALSE
 "$venv/bin/ruff" check sim learn eval tests scripts
-"$venv/bin/python" -m pytest -q -p no:cacheprovider
+"$venv/bin/python" -m pytest -n auto --dist worksteal -q -p no:cacheprovider
 echo "check_latest: the $label releases pass ruff and the default tests"

@@ -5,8 +5,9 @@ drill's 2,620 model points whole (what a checkpoint stores as its object identit
     .venv/bin/python scripts/record_builtin_shapes.py     # writes tests/data/builtin_shapes/
                                                           # manifold3d-<version>.npz
 
-Run it under each supported major of manifold3d (scripts/check_latest.sh's venv holds the
-newest): the tests compare the build at hand with every recorded one.
+Run it under each supported major of manifold3d, e.g. in a venv built from requirements.lock
+with another manifold3d installed over it (``pip install --no-deps manifold3d==3.5.5``,
+``PYTHONPATH=.``): the tests compare the build at hand with every recorded one.
 """
 
 from __future__ import annotations

@@ -28,6 +28,10 @@ fi
 # no dependency resolution, rebuilt from scratch when the lock changes, checked by pip check.
 # Nothing is upgraded: pip is the one the venv comes with. The project itself is installed
 # editable on top, without its dependencies (they are the lock's) and with the lock's setuptools.
+python3 -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || {
+  echo "setup: requirements.lock is for CPython 3.11; python3 is $(python3 --version 2>&1)" >&2
+  exit 1
+}
 PY=.venv/bin/python
 lock_sha=$(sha256sum requirements.lock | cut -d' ' -f1)
 stamp=.venv/.rotsim-lock
@@ -40,7 +44,7 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$lock_sha" ]; then
   echo "$lock_sha" > "$stamp"
   rm -f .venv/.rotsim-project
 fi
-project_sha=$(cat pyproject.toml "$0" | sha256sum | cut -d' ' -f1)
+project_sha=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ ! -f .venv/.rotsim-project ] || [ "$(cat .venv/.rotsim-project)" != "$project_sha" ]; then
   $PY -m pip install -q --no-deps --no-build-isolation -e .
   echo "$project_sha" > .venv/.rotsim-project

@@ -152,11 +152,12 @@ def check_versions(config: GenerateConfig, kept: int, allow: bool) -> list[Versi
     """Compare the dataset's recorded versions (``DATA_PACKAGES`` and the GL renderer) with
     this install's before a resume adds to its ``kept`` complete shards. A difference raises
     ConfigError, one line naming each package and both versions, unless ``allow``; the changes
-    are returned (for the manifest). Nothing is compared when no shard is kept."""
-    manifest = Path(config.out) / "manifest.json"
-    if kept == 0 or not manifest.exists():
+    are returned (for the manifest). Nothing is compared when no shard is kept; a package the
+    manifest does not record (one written before it was recorded) is not compared, nor is the
+    renderer when no GL context can be made to ask (the workers then fail on their own)."""
+    old = _read_manifest(Path(config.out) / "manifest.json")
+    if kept == 0 or old is None:
         return []
-    old = json.loads(manifest.read_text())
     changes = version_changes(old.get("versions", {}), installed_versions())
     if old.get(GL_RENDERER):
         now = probe_gl_renderer()
@@ -173,19 +174,23 @@ def check_versions(config: GenerateConfig, kept: int, allow: bool) -> list[Versi
 
 def write_manifest(config: GenerateConfig, command: list[str], status: str,
                    gl_renderer: str = "", startup: dict[str, float] | None = None,
-                   version_change: list[VersionChange] | None = None) -> Path:
+                   allowed_change: dict | None = None, generating: bool = True) -> Path:
     """Write ``manifest.json`` atomically: provenance, the shard list (complete shards) and,
-    when given, the run's start-up moments (``StartupClock.marks``). The record of version
-    changes that were allowed on resume (``allowed_version_changes``) is carried over from the
-    manifest there, with ``version_change``'s added."""
+    when given, the run's start-up moments (``StartupClock.marks``). ``versions`` are this
+    install's when the run generates shards (``generating``), else the ones recorded there;
+    ``gl_renderer`` is kept as recorded unless given. The record of version changes allowed on
+    resume (``allowed_version_changes``) is carried over, with ``allowed_change`` appended."""
     out = Path(config.out)
-    allowed = _allowed_changes(out / "manifest.json")
-    if version_change:
-        allowed.append({"written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                        "frames_before": sum(config.shard_frames(k)
-                                             for k in range(config.num_shards)
-                                             if sidecar_path(out / shard_name(k)).exists()),
-                        "changes": [c.to_json() for c in version_change]})
+    old = _read_manifest(out / "manifest.json") or {}
+    allowed = list(old.get("allowed_version_changes", []))
+    if allowed_change:
+        allowed.append(allowed_change)
+    versions = {"python": platform.python_version(), **installed_versions(RECORDED_PACKAGES)}
+    if not generating and "versions" in old:
+        versions = old["versions"]
+    # the renderer: the one given (an allowed change), else the one recorded, else the first
+    # shard's
+    gl_renderer = gl_renderer or old.get(GL_RENDERER, "")
     shards = []
     for k in range(config.num_shards):
         side = sidecar_path(out / shard_name(k))
@@ -208,8 +213,7 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "compression": config.compression,
         "classes": catalog.class_table(),
         "shards": shards,
-        "versions": {"python": platform.python_version(),
-                     **installed_versions(RECORDED_PACKAGES)},
+        "versions": versions,
         GL_RENDERER: gl_renderer,
         "git_revision": _git_revision(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -235,12 +239,19 @@ def run(config: GenerateConfig, command: list[str],
     starts ("pool_s") and is ready ("startup_s", local backend), and the CPU time before each,
     are marked on it and its marks go into the manifest."""
     todo, reasons = plan(config)
-    changes = check_versions(config, config.num_shards - len(todo), allow_version_change) \
-        if todo else []
+    kept = [k for k in range(config.num_shards) if k not in set(todo)]
+    changes = check_versions(config, len(kept), allow_version_change) if todo else []
     on_plan(todo, reasons)
     Path(config.out).mkdir(parents=True, exist_ok=True)
     _clean_temporaries(Path(config.out))
-    write_manifest(config, command, "running", version_change=changes)
+    allowed = {"written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+               "frames_before": sum(config.shard_frames(k) for k in kept),
+               "changes": [c.to_json() for c in changes]} if changes else None
+    # the renderer of an allowed change is the dataset's from now on (its first shards'
+    # sidecars still name the old one)
+    renderer = next((c.installed for c in changes if c.package == GL_RENDERER), "") or ""
+    write_manifest(config, command, "running", gl_renderer=renderer, allowed_change=allowed,
+                   generating=bool(todo))
     clock = startup if startup is not None else StartupClock()  # its marks kept if asked
     clock.mark("pool_s")
     clock.mark_cpu("driver_cpu_s", time.process_time())
@@ -267,8 +278,8 @@ def run(config: GenerateConfig, command: list[str],
             raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
                                 "command to resume") from None
         raise
-    write_manifest(config, command, "complete",
-                   startup=startup.marks if startup is not None else None)
+    write_manifest(config, command, "complete", gl_renderer=renderer,
+                   startup=startup.marks if startup is not None else None, generating=bool(todo))
     return todo
 
 
@@ -294,14 +305,12 @@ def process_alive(pid: int) -> bool:
         return True
 
 
-def _allowed_changes(manifest: Path) -> list[dict]:
-    """The ``allowed_version_changes`` of an existing manifest (empty when there is none)."""
-    if not manifest.exists():
-        return []
+def _read_manifest(path: Path) -> dict | None:
+    """An existing manifest's content, None when there is none (or it cannot be read)."""
     try:
-        return list(json.loads(manifest.read_text()).get("allowed_version_changes", []))
+        return json.loads(path.read_text())
     except (OSError, ValueError):
-        return []
+        return None
 
 
 def _git_revision() -> str:

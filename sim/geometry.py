@@ -75,8 +75,13 @@ def surface_distance(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray
     close = np.linalg.norm(points[owner] - centre[face], axis=1) - reach[face] <= bound[owner]
     owner, face = owner[close], face[close]
     out = bound.copy()
-    np.minimum.at(out, owner, _point_triangle_distance(points[owner], tri[face]))
+    for lo in range(0, len(owner), _PAIRS_PER_CHUNK):  # memory: a few arrays of a chunk
+        o, f = owner[lo:lo + _PAIRS_PER_CHUNK], face[lo:lo + _PAIRS_PER_CHUNK]
+        np.minimum.at(out, o, _point_triangle_distance(points[o], tri[f]))
     return out
+
+
+_PAIRS_PER_CHUNK = 200_000
 
 
 def _point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:

@@ -93,10 +93,29 @@ def test_allowed_version_change_goes_on_and_is_recorded(reference, tmp_path):
     assert len(manifest["allowed_version_changes"]) == 1
 
 
-def test_complete_dataset_rerun_is_not_refused(reference, tmp_path):
-    """Nothing to generate, nothing mixed: a rerun of a complete dataset is not a resume."""
+def test_allowed_renderer_change_is_the_datasets_renderer_from_then_on(reference, tmp_path,
+                                                                      capsys):
+    out = tmp_path / "ds"
+    shutil.copytree(reference, out)
+    _record(out, gl_renderer="softpipe")
+    assert generate(out, "--frames", "9", "--allow-version-change") == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["gl_renderer"] == probe_gl_renderer() != "softpipe"
+    assert generate(out, "--frames", "12") == 0, capsys.readouterr().err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["shards"]) == 4 and len(manifest["allowed_version_changes"]) == 1
+
+
+def test_complete_dataset_rerun_is_not_refused_and_keeps_the_record(reference, tmp_path,
+                                                                   capsys):
+    """Nothing to generate, nothing mixed: a rerun of a complete dataset is not a resume, and
+    it leaves the recorded versions as they were, so a later resume is still refused."""
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
     _record(out, numpy="1.0.0")
     assert generate(out) == 0
-    assert len(json.loads((out / "manifest.json").read_text())["shards"]) == 2
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["shards"]) == 2 and manifest["versions"]["numpy"] == "1.0.0"
+    capsys.readouterr()
+    assert generate(out, "--frames", "9") == 2
+    assert "numpy 1.0.0 (now " in capsys.readouterr().err
