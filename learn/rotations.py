@@ -94,7 +94,11 @@ def geodesic_distance(R1: torch.Tensor, R2: torch.Tensor) -> torch.Tensor:
     check_shape(R1, "R1", (..., 3, 3))
     check_shape(R2, "R2", (..., 3, 3))
     sq = ((R1 - R2) ** 2).sum((-1, -2))
-    chord = sq.clamp_min(1e-18).sqrt() / (2 * math.sqrt(2))
+    # exactly 0 for equal rotations; the clamp only keeps sqrt's slope finite at 0 (where the
+    # gradient is then 0), for no value a rotation difference can take
+    tiny = torch.finfo(sq.dtype).tiny
+    chord = torch.where(sq > 0, sq.clamp_min(tiny).sqrt(), torch.zeros_like(sq)) / (
+        2 * math.sqrt(2))
     # the margin below 1 is the dtype's: 1 - 1e-12 rounds to 1 in float32, where asin's slope
     # is infinite (the gradient at an error of exactly pi would be NaN)
     return 2 * torch.asin(chord.clamp(0.0, 1.0 - torch.finfo(chord.dtype).eps))
@@ -128,11 +132,29 @@ def symmetric_geodesic_distance(R_pred: torch.Tensor, R_true: torch.Tensor,
 
 
 def rotation_6d_to_rotmat(x: torch.Tensor) -> torch.Tensor:
-    """(..., 6) -> (..., 3, 3): Gram-Schmidt on two 3-vectors (Zhou et al., 2019)."""
+    """(..., 6) -> (..., 3, 3): Gram-Schmidt on two 3-vectors (Zhou et al., 2019).
+
+    ValueError when a first vector, or the part of a second one orthogonal to it, is shorter
+    than MIN_6D_NORM: no rotation is defined by it (dividing by a clamped norm would return a
+    matrix that is not one)."""
     check_shape(x, "x", (..., 6))
     a, b = x[..., :3], x[..., 3:]
-    e1 = a / a.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    a_norm = a.norm(dim=-1, keepdim=True)
+    _check_6d_norm(a_norm, "its first 3-vector")
+    e1 = a / a_norm
     b = b - (e1 * b).sum(-1, keepdim=True) * e1
-    e2 = b / b.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    b_norm = b.norm(dim=-1, keepdim=True)
+    _check_6d_norm(b_norm, "its second 3-vector, orthogonal to the first,")
+    e2 = b / b_norm
     e3 = torch.linalg.cross(e1, e2)
     return torch.stack([e1, e2, e3], dim=-1)
+
+
+#: the shortest vectors rotation_6d_to_rotmat orthonormalises
+MIN_6D_NORM = 1e-8
+
+
+def _check_6d_norm(norm: torch.Tensor, what: str) -> None:
+    if norm.numel() and bool((norm < MIN_6D_NORM).any()):
+        raise ValueError(f"x: 6D rotation with {what} of norm {float(norm.min()):.3g} "
+                         f"(expected >= {MIN_6D_NORM:g})")

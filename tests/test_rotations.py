@@ -117,6 +117,30 @@ def test_6d_output_gives_rotations():
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_geodesic_distance_of_a_rotation_to_itself_is_exactly_zero(dtype):
+    R = rotvec_to_rotmat(torch.from_numpy(random_rotvecs(50, seed=3)).to(dtype))
+    assert torch.equal(geodesic_distance(R, R), torch.zeros(50, dtype=dtype))
+    r = torch.zeros(3, dtype=dtype, requires_grad=True)
+    geodesic_distance(rotvec_to_rotmat(r), torch.eye(3, dtype=dtype)).backward()
+    assert torch.equal(r.grad, torch.zeros(3, dtype=dtype))
+    # just above 0 the value is the angle, not a clamp's (1e-9 rad before)
+    small = rotvec_to_rotmat(torch.tensor([1e-6, 0, 0], dtype=torch.float64))
+    assert geodesic_distance(small, torch.eye(3, dtype=torch.float64)).item() == \
+        pytest.approx(1e-6, rel=1e-6)
+
+
+@pytest.mark.parametrize("x, what", [
+    (torch.zeros(6), "first 3-vector of norm 0"),
+    (torch.tensor([1e-9, 0, 0, 0, 1, 0]), "first 3-vector of norm 1e-09"),
+    (torch.tensor([1.0, 0, 0, 2, 0, 0]), "second 3-vector, orthogonal to the first, of norm 0"),
+])
+def test_6d_without_a_rotation_raises(x, what):
+    with pytest.raises(ValueError, match=what):
+        rotation_6d_to_rotmat(x.double())
+    assert rotation_6d_to_rotmat(torch.tensor([1e-7, 0, 0, 0, 1e-7, 0])).shape == (3, 3)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_geodesic_gradient_is_finite_at_exactly_pi(dtype):
     """A prediction half a turn from the truth (training meets them) must not give NaN."""
     for axis in np.eye(3):
@@ -156,7 +180,8 @@ def test_batch_shapes_and_dtypes(batch, dtype):
     eye = torch.eye(3, dtype=dtype)[None]
     assert symmetric_geodesic_distance(R, R, eye).shape == batch
     assert hat(r).shape == (*batch, 3, 3)
-    assert rotation_6d_to_rotmat(torch.ones(*batch, 6, dtype=dtype)).shape == (*batch, 3, 3)
+    x6 = torch.tensor([1.0, 1, 1, 1, 2, 3], dtype=dtype).expand(*batch, 6)  # not parallel
+    assert rotation_6d_to_rotmat(x6).shape == (*batch, 3, 3)
 
 
 @pytest.mark.parametrize("call, message", [
