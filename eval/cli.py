@@ -27,6 +27,7 @@ from eval.report import write_report
 from eval.sources import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
+from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
 from sim.assets import AssetError
 from sim.cli.common import fail
@@ -64,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         keep_freed_memory()
+        check_kernel_backend()
         if not args.checkpoint and not args.posecnn_results:
             raise DataError("give at least one --checkpoint (or --posecnn-results for the "
                             "PoseCNN rows alone)")

@@ -19,6 +19,7 @@ from typing import get_args
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.distributed import init_world
+from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
 from learn.train import (
     RECIPES,
@@ -99,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
         keep_freed_memory()
+        check_kernel_backend()
         options = vars(args)
         options["occlusion"] = parse_pair(args.occlusion, "--occlusion")
         config = TrainConfig.for_recipe(**options)  # validated there

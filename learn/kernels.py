@@ -8,11 +8,11 @@ learn/kernels.c is compiled at first use with the system C compiler (``$CC``, el
 by the source, the flags and the CPU. Without a compiler the torch kernels are used, with one
 warning (a failed compile is not tried again in that process). ``ROTSIM_KERNELS`` picks the
 backend: ``auto`` (the default: C where it compiles), ``c`` (a missing compiler is an error)
-or ``torch``; another value is a ConfigError at the first kernel call. The C path takes
-contiguous float32 CPU tensors (and k <= 64 for the kNN); anything else (CUDA, other dtypes)
-goes to torch under every backend. The two agree to float rounding (tests/test_kernels.py and
-tests/test_models.py check them against each other and against dense formulas); among equal
-values C takes the first, torch its own choice.
+or ``torch``; another value is a ConfigError (``check_backend``, and at any kernel call). The
+C path takes contiguous float32 CPU tensors (and k <= 64 for the kNN); anything else (CUDA,
+other dtypes) goes to torch under every backend. The two agree to float rounding
+(tests/test_kernels.py and tests/test_models.py check them against each other and against dense
+formulas); among equal values C takes the first, torch its own choice.
 """
 
 from __future__ import annotations
@@ -43,10 +43,21 @@ _backend = os.environ.get("ROTSIM_KERNELS", "auto")
 def set_backend(name: str) -> None:
     """Choose ``auto``, ``c`` or ``torch`` for the rest of the process (tests, benchmarks)."""
     global _backend
+    _backend = _checked(name)
+
+
+def check_backend() -> str:
+    """The backend ``ROTSIM_KERNELS`` chose; ConfigError for another value. learn-train and
+    eval-run call it before they start anything (DataLoader workers alive at an error's exit
+    would print their own tracebacks)."""
+    return _checked(_backend)
+
+
+def _checked(name: str) -> str:
     if name not in BACKENDS:
         raise ConfigError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, "
                           f"got {name!r}")
-    _backend = name
+    return name
 
 
 def _cpu_key() -> str:
@@ -132,14 +143,8 @@ def _c_library(floats: tuple[torch.Tensor, ...], indices: tuple[torch.Tensor, ..
                ) -> ctypes.CDLL | None:
     """The C library where the backend and the tensors allow it (contiguous CPU tensors,
     float32 values and int64 indices), else None (use torch)."""
-    match _backend:
-        case "torch":
-            return None
-        case "auto" | "c":
-            pass
-        case _:
-            raise ConfigError(f"ROTSIM_KERNELS: expected one of {', '.join(BACKENDS)}, "
-                              f"got {_backend!r}")
+    if check_backend() == "torch":
+        return None
     tensors = floats + indices
     if not (all(t.device.type == "cpu" and t.is_contiguous() for t in tensors)
             and all(t.dtype == torch.float32 for t in floats)
