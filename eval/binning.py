@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from sim.inspect import OCCLUSION_EDGES, clip_occlusion
+from sim.core.bins import OCCLUSION_EDGES, clip_occlusion
 
 #: (label, lo, hi): lo <= O < hi; the last bin includes O = 1. The fine bins share their edges
 #: with sim-inspect's histograms.

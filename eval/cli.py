@@ -30,11 +30,10 @@ from learn.data import DataError
 from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
 from sim.assets import AssetError
-from sim.cli.common import fail
-from sim.config import ConfigError
+from sim.core.errors import ConfigError, fail
+from sim.dataset.shards import ShardError
 from sim.formats.bop_reader import BOPError
 from sim.formats.ycbv_reader import YCBVError
-from sim.shards import ShardError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,8 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
                                  args.translation, args.posecnn_results)
-        records = evaluate(args.checkpoint, test, args.seed)
-        write_report(Path(args.out), test, records)
+        scores = evaluate(args.checkpoint, test, args.seed)
+        write_report(Path(args.out), test, scores)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
             ConfigError, KeyError) as exc:
         return fail("eval-run", exc)

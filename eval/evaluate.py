@@ -1,27 +1,24 @@
 """Score methods on a test set: each checkpoint's rotation (with the case's translation
 estimate), and baseline poses that come with the cases (PoseCNN, with and without ICP).
 
-A record per (method, case), for every method on every case: frame_id, group, O, occluder,
-whether the method produced a pose (``output``), rotation error (deg), symmetry-aware error,
-ADD, ADD-S (m), translation error (m). A method that produced no pose for a case (a checkpoint
-without segment points or translation estimate, PoseCNN without a detection) scores it as a
-miss: every error is ``inf``, as in the YCB-Video toolbox.
+A ``Score`` (eval/results.py) per (method, case), for every method on every case: frame_id,
+group, O, occluder, whether the method produced a pose (``output``), rotation error (deg),
+symmetry-aware error, ADD, ADD-S (m), translation error (m). A method that produced no pose
+for a case (a checkpoint without segment points or translation estimate, PoseCNN without a
+detection) scores it as a miss: every error is ``inf``, as in the YCB-Video toolbox.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from eval.metrics import add, adds, rotation_error_deg
+from eval.results import Score
 from eval.sources import TestSet
 from learn.checkpoint import CheckpointError
 from learn.predict import Predictor
-
-#: the errors of a record; all ``inf`` for a miss
-ERROR_KEYS = ("rot_err_deg", "rot_err_sym_deg", "add_m", "adds_m", "t_err_m")
 
 
 def check_compatible(predictor: Predictor, test: TestSet) -> None:
@@ -48,8 +45,8 @@ def method_name(path: str | Path, taken: set[str]) -> str:
     return name
 
 
-def score(method: str, test: TestSet, poses: list[np.ndarray | None]) -> list[dict]:
-    """Records of one method: ``poses[i]`` is its (4, 4) pose for case i, None for a miss."""
+def score(method: str, test: TestSet, poses: list[np.ndarray | None]) -> list[Score]:
+    """Scores of one method: ``poses[i]`` is its (4, 4) pose for case i, None for a miss."""
     symmetric = test.identity.symmetry if test.identity.symmetry["kind"] != "none" else None
     produced = [i for i, T in enumerate(poses) if T is not None]
     R_pred = np.stack([poses[i][:3, :3] for i in produced]) if produced else np.zeros((0, 3, 3))
@@ -57,23 +54,22 @@ def score(method: str, test: TestSet, poses: list[np.ndarray | None]) -> list[di
     err = dict(zip(produced, rotation_error_deg(R_pred, R_true)))
     sym = dict(zip(produced, rotation_error_deg(R_pred, R_true, symmetric))) if symmetric \
         else err
-    records = []
+    scores = []
     for i, case in enumerate(test.cases):
         T = poses[i]
-        record = {"method": method, "frame_id": case.frame_id, "group": case.group,
-                  "occluder": case.occluder, "object": test.identity.name,
-                  "occlusion": case.occlusion, "output": T is not None}
+        where = dict(method=method, frame_id=case.frame_id, group=case.group,
+                     occluder=case.occluder, object=test.identity.name,
+                     occlusion=case.occlusion, output=T is not None)
         if T is None:
-            record.update({k: math.inf for k in ERROR_KEYS}, R_pred=None, t_pred=None)
-        else:
-            record.update({
-                "rot_err_deg": float(err[i]), "rot_err_sym_deg": float(sym[i]),
-                "add_m": add(test.model_points, T, case.pose),
-                "adds_m": adds(test.model_points, T, case.pose),
-                "t_err_m": float(np.linalg.norm(T[:3, 3] - case.pose[:3, 3])),
-                "R_pred": T[:3, :3].tolist(), "t_pred": T[:3, 3].tolist()})
-        records.append(record)
-    return records
+            scores.append(Score(**where))
+            continue
+        scores.append(Score(
+            **where, rot_err_deg=float(err[i]), rot_err_sym_deg=float(sym[i]),
+            add_m=add(test.model_points, T, case.pose),
+            adds_m=adds(test.model_points, T, case.pose),
+            t_err_m=float(np.linalg.norm(T[:3, 3] - case.pose[:3, 3])),
+            R_pred=T[:3, :3].tolist(), t_pred=T[:3, 3].tolist()))
+    return scores
 
 
 def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -82,8 +78,8 @@ def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0) -> list[dict]:
-    """Records of every checkpoint and every baseline on every case of the test set."""
+def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0) -> list[Score]:
+    """Scores of every checkpoint and every baseline on every case of the test set."""
     if not test.cases:
         raise CheckpointError("no test cases: nothing to evaluate")
     predictors, names = [], set()
@@ -93,14 +89,14 @@ def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0) -> lis
         predictors.append((method_name(path, names), p))
         names.add(predictors[-1][0])
     runnable = [i for i, c in enumerate(test.cases) if c.has_input]
-    records = []
+    scores = []
     for name, p in predictors:
         R = p.predict([test.cases[i].points - test.cases[i].translation for i in runnable],
                       seed=seed)
         poses: list[np.ndarray | None] = [None] * len(test.cases)
         for i, R_i in zip(runnable, R):
             poses[i] = pose(R_i, test.cases[i].translation)
-        records += score(name, test, poses)
+        scores += score(name, test, poses)
     for baseline in sorted({b for c in test.cases for b in c.baselines}):
-        records += score(baseline, test, [c.baselines.get(baseline) for c in test.cases])
-    return records
+        scores += score(baseline, test, [c.baselines.get(baseline) for c in test.cases])
+    return scores

@@ -14,7 +14,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from learn.rotations import geodesic_distance, symmetric_geodesic_distance
-from sim.geometry import transform_points
+from sim.core.geometry import transform_points
 
 ADD_MAX = 0.10  # metres: the toolbox's largest ADD threshold
 

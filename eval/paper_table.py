@@ -15,6 +15,8 @@ import json
 import sys
 from pathlib import Path
 
+from eval.binning import BinStats
+
 OBJECTS = {"banana": "011_banana", "drill": "035_power_drill", "clamp": "052_extra_large_clamp"}
 PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyframes
     "PN+gt": {"banana": (9.9, 5.7), "drill": (6.5, 13.0), "clamp": (11.2, 5.7)},
@@ -31,15 +33,16 @@ def our_rows(metrics: dict) -> list[tuple[str, dict[str, str]]]:
                          f"(expected one of {', '.join(OBJECTS.values())})")
     rows = []
     for method, m in metrics["methods"].items():
-        low, moderate = m["rot_err_deg"]["paper_bins"]
+        bins = {b["label"]: BinStats(**b) for b in m["rot_err_deg"]["paper_bins"]}
+        low, moderate = bins["low"], bins["moderate"]
         cell = f"{_mean(low)} / {_mean(moderate)}"
         rows.append((f"{method.upper()} (ours; {metrics['test_data']}; "
-                     f"n = {low['n']} / {moderate['n']})", {column: cell}))
+                     f"n = {low.n} / {moderate.n})", {column: cell}))
     return rows
 
 
-def _mean(stats: dict) -> str:
-    return "-" if stats["n"] == 0 else f"{stats['mean']:.1f}"
+def _mean(stats: BinStats) -> str:
+    return "-" if stats.n == 0 else f"{stats.mean:.1f}"
 
 
 def markdown(reports: list[dict]) -> str:
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         print(markdown(reports))
-    except (KeyError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError) as exc:
         print(f"eval.paper_table: {exc}", file=sys.stderr)
         return 2
     return 0

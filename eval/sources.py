@@ -21,10 +21,10 @@ import numpy as np
 
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
+from sim.dataset.instances import frame_occluders, read_instances
+from sim.dataset.shards import open_shard
+from sim.formats.ycbv_occlusion import occlusion_table
 from sim.formats.ycbv_reader import YCBVideo, read_posecnn
-from sim.shards import open_shard
-from sim.sweep import frame_occluders
-from sim.ycbv_occlusion import occlusion_table
 
 
 @dataclass
@@ -76,8 +76,7 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
     cases = []
     for k, path in enumerate(ds.paths):
         with open_shard(path) as h5:
-            t = {name: h5["instances"][name][:] for name in h5["instances"]
-                 if name != "points"}
+            t = read_instances(h5)
         occluders = frame_occluders(t)
         for r in np.flatnonzero((t["class_id"] == ds.asset.class_id) & t["is_target"]):
             frame, pose = int(t["frame"][r]), t["pose"][r].astype(np.float64)

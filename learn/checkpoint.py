@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from sim.geometry import surface_distance
+from sim.core.geometry import surface_distance
 
 FORMAT = "rotsim.checkpoint/1"
 #: Model points that agree within this (metres) are the same geometry whatever their order:
@@ -22,7 +22,7 @@ SAME_POINTS_M = 1e-5
 #: have the same surfaces (each build's points lie within 1e-7 m of the other's mesh), while
 #: points sampled on them differ by millimetres; scaling the drill by 1 % moves its points up to
 #: 1.3 mm off the surface, by 0.3 % up to 0.4 mm (measured on the 2,620 model points;
-#: tests/test_object_identity.py refuses 1 %).
+#: tests/learn/test_checkpoint.py refuses 1 %).
 SAME_SURFACE_M = 3e-4
 #: ... and when the points of each cover the other's: no point of one is farther than this
 #: fraction of the object's size (the smaller bounding-box diagonal of the two point sets) from

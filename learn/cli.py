@@ -37,8 +37,8 @@ from learn.train import (
     Translation,
 )
 from sim.assets import AssetError
-from sim.cli.common import fail
-from sim.config import ConfigError, parse_pair
+from sim.core.errors import ConfigError, fail
+from sim.core.flags import parse_pair
 from sim.formats.bop_reader import BOPError
 from sim.formats.ycbv_reader import YCBVError
 

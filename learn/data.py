@@ -23,10 +23,11 @@ from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import ObjectIdentity
 from sim.assets import load_catalog
-from sim.choices import check_choice
+from sim.core.flags import check_choice
+from sim.core.geometry import backproject
+from sim.dataset.instances import read_instances
+from sim.dataset.shards import open_shard
 from sim.formats.ycbv_reader import YCBVideo
-from sim.geometry import backproject
-from sim.shards import open_shard
 
 
 class DataError(ValueError):
@@ -206,14 +207,15 @@ class ShardSegments(SegmentDataset):
         lo, hi = options.occlusion
         for k in self.shards:
             with open_shard(self.paths[k]) as h5:
-                t = h5["instances"]
-                off = t["points_offsets"][:]
+                t = read_instances(h5, ("points_offsets", "occlusion", "class_id", "is_target",
+                                        "pose", "frame", "instance_id"))
+                off = t["points_offsets"]
                 count = np.diff(off)
-                occ = t["occlusion"][:]
-                keep = np.flatnonzero((t["class_id"][:] == self.asset.class_id)
-                                      & t["is_target"][:] & (count >= options.min_points)
+                occ = t["occlusion"]
+                keep = np.flatnonzero((t["class_id"] == self.asset.class_id)
+                                      & t["is_target"] & (count >= options.min_points)
                                       & (occ >= lo) & (occ <= hi))
-                poses, frames, iids = t["pose"][:], t["frame"][:], t["instance_id"][:]
+                poses, frames, iids = t["pose"], t["frame"], t["instance_id"]
                 rows += [ShardItem(k, int(off[r]), int(off[r + 1]), poses[r].astype(np.float64),
                                    float(occ[r]), int(frames[r]), int(iids[r])) for r in keep]
         if not rows:
@@ -271,7 +273,7 @@ class YCBVSegments(SegmentDataset):
 
     ``frame_ids``: frames to use (e.g. a split's list, optionally plus ``data_syn``). Frames
     without the object are skipped and counted in ``skipped``. The options' filters apply when
-    the dataset is built, from cached per-frame counts (``sim.ycbv_occlusion``): a segment
+    the dataset is built, from cached per-frame counts (``sim.formats.ycbv_occlusion``): a segment
     (label pixels with depth) of fewer than ``max(1, min_points)`` points is dropped, so no
     item is ever empty, and with an occlusion range other than [0, 1] so is a segment whose O,
     clipped to [0, 1], lies outside it. ``dropped`` counts both, by reason.
@@ -281,7 +283,7 @@ class YCBVSegments(SegmentDataset):
                  options: SegmentOptions = SegmentOptions(), augment: Augment = Augment()):
         super().__init__(options, augment)
         from sim.assets.loader import load_ycbv_model
-        from sim.catalog import YCBV_IDS, canonical_name
+        from sim.core.classes import YCBV_IDS, canonical_name
 
         self.data = YCBVideo(root)
         name = canonical_name(object_name)
@@ -303,7 +305,7 @@ class YCBVSegments(SegmentDataset):
 
     def _filter(self, frame_ids: list[str]) -> tuple[list[str], dict[str, int]]:
         """The frames whose segment passes the options' filters, and the dropped counts."""
-        from sim.ycbv_occlusion import occlusion_table, segment_pixel_table
+        from sim.formats.ycbv_occlusion import occlusion_table, segment_pixel_table
 
         cid, (lo, hi) = self.class_id, self.options.occlusion
         min_points = max(1, self.options.min_points)

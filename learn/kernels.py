@@ -11,8 +11,8 @@ backend: ``auto`` (the default: C where it compiles), ``c`` (a missing compiler 
 or ``torch``; another value is a ConfigError (``check_backend``, and at any kernel call). The
 C path takes contiguous float32 CPU tensors (and k <= 64 for the kNN); anything else (CUDA,
 other dtypes) goes to torch under every backend. The two agree to float rounding
-(tests/test_kernels.py and tests/test_models.py check them against each other and against dense
-formulas); among equal values C takes the first, torch its own choice.
+(tests/learn/test_kernels.py and tests/learn/test_models.py check them against each other
+and against dense formulas); among equal values C takes the first, torch its own choice.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from pathlib import Path
 import torch
 from torch.nn import functional as F
 
-from sim.config import ConfigError
+from sim.core.errors import ConfigError
 
 BACKENDS = ("auto", "c", "torch")
 MAX_K = 64  # learn/kernels.c's nearest_k keeps the k best on the stack

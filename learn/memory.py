@@ -18,7 +18,7 @@ import ctypes
 import ctypes.util
 import os
 
-from sim.config import ConfigError
+from sim.core.errors import ConfigError
 
 M_TRIM_THRESHOLD = -1  # glibc's malloc.h
 M_MMAP_MAX = -4

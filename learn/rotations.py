@@ -20,7 +20,7 @@ import math
 
 import torch
 
-from sim.shapes import check_shape
+from sim.core.checks import check_shape
 
 _SMALL = 1e-4  # below this angle, Taylor expansions
 

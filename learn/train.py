@@ -34,7 +34,7 @@ from learn.data import (
 from learn.distributed import GlobalBatchSampler, World, convert_sync_batchnorm, sum_over_ranks
 from learn.models import RotationNet, build_model
 from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
-from sim.config import ConfigError
+from sim.core.errors import ConfigError
 
 #: Fields that may differ between a run and its resumption (left out of the config hash).
 RESUMABLE = ("epochs", "workers", "resume", "device", "out")

@@ -4,8 +4,8 @@ Renders --frames real frames (10-object scenes, 640x480: rgb, depth, instance, t
 path) and writes them, one frame per chunk as the shards do, into an HDF5 file on disk with each
 codec, then reads them back. Codecs: no compression, gzip levels with and without the shuffle
 filter, lzf (built into h5py), and zstd, lz4 and blosc through hdf5plugin when it is installed.
-The ``*`` rows are the codecs ``--compression`` offers (sim/shards.py). Prints a table, writes
-JSON (--json).
+The ``*`` rows are the codecs ``--compression`` offers (sim/dataset/shards.py). Prints a
+table, writes JSON (--json).
 
     .venv/bin/python scripts/bench_compression.py [--frames 20] [--repeat 5]
 """
@@ -24,19 +24,19 @@ os.environ.setdefault("LP_NUM_THREADS", "1")
 import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.shards import IMAGE_CODECS, image_compression  # noqa: E402
+from sim.dataset.shards import IMAGE_CODECS, image_compression  # noqa: E402
 
 MODALITIES = ("rgb", "depth", "instance")
 
 
 def render_frames(frames: int, views_per_scene: int = 5, seed: int = 0) -> list[dict]:
     """``frames`` dicts of rgb (H, W, 3) uint8, depth (H, W) uint16, instance (H, W) uint8."""
+    from sim.annotate.views import SceneViews
     from sim.assets import load_catalog
-    from sim.camera import Intrinsics, ViewSampler
-    from sim.physics import Physics
-    from sim.render import Renderer
-    from sim.scene import SceneConfig, build_scene
-    from sim.views import SceneViews
+    from sim.core.camera import Intrinsics, ViewSampler
+    from sim.render.renderer import Renderer
+    from sim.scene.clutter import SceneConfig, build_scene
+    from sim.scene.physics import Physics
 
     catalog = load_catalog()
     rng = np.random.default_rng(seed)

@@ -5,7 +5,7 @@ interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for 
 --workers (default 1 and 2), in fresh folders, and prints a table; writes JSON (--json).
 
 Start-up is measured apart, from what the command itself records in its manifest
-(``startup``, sim/driver.py ``StartupClock``): seconds from its launch to the end of its
+(``startup``, sim/generate/driver.py ``StartupClock``): seconds from its launch to the end of its
 imports, to the catalogue, to the pool's start and to every worker of the pool initialised
 (imports, catalogue, renderer and OpenGL context): ``startup_s``, the start-up proper, and the
 CPU seconds of that path (the driver's until the pool starts plus the slowest worker's until

@@ -20,8 +20,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from sim.config import GenerateConfig
-from sim.driver import run
+from sim.generate.config import GenerateConfig
+from sim.generate.driver import run
 
 LEVELS = (0.0, 0.3, 0.6)
 TOLERANCE = 0.025

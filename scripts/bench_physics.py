@@ -29,8 +29,8 @@ def measure(scenes: int, seed: int) -> dict:
     import pybullet as pb
 
     from sim.assets import load_catalog
-    from sim.physics import Physics
-    from sim.scene import SceneConfig, build_scene
+    from sim.scene.clutter import SceneConfig, build_scene
+    from sim.scene.physics import Physics
 
     catalog = load_catalog()
     list(catalog)

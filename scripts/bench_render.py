@@ -70,7 +70,7 @@ class TinyRendererPeer:
 
     def render(self, T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(H, W, 4) rgba uint8, (H, W) z-depth in metres, (H, W) segmentation (body id)."""
-        from sim.camera import opencv_to_opengl_pose
+        from sim.core.camera import opencv_to_opengl_pose
 
         view = np.linalg.inv(opencv_to_opengl_pose(T_world_cam)).T.flatten().tolist()
         _, _, rgba, zbuf, seg = self.pb.getCameraImage(
@@ -93,14 +93,14 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
     import h5py
     import psutil
 
+    from sim.annotate.views import SceneViews
     from sim.assets import load_catalog
-    from sim.camera import Intrinsics, ViewSampler
-    from sim.config import GenerateConfig
-    from sim.physics import Physics
-    from sim.render import Renderer
-    from sim.scene import SceneConfig, build_scene
-    from sim.shards import image_compression
-    from sim.views import SceneViews
+    from sim.core.camera import Intrinsics, ViewSampler
+    from sim.dataset.shards import image_compression
+    from sim.generate.config import GenerateConfig
+    from sim.render.renderer import Renderer
+    from sim.scene.clutter import SceneConfig, build_scene
+    from sim.scene.physics import Physics
 
     catalog = load_catalog()
     config = SceneConfig(distractors=(9, 9))

@@ -34,28 +34,27 @@ def measure(views: int, views_per_scene: int, seed: int, clock: str) -> dict:
     ``clock``: "cpu" (this process's CPU time, all its threads, llvmpipe's included) or
     "wall"."""
     import sim
-    import sim.views
+    import sim.annotate.views
+    from sim.annotate.views import Appearance, SceneViews
     from sim.assets import load_catalog
-    from sim.camera import Intrinsics, ViewSampler
-    from sim.physics import Physics
-    from sim.render import Renderer
-    from sim.scene import SceneConfig, build_scene
-    from sim.views import SceneViews
+    from sim.core.camera import Intrinsics, ViewSampler
+    from sim.render.renderer import Renderer
+    from sim.scene.clutter import SceneConfig, build_scene
+    from sim.scene.physics import Physics
 
     if clock == "cpu":  # SceneViews times its stages with time.perf_counter
-        sim.views.time = types.SimpleNamespace(perf_counter=time.process_time)
+        sim.annotate.views.time = types.SimpleNamespace(perf_counter=time.process_time)
     catalog = load_catalog()
     config = SceneConfig(distractors=(9, 9))
     rng = np.random.default_rng(seed)
     sampler = ViewSampler()
     full, trunc, truncated = [], [], 0
     with Renderer(Intrinsics.ycbv()) as renderer, Physics() as physics:
-        scene_views = SceneViews(renderer)
+        scene_views = SceneViews(renderer, Appearance(rgb=False))
         for v in range(views):
             if v % views_per_scene == 0:
                 scene_views.load(build_scene(catalog, config, rng, physics))
-            view = scene_views.render(sampler.sample(rng, scene_views.scene.target_centre),
-                                      rgb=False)
+            view = scene_views.render(sampler.sample(rng, scene_views.scene.target_centre))
             full += view.instances["full_px"].tolist()
             trunc += view.instances["full_px_trunc"].tolist()
             truncated += int(np.count_nonzero(view.instances["full_px_trunc"]
@@ -78,8 +77,9 @@ def main() -> None:
                         "processes on a shared machine disturb less than wall time")
     parser.add_argument("--json", default="bench_silhouettes.json")
     args = parser.parse_args()
-    if args.baseline and not (Path(args.baseline) / "sim" / "occlusion.py").is_file():
-        parser.error(f"--baseline {args.baseline}: expected a rotsim checkout (sim/occlusion.py)")
+    if args.baseline and not (Path(args.baseline) / "sim" / "annotate" / "occlusion.py").is_file():
+        parser.error(f"--baseline {args.baseline}: expected a rotsim checkout with the staged "
+                     "layout (sim/annotate/occlusion.py)")
 
     runs = {"this tree": measure(args.views, args.views_per_scene, args.seed, args.clock)}
     if args.baseline:

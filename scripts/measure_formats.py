@@ -18,10 +18,10 @@ from pathlib import Path
 
 import h5py
 
-from sim.config import GenerateConfig
-from sim.driver import run
 from sim.formats.bop_writer import export_bop
 from sim.formats.ycbv_writer import export_ycbv
+from sim.generate.config import GenerateConfig
+from sim.generate.driver import run
 
 
 def kind_of(path: Path, root: Path) -> str:

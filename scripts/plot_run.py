@@ -39,11 +39,15 @@ def plot_curves(runs: list[tuple[str, list[dict]]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from eval.report import method_colours  # PN and DG in the colours of eval-run's plots
+
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    colours = method_colours([name for name, _ in runs])
     for name, history in runs:
         samples = np.cumsum([h["samples"] for h in history])
-        axes[0].plot(samples, [h["val_error_deg"] for h in history], marker=".", label=name)
-        axes[1].plot(samples, [h["train_loss_deg"] for h in history], marker=".", label=name)
+        for ax, column in zip(axes, ("val_error_deg", "train_loss_deg")):
+            ax.plot(samples, [h[column] for h in history], marker=".", label=name,
+                    color=colours[name])
     for ax, title in zip(axes, ("validation error (held-out shards)", "training loss")):
         ax.set_xlabel("training samples seen")
         ax.set_ylabel("mean rotation error (deg)")

@@ -1,5 +1,5 @@
 """Record the built-in objects' shapes as this install's manifold3d builds them, for
-tests/test_builtin_shapes.py: per object its volume and area, and 200 surface points; the
+tests/sim/assets/test_shapes_builtin.py: per object its volume and area, and 200 surface points; the
 drill's 2,620 model points whole (what a checkpoint stores as its object identity).
 
     .venv/bin/python scripts/record_builtin_shapes.py     # writes tests/data/builtin_shapes/

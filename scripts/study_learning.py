@@ -65,9 +65,9 @@ def score(checkpoint: Path, test_dir: Path) -> dict:
     """Held-out test errors (degrees) of a checkpoint: per paper bin n, mean, median, and
     accuracy at 10/20/30 degrees."""
     test = synthetic_test_set(test_dir, "drill")
-    records = evaluate([checkpoint], test)
-    err = np.array([r["rot_err_deg"] for r in records])
-    occ = np.array([r["occlusion"] for r in records])
+    scores = evaluate([checkpoint], test)
+    err = np.array([s.rot_err_deg for s in scores])
+    occ = np.array([s.occlusion for s in scores])
     out = {}
     for stats, (label, lo, hi) in zip(bin_errors(err, occ, PAPER_BINS), PAPER_BINS):
         sel = err[(occ >= lo) & ((occ < hi) | (hi >= 1.0))]

@@ -1,7 +1,5 @@
-"""rotsim.sim: assets, physics, cameras, rendering, occlusion, shards."""
+"""rotsim.sim: the data pipeline, one folder per stage (docs/design.md, "Architecture").
 
-from sim.gl import leave_out_pyrender_viewer, select_platform
-
-# The OpenGL platform must be chosen before anything imports OpenGL (docs/design.md).
-select_platform()
-leave_out_pyrender_viewer()
+Importing ``sim`` or any stage but ``render`` touches no OpenGL: the GL platform is chosen when
+``sim.render`` is first imported (sim/render/__init__.py).
+"""

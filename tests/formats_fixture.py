@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sim.annotate.views import Appearance, SceneViews
 from sim.assets import load_catalog
-from sim.camera import Intrinsics
-from sim.config import GenerateConfig
-from sim.generate import control_columns, shard_attrs
-from sim.render import Renderer
-from sim.shards import ShardWriter, shard_name
-from sim.views import SceneViews
+from sim.core.camera import Intrinsics
+from sim.dataset.shards import ShardWriter, shard_name
+from sim.generate.config import GenerateConfig
+from sim.generate.shard import control_columns, shard_attrs
+from sim.render.renderer import Renderer
 from tests.helpers import hand_scene
 
 #: A camera of neither YCB-Video kind (0 in ``cameras``).
@@ -53,9 +53,9 @@ def write_hand_dataset(out: Path, cameras: list[int], amodal: bool = False) -> P
     try:
         for k, code in enumerate(cameras):
             K = camera_of(code)
-            views = SceneViews(renderers[code])
+            views = SceneViews(renderers[code], Appearance(amodal=amodal))
             views.load(hand_scene(assets, frame_poses(k)))
-            view = views.render(np.eye(4), amodal=amodal)
+            view = views.render(np.eye(4))
             view.instances.update(control_columns(view, None, None))
             writer = ShardWriter(out / shard_name(k), 1, shard_attrs(config, K, catalog, k),
                                  (K.height, K.width), ("rgb", "depth", "instance"))

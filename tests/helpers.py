@@ -1,12 +1,19 @@
-"""Small scenes built by hand for the rendering and occlusion tests."""
+"""Small scenes built by hand for the rendering and occlusion tests, and the repository's
+paths."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import trimesh
 
 from sim.assets import Asset, Symmetry
-from sim.scene import Scene, SupportBox
+from sim.scene.clutter import Scene, SupportBox
+
+#: the repository's root, and the tests' data (copies of real files in their exact formats)
+ROOT = Path(__file__).resolve().parent.parent
+TEST_DATA = ROOT / "tests" / "data"
 
 
 def box_asset(size, rgb=(200, 50, 50), name="box", class_id=30) -> Asset:

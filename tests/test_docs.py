@@ -25,7 +25,7 @@ def texts() -> dict[Path, str]:
 
 def test_files_and_docs_paths_are_found():
     found = {p.relative_to(ROOT).as_posix() for p in texts()}
-    assert {"README.md", "docs/design.md", "sim/generate.py", "learn/rotations.py"} <= found
+    assert {"README.md", "docs/design.md", "sim/generate/shard.py", "learn/rotations.py"} <= found
     named = {m.group() for text in texts().values() for m in DOCS_PATH.finditer(text)}
     assert {"docs/format.md", "docs/design.md", "docs/conventions.md"} <= named
 
@@ -42,3 +42,25 @@ def test_nothing_cites_a_file_outside_the_repository():
                      f"{m.group()}" for p, text in texts().items()
                      for m in OUTSIDE.finditer(text))
     assert not outside, "citations outside the repository:\n" + "\n".join(outside)
+
+
+CODE_PATH = re.compile(r"(?<![\w./-])(?:sim|learn|eval|scripts|tests)/[\w./-]*\.(?:py|sh|c|md)\b")
+
+
+def test_every_code_path_named_in_the_docs_exists():
+    """A file of the repository named in the README or docs/ (``sim/control/rootfind.py``)
+    exists: a move that leaves a page behind is noticed."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    missing = sorted({f"{p.relative_to(ROOT)}: {m.group()}" for p in pages
+                      for m in CODE_PATH.finditer(p.read_text())
+                      if not (ROOT / m.group()).exists()})
+    assert not missing, "paths that do not exist:\n" + "\n".join(missing)
+
+
+def test_readme_is_a_short_front_door_with_a_picture():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 160
+    pictures = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert pictures and all((ROOT / p).is_file() for p in pictures)
+    for command in ("bash scripts/demo.sh", "bash scripts/test.sh"):
+        assert command in text

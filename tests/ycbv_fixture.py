@@ -31,9 +31,9 @@ import scipy.io
 from scipy.spatial.transform import Rotation
 
 from sim.assets import builtin_asset
-from sim.camera import YCBV_CAMERA_1, YCBV_CAMERA_2, Intrinsics
+from sim.core.camera import YCBV_CAMERA_1, YCBV_CAMERA_2, Intrinsics
 from sim.formats.ycbv_reader import pose_to_quat_row
-from sim.render import Renderer, to_render_mesh
+from sim.render.renderer import Renderer, to_render_mesh
 
 NAMES = {15: "035_power_drill", 10: "011_banana", 2: "003_cracker_box",
          20: "052_extra_large_clamp"}

@@ -11,7 +11,7 @@ from functools import cache
 from pathlib import Path
 
 from sim.assets.asset import Asset, AssetError, Symmetry
-from sim.catalog import ALIAS_OF, YCBV_IDS, canonical_name
+from sim.core.classes import ALIAS_OF, YCBV_IDS, canonical_name
 
 __all__ = ["Asset", "AssetError", "Catalog", "Symmetry", "builtin_asset", "load_catalog"]
 

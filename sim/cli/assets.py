@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from sim.assets import AssetError, load_catalog
-from sim.catalog import ALIAS_OF
-from sim.cli.common import fail
+from sim.core.classes import ALIAS_OF
+from sim.core.errors import fail
 from sim.formats.ycbv_writer import write_models
 
 
@@ -62,7 +62,7 @@ def export_models(catalog, out: Path) -> None:
 def show_png(catalog, name: str, out: Path) -> None:
     import cv2
 
-    from sim.preview import turntable
+    from sim.render.preview import turntable
 
     sheet = turntable(catalog.get(name))
     out.parent.mkdir(parents=True, exist_ok=True)

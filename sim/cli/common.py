@@ -1,16 +1,8 @@
-"""What the commands share: the one-line error, and the generator's flags (sim-generate,
-sim-sweep)."""
+"""The generator's flags, shared by sim-generate and sim-sweep."""
 
 from __future__ import annotations
 
 import argparse
-import sys
-
-
-def fail(prog: str, exc: Exception) -> int:
-    """Print ``PROG: error: MESSAGE`` on stderr (one line, no traceback); the exit code, 2."""
-    print(f"{prog}: error: {exc}", file=sys.stderr)
-    return 2
 
 
 def add_generate_flags(parser: argparse.ArgumentParser) -> None:

@@ -10,11 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim.cli.common import fail
+from sim.core.errors import ExportError, fail
+from sim.dataset.shards import ShardError
 from sim.formats.bop_writer import BOPExportConfig, export_bop
-from sim.formats.source import ExportError
 from sim.formats.ycbv_writer import YCBVExportConfig, export_ycbv
-from sim.shards import ShardError
 
 
 def main(argv: list[str] | None = None) -> int:

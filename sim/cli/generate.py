@@ -12,12 +12,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from sim.assets import AssetError, load_catalog
 from sim.cli.common import add_generate_flags, generate_options
-from sim.config import ConfigError, build_config, load_config_file
-from sim.driver import GenerateError, StartupClock, run, target_occlusion
+from sim.core.errors import ConfigError
+from sim.dataset.instances import target_occlusion
+from sim.generate.config import GenerateConfig, build_config, load_config_file
+from sim.generate.driver import GenerateError, StartupClock, run
+from sim.generate.progress import GenerateProgress
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,34 +33,34 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = build_config(load_config_file(args.config) if args.config else {},
                               generate_options(args))
-        catalog = load_catalog(config.assets)
-        for name in config.objects:
-            catalog.resolve(name)
+        check_objects(config)
         startup.mark("catalogue_s")
-        bar = None
-
-        def on_plan(todo, reasons):
-            nonlocal bar
-            kept = [k for k in range(config.num_shards) if k not in set(todo)]
-            bar = tqdm(total=config.frames, initial=sum(config.shard_frames(k) for k in kept),
-                       unit="frame", desc="sim-generate", smoothing=0.05)
-            damaged = [f"shard {k}: {r}" for k, r in reasons.items() if r != "missing"]
-            if kept or damaged:
-                tqdm.write(f"resuming: {len(kept)} complete shards kept, {len(todo)} to generate"
-                           + (f" ({'; '.join(damaged)})" if damaged else ""))
-
-        try:
-            run(config, ["sim-generate", *argv], on_frames=lambda n: bar.update(n),
-                on_plan=on_plan, startup=startup,
-                allow_version_change=bool(args.allow_version_change))
-        finally:
-            if bar is not None:
-                bar.close()
+        generate_with_progress(config, ["sim-generate", *argv], startup,
+                               bool(args.allow_version_change))
     except (ConfigError, AssetError, GenerateError) as exc:
         print(f"sim-generate: error: {exc}", file=sys.stderr)
         return 2 if not isinstance(exc, GenerateError) else 1
     print(summary(Path(config.out), config.num_shards))
     return 0
+
+
+def check_objects(config: GenerateConfig) -> None:
+    """AssetError naming an object of ``--objects`` that the catalogue does not hold."""
+    catalog = load_catalog(config.assets)
+    for name in config.objects:
+        catalog.resolve(name)
+
+
+def generate_with_progress(config: GenerateConfig, command: list[str],
+                           startup: StartupClock | None = None,
+                           allow_version_change: bool = False) -> None:
+    """The driver's run with a progress bar (frames, rate, ETA)."""
+    progress = GenerateProgress(config)
+    try:
+        run(config, command, on_frames=progress.on_frames, on_plan=progress.on_plan,
+            startup=startup, allow_version_change=allow_version_change)
+    finally:
+        progress.close()
 
 
 def summary(out: Path, shards: int) -> str:

@@ -18,8 +18,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim.cli.common import fail
-from sim.inspect import (
+from sim.core.errors import fail
+from sim.dataset.inspect import (
     compare_occlusion,
     contact_sheet,
     inspect_dataset,
@@ -67,8 +67,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) -> int:
     from sim.assets import AssetError
+    from sim.formats.ycbv_occlusion import occlusion_table
     from sim.formats.ycbv_reader import YCBVError, YCBVideo
-    from sim.ycbv_occlusion import occlusion_table
 
     try:
         data = YCBVideo(root)
@@ -88,7 +88,7 @@ def inspect_ycbv(root: Path, list_name: str, synthetic: Path | None, out: Path) 
 
 
 def inspect_sweep(root: Path, out: Path) -> int:
-    from sim.sweep import achieved, read_sweep, sweep_table
+    from sim.dataset.sweep_file import achieved, read_sweep, sweep_table
 
     sweep = read_sweep(root)
     for e in sweep["levels"]:

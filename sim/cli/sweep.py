@@ -18,53 +18,45 @@ used no, a resting or a floating occluder. --occluder MODE uses MODE for every l
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
 from pathlib import Path
 
-from sim.cli.common import add_generate_flags, fail, generate_options
-from sim.cli.generate import main as generate_main
-from sim.sweep import (
-    SCHEMA,
-    achieved,
-    level_band,
-    level_dir,
-    needs_fallback,
-    read_sweep,
-    sweep_table,
-    write_sweep,
-)
+from sim.assets import AssetError
+from sim.cli.common import add_generate_flags, generate_options
+from sim.cli.generate import check_objects, generate_with_progress, summary
+from sim.core.errors import ConfigError, fail
+from sim.dataset.sweep_file import sweep_table
+from sim.generate.config import GenerateConfig, build_config, load_config_file
+from sim.generate.driver import GenerateError
+from sim.generate.sweep import SweepConfig, run_sweep
 
 
-def generate_argv(options: dict) -> list[str]:
-    """sim-generate flags for the options that were given (None = not given)."""
-    argv = []
-    for key, value in options.items():
-        if value is None or key in ("frames", "out", "occlusion", "occlusion_dist", "occluder"):
-            continue
-        flag = "--" + key.replace("_", "-")
-        argv += [flag] if value is True else [flag, str(value)]
-    return argv
-
-
-def parse_levels(text: str) -> list[float]:
+def parse_levels(text: str) -> tuple[float, ...]:
     try:
         levels = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         levels = []
     if not levels or any(not 0.0 <= v <= 1.0 for v in levels):
-        raise ValueError(f"--levels {text}: expected comma-separated values in [0, 1]")
-    return sorted(set(levels))
+        raise ConfigError(f"--levels {text}: expected comma-separated values in [0, 1]")
+    return tuple(sorted(set(levels)))
 
 
-def generate_level(common: list[str], entry: dict, folder: Path, occluder: str) -> int:
-    """sim-generate one level of the sweep into ``folder`` with ``--occluder occluder``."""
-    lo, hi = entry["occlusion"]
-    print(f"sim-sweep: level {entry['level']:.2f} (O in [{lo:.3f}, {hi:.3f}], occluder "
-          f"{occluder}) -> {folder}")
-    return generate_main([*common, "--occlusion", f"{lo}:{hi}", "--occluder", occluder,
-                          "--frames", str(entry["frames"]), "--out", str(folder)])
+def sweep_config(args: argparse.Namespace) -> SweepConfig:
+    """The sweep the flags ask for; ConfigError naming a bad flag."""
+    levels = parse_levels(args.levels)
+    if args.out is None:
+        raise ConfigError("--out: give the sweep folder")
+    if args.frames is not None or args.occlusion or args.occlusion_dist:
+        raise ConfigError("--frames, --occlusion, --occlusion-dist: sim-sweep sets them per "
+                          "level (use --frames-per-level and --levels)")
+    if args.frames_per_level < 1:
+        raise ConfigError(f"--frames-per-level {args.frames_per_level}: expected >= 1")
+    if not 0.0 < args.tolerance <= 0.5:
+        raise ConfigError(f"--tolerance {args.tolerance}: expected a value in (0, 0.5]")
+    base = build_config(load_config_file(args.config) if args.config else {},
+                        generate_options(args))
+    return SweepConfig(base, levels, args.frames_per_level, args.tolerance, Path(args.out),
+                       args.occluder)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,55 +69,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tolerance", type=float, default=0.025,
                         help="|O - level| allowed (default 0.025)")
     args = parser.parse_args(argv)
+    command = ["sim-sweep", *argv]
+
+    def generate(config: GenerateConfig) -> None:
+        generate_with_progress(config, command,
+                               allow_version_change=bool(args.allow_version_change))
+        print(summary(Path(config.out), config.num_shards))
+
     try:
-        levels = parse_levels(args.levels)
-        if args.out is None:
-            raise ValueError("--out: give the sweep folder")
-        if args.frames is not None or args.occlusion or args.occlusion_dist:
-            raise ValueError("--frames, --occlusion, --occlusion-dist: sim-sweep sets them per "
-                             "level (use --frames-per-level and --levels)")
-        if args.frames_per_level < 1:
-            raise ValueError(f"--frames-per-level {args.frames_per_level}: expected >= 1")
-        if not 0.0 < args.tolerance <= 0.5:
-            raise ValueError(f"--tolerance {args.tolerance}: expected a value in (0, 0.5]")
-    except ValueError as exc:
+        sweep = sweep_config(args)
+        check_objects(sweep.base)
+        index = run_sweep(sweep, command, generate)
+    except (ConfigError, AssetError) as exc:
         return fail("sim-sweep", exc)
-    root = Path(args.out)
-    previous = read_sweep(root) if (root / "sweep.json").exists() else None
-    if previous is not None and previous.get("tolerance") != args.tolerance:
-        print(f"sim-sweep: error: --out {root}: an existing sweep with tolerance "
-              f"{previous.get('tolerance')}; use another folder", file=sys.stderr)
-        return 2
-    sweep = {"schema": SCHEMA, "tolerance": args.tolerance, "command": ["sim-sweep", *argv],
-             "levels": [{"level": v, "dir": level_dir(v), "occlusion": list(level_band(
-                 v, args.tolerance)), "frames": args.frames_per_level, "status": "pending"}
-                 for v in levels]}
-    write_sweep(root, sweep)
-    common = generate_argv(generate_options(args)) + (
-        ["--config", args.config] if args.config else []) + (
-        ["--allow-version-change"] if args.allow_version_change else [])
-    chosen = {e["level"]: e.get("occluder") for e in (previous or {}).get("levels", [])}
-    for entry in sweep["levels"]:
-        folder = root / entry["dir"]
-        mode = args.occluder or chosen.get(entry["level"]) or "resting"
-        code = generate_level(common, entry, folder, mode)
-        if code == 0 and args.occluder is None and mode == "resting" and needs_fallback(
-                achieved(folder, entry["level"], args.tolerance), entry["level"],
-                args.tolerance):
-            kept = root / f"{entry['dir']}-resting"
-            print(f"sim-sweep: level {entry['level']:.2f}: resting occluders left too many "
-                  f"targets outside the band; again with --occluder auto (kept {kept})")
-            if kept.exists():
-                shutil.rmtree(kept)
-            os.replace(folder, kept)
-            mode = "auto"
-            code = generate_level(common, entry, folder, mode)
-        if code != 0:
-            return code
-        entry.update(status="complete", occluder=mode,
-                     achieved=achieved(folder, entry["level"], args.tolerance))
-        write_sweep(root, sweep)
-    print(sweep_table(sweep))
+    except GenerateError as exc:
+        print(f"sim-sweep: error: {exc}", file=sys.stderr)
+        return 1
+    print(sweep_table(index))
     return 0
 
 

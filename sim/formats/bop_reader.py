@@ -17,15 +17,14 @@ import json
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
 
 import cv2
 import numpy as np
 
 from sim.assets import Asset
-from sim.camera import Intrinsics
+from sim.core.bins import OcclusionVariant
+from sim.core.camera import Intrinsics
 
-OcclusionVariant = Literal["trunc", "inframe"]
 OCCLUSION_VARIANTS = ("trunc", "inframe")
 
 
@@ -149,8 +148,8 @@ class BOPSplit:
         raise BOPError(f"--bop-occlusion {variant}: expected one of {OCCLUSION_VARIANTS}")
 
     def _inframe_occlusion(self, instances, models) -> np.ndarray:
-        from sim.formats.silhouettes import Silhouettes
-        from sim.occlusion import occlusion_factor
+        from sim.annotate.occlusion import occlusion_factor
+        from sim.annotate.silhouettes import Silhouettes
 
         silhouettes = Silhouettes(models)
         try:
@@ -192,7 +191,7 @@ def _imread(path: Path, flags: int) -> np.ndarray:
 def bop_object_id(name: str) -> int:
     """An object id from ``15``, ``obj_000015`` or a YCB-Video name or alias (``drill``): BOP's
     YCB-Video release numbers its objects as YCB-Video's classes."""
-    from sim.catalog import YCBV_IDS, canonical_name
+    from sim.core.classes import YCBV_IDS, canonical_name
 
     text = name.removeprefix("obj_")
     if text.isdigit():

@@ -41,10 +41,11 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from sim.amodal import decode_rle, paste_crop
-from sim.camera import Intrinsics
-from sim.formats.silhouettes import Silhouettes
-from sim.formats.source import Dataset, ExportError, ShardInfo, SourceFrame, export_models
+from sim.annotate.amodal import decode_rle, paste_crop
+from sim.annotate.silhouettes import Silhouettes
+from sim.core.camera import Intrinsics
+from sim.core.errors import ExportError
+from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models
 
 NO_BOX = [-1, -1, -1, -1]
 JPEG_QUALITY = 95  # BlenderProc's default

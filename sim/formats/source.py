@@ -12,9 +12,11 @@ import h5py
 import numpy as np
 
 from sim.assets import Asset, Catalog, load_catalog
-from sim.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
-from sim.catalog import YCBV_CLASSES
-from sim.shards import open_shard
+from sim.core.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
+from sim.core.classes import YCBV_CLASSES
+from sim.core.errors import ExportError
+from sim.dataset.instances import read_instances
+from sim.dataset.shards import open_shard
 
 #: YCB-Video's two cameras (docs/design.md): fx, fy, cx, cy at 640 x 480.
 YCBV_CAMERAS = {1: YCBV_CAMERA_1, 2: YCBV_CAMERA_2}
@@ -65,10 +67,6 @@ class SourceFrame:
     shard: ShardInfo
 
 
-class ExportError(ValueError):
-    """A dataset or option an export cannot use: names the file or flag and what was expected."""
-
-
 class Dataset:
     """A sim-generate dataset as the writers see it."""
 
@@ -104,7 +102,7 @@ class Dataset:
         """Every frame of the given shards (default all), in order."""
         for info in self.shards if shards is None else shards:
             with open_shard(info.path) as h5:
-                table = {k: h5["instances"][k][:] for k in h5["instances"]}
+                table = read_instances(h5)
                 for f in range(info.frames):
                     rows = np.flatnonzero(table["frame"] == f)
                     yield SourceFrame(h5, f, rows, table, info)

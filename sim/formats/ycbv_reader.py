@@ -1,5 +1,5 @@
 """Read YCB-Video: its frames, lists, models and PoseCNN results (docs/design.md, "YCB-Video
-and BOP facts"); the occlusion factor of its objects is computed in sim/ycbv_occlusion.py.
+and BOP facts"); the occlusion factor of its objects is computed in sim/formats/ycbv_occlusion.py.
 
 Layout of a root: ``data/SSSS/FFFFFF-{color,depth,label}.png`` and ``-meta.mat``;
 ``data_syn/NNNNNN-*`` (synthetic frames); ``models/<name>/textured.obj`` and ``points.xyz``;
@@ -18,8 +18,8 @@ import numpy as np
 import scipy.io
 from scipy.spatial.transform import Rotation
 
-from sim.catalog import YCBV_CLASSES
-from sim.geometry import backproject
+from sim.core.classes import YCBV_CLASSES
+from sim.core.geometry import backproject
 
 SUFFIXES = ("-color.png", "-depth.png", "-label.png", "-meta.mat")
 

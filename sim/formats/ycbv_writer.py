@@ -35,15 +35,9 @@ import scipy.io
 from tqdm import tqdm
 
 from sim.assets import Asset
-from sim.catalog import YCBV_CLASSES
-from sim.formats.source import (
-    Dataset,
-    ExportError,
-    ShardInfo,
-    SourceFrame,
-    export_models,
-    ycbv_camera,
-)
+from sim.core.classes import YCBV_CLASSES
+from sim.core.errors import ExportError
+from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models, ycbv_camera
 from sim.formats.ycbv_reader import backproject
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059

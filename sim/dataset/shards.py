@@ -1,0 +1,218 @@
+"""The shard contract (version 1): HDF5 shards, per-shard sidecars, the manifest (docs/design.md).
+
+A dataset is a folder: ``manifest.json`` plus ``shard-NNNNN.h5``; shard k holds frames
+[k F, min((k + 1) F, N)). A shard is written under a unique temporary name and renamed when
+complete, with its sidecar ``shard-NNNNN.json`` (seed, frame count, sha256). ``docs/format.md``
+shows how to read one with plain h5py and numpy.
+"""
+
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import os
+import shutil
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal, get_args
+
+import h5py
+import numpy as np
+
+SCHEMA = "rotsim.shard/1"
+DISK_MARGIN = 1 << 20  # bytes kept free beyond a shard's estimated size
+
+#: Codecs of the image datasets (``--compression``), each with the shuffle filter. ``gzip``
+#: (level 1, the default) opens in any HDF5 reader; ``lzf`` is built into h5py (plain h5py and
+#: PyTables open it, other HDF5 tools need its filter); ``zstd`` (level 1) needs the hdf5plugin
+#: package to write and to read (``pip install rotsim[zstd]``). The codec does not change the
+#: decoded data. scripts/bench_compression.py measures them.
+ImageCodec = Literal["gzip", "lzf", "zstd"]
+IMAGE_CODECS: tuple[str, ...] = get_args(ImageCodec)
+
+
+def image_compression(codec: ImageCodec) -> dict:
+    """h5py ``create_dataset`` keyword arguments of an image codec."""
+    if codec == "gzip":
+        return {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+    if codec == "lzf":
+        return {"compression": "lzf", "shuffle": True}
+    if codec == "zstd":
+        return {**_hdf5plugin().Zstd(clevel=1), "shuffle": True}
+    raise ValueError(f"image codec: expected one of {', '.join(IMAGE_CODECS)}, got {codec!r}")
+
+
+def _hdf5plugin():
+    try:
+        import hdf5plugin
+    except ImportError as exc:
+        raise ImportError("--compression zstd: needs the hdf5plugin package "
+                          "(pip install 'rotsim[zstd]')") from exc
+    return hdf5plugin
+
+#: Points are kept to 0.1 mm (HDF5's scale-offset filter), the resolution of the depth they
+#: come from: 2,048 points cost about 10 KB instead of 19 KB. Chunks of 4,096 points, so that
+#: reading one segment decompresses at most two chunks.
+POINTS_COMPRESSION = {"scaleoffset": 4, "compression": "gzip", "compression_opts": 1,
+                      "shuffle": True}
+
+
+class ShardError(RuntimeError):
+    """A damaged or unreadable shard: the message names the file and the reason."""
+
+
+def shard_name(k: int) -> str:
+    return f"shard-{k:05d}.h5"
+
+
+def sidecar_path(shard: Path) -> Path:
+    return shard.with_suffix(".json")
+
+
+def temporary_path(final: Path) -> Path:
+    """A name no other writer can choose: it is only ever renamed by its own writer."""
+    return final.with_name(f".{final.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+
+
+def sha256_file(path: Path, block: int = 1 << 22) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(block):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+class ShardWriter:
+    """Writes one shard frame by frame under a temporary name; ``commit`` makes it visible."""
+
+    def __init__(self, final: Path, frames: int, attrs: dict, shape: tuple[int, int],
+                 modalities: tuple[str, ...], codec: ImageCodec = "gzip"):
+        self.final = final
+        self.tmp = temporary_path(final)
+        self.frames = frames
+        self._h5 = h5py.File(self.tmp, "w")
+        for key, value in attrs.items():
+            self._h5.attrs[key] = value
+        h, w = shape
+        specs = {"rgb": ((h, w, 3), np.uint8), "depth": ((h, w), np.uint16),
+                 "instance": ((h, w), np.uint8)}
+        compression = image_compression(codec)
+        for name, (shp, dtype) in specs.items():
+            if name in modalities:
+                self._h5.create_dataset(name, (frames, *shp), dtype, chunks=(1, *shp),
+                                        **compression)
+        self._rows: dict[str, list] = {}
+        self._points: list[np.ndarray] = []
+        self._amodal: list[np.ndarray] = []
+
+    def write_frame(self, i: int, images: dict[str, np.ndarray], instances: dict[str, np.ndarray],
+                    points: list[np.ndarray] | None = None,
+                    amodal: list[np.ndarray] | None = None) -> None:
+        """Frame i's images, its instance rows, and (optionally) one point array per row and
+        one amodal mask (COCO run lengths, sim/annotate/amodal.py) per row.
+
+        Raises OSError(ENOSPC) as soon as the free disk space cannot hold the rest of the
+        shard (HDF5 itself fails on a full disk only when it flushes, and not cleanly).
+        """
+        self._check_space(i)
+        for name, image in images.items():
+            if name in self._h5:
+                self._h5[name][i] = image
+        n = len(instances["instance_id"])
+        rows = {"frame": np.full(n, i, np.int32), **instances}
+        for key, value in rows.items():
+            self._rows.setdefault(key, []).append(np.asarray(value))
+        if points is not None:
+            self._points += points
+        if amodal is not None:
+            self._amodal += amodal
+
+    def _check_space(self, i: int) -> None:
+        if i == 0:
+            return
+        per_frame = self.tmp.stat().st_size / i
+        needed = per_frame * (self.frames - i) * 1.2 + DISK_MARGIN
+        free = shutil.disk_usage(self.tmp.parent).free
+        if free < needed:
+            raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.1f} MB free, "
+                          f"about {needed / 1e6:.1f} MB needed to finish", str(self.final))
+
+    def commit(self, sidecar: dict) -> dict:
+        """Write the instance table, close, fsync, rename into place, write the sidecar."""
+        table = self._h5.create_group("instances")
+        for key, parts in self._rows.items():
+            table.create_dataset(key, data=np.concatenate(parts), **_small_compression())
+        if self._points:
+            counts = np.array([len(p) for p in self._points], np.int64)
+            offsets = np.concatenate([[0], np.cumsum(counts)])
+            table.create_dataset("points_offsets", data=offsets)
+            pts = np.concatenate(self._points).astype(np.float32).reshape(-1, 3)
+            table.create_dataset("points", data=pts, chunks=(max(1, min(len(pts), 4096)), 3),
+                                 **POINTS_COMPRESSION)
+        if self._amodal:
+            counts = np.array([len(r) for r in self._amodal], np.int64)
+            table.create_dataset("amodal_offsets", data=np.concatenate([[0], np.cumsum(counts)]))
+            table.create_dataset("amodal_rle", data=np.concatenate(self._amodal).astype(np.uint32),
+                                 **_small_compression())
+        self._h5.close()
+        with open(self.tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        sidecar = {**sidecar, "frames": self.frames, "sha256": sha256_file(self.tmp),
+                   "bytes": self.tmp.stat().st_size}
+        side_tmp = temporary_path(sidecar_path(self.final))
+        side_tmp.write_text(json.dumps(sidecar, indent=1))
+        os.replace(self.tmp, self.final)
+        os.replace(side_tmp, sidecar_path(self.final))
+        return sidecar
+
+    def abort(self) -> None:
+        try:
+            self._h5.close()
+        except Exception:
+            pass
+        self.tmp.unlink(missing_ok=True)
+
+
+def _small_compression() -> dict:
+    return {"compression": "gzip", "compression_opts": 4}
+
+
+@dataclass
+class ShardCheck:
+    ok: bool
+    reason: str = ""
+
+
+def check_shard(path: Path, expected_frames: int | None = None) -> ShardCheck:
+    """Whether a shard is whole: its sidecar exists, the sha256 and frame count match."""
+    side = sidecar_path(path)
+    if not path.exists():
+        return ShardCheck(False, "missing")
+    if not side.exists():
+        return ShardCheck(False, "no sidecar (incomplete write)")
+    try:
+        info = json.loads(side.read_text())
+    except (OSError, json.JSONDecodeError):
+        return ShardCheck(False, "sidecar unreadable")
+    if path.stat().st_size != info.get("bytes"):
+        return ShardCheck(False, f"size {path.stat().st_size} != {info.get('bytes')} (truncated)")
+    if sha256_file(path) != info.get("sha256"):
+        return ShardCheck(False, "sha256 mismatch (damaged)")
+    if expected_frames is not None and info.get("frames") != expected_frames:
+        return ShardCheck(False, f"holds {info.get('frames')} frames, expected {expected_frames}")
+    return ShardCheck(True)
+
+
+def open_shard(path: str | Path) -> h5py.File:
+    """Open a shard for reading, or ShardError naming the file and why it cannot be read."""
+    path = Path(path)
+    try:
+        h5 = h5py.File(path, "r")
+    except OSError as exc:
+        raise ShardError(f"{path}: cannot open shard ({exc})") from exc
+    if h5.attrs.get("schema") != SCHEMA:
+        h5.close()
+        raise ShardError(f"{path}: not a {SCHEMA} shard (schema {h5.attrs.get('schema')!r})")
+    return h5

@@ -1,0 +1,226 @@
+"""Generate one shard: scenes, views, annotations and point segments for frames of shard k.
+
+``generate_shard(config, k)`` depends only on (config, k): its random streams are spawned from
+(seed, k), its physics client is fresh, and the renderer it reuses keeps no per-shard state.
+It is what a local worker process and a Ray task both run.
+
+One stream per purpose (``ShardStreams``): options that only change how a view looks or what
+is stored (``--depth-noise``, ``--shading``, ``--modalities``) draw from their own streams, so
+they leave the scenes, the views, the occluders placed and every O of a seed as they are.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.annotate.depth_noise import DepthNoise
+from sim.annotate.views import DEPTH_SCALE, Appearance, SceneViews, View
+from sim.assets import Catalog, load_catalog
+from sim.control.controller import ControlRecord, OcclusionController
+from sim.control.request import OcclusionRequest, frame_requests
+from sim.core.camera import Intrinsics, ViewSampler
+from sim.core.geometry import backproject
+from sim.dataset.shards import SCHEMA, ShardWriter, shard_name
+from sim.generate.config import GenerateConfig
+from sim.render.renderer import Renderer
+from sim.scene.clutter import Scene, SceneConfig, build_scene
+from sim.scene.physics import Physics, PhysicsSettings
+
+VIEW_TRIES = 10  # views sampled before a frame gives up on showing a target
+
+
+class ShardStreams(NamedTuple):
+    """A shard's independent random streams, one per purpose, spawned from (seed, k)."""
+
+    scene: np.random.Generator  # objects, their drops, the support
+    views: np.random.Generator  # camera poses of uncontrolled frames
+    control: np.random.Generator  # occlusion levels, views and occluders of controlled frames
+    lights: np.random.Generator  # realistic shading's lights
+    depth_noise: np.random.Generator
+    points: np.random.Generator  # the stored subset of each segment's points
+
+    @classmethod
+    def spawn(cls, seed: int, k: int) -> ShardStreams:
+        children = np.random.SeedSequence([seed, k]).spawn(len(cls._fields))
+        return cls(*(np.random.default_rng(c) for c in children))
+
+
+class _WorkerState:
+    """What a worker process keeps between shards: the catalogue, one renderer (its OpenGL
+    context) for the camera of every shard (YCB-Video camera 1), and the render meshes made in
+    that context."""
+
+    def __init__(self, config: GenerateConfig):
+        self.K = Intrinsics.ycbv()
+        self.key = config.assets
+        self.catalog: Catalog = load_catalog(config.assets)
+        self.renderer = Renderer(self.K)
+        self.meshes: dict = {}  # asset name -> render mesh (SceneViews' cache)
+
+    def gl_renderer(self) -> str:
+        return self.renderer.renderer_name()
+
+
+_STATE: _WorkerState | None = None
+
+
+def worker_state(config: GenerateConfig) -> _WorkerState:
+    """This process's worker state for ``config``, built on first use (or when the assets
+    change): a local worker builds it when it starts, before its first shard."""
+    global _STATE
+    if _STATE is None or _STATE.key != config.assets:
+        if _STATE is not None:
+            _STATE.renderer.close()
+        _STATE = _WorkerState(config)
+    return _STATE
+
+
+def appearance(config: GenerateConfig, streams: ShardStreams) -> Appearance:
+    """The Appearance of every view of a shard: what ``--modalities``, ``--shading`` and
+    ``--depth-noise`` ask for, drawing from the shard's own lights and noise streams."""
+    return Appearance(rgb="rgb" in config.modalities, realistic=config.shading == "realistic",
+                      depth_noise=DepthNoise() if config.depth_noise else None,
+                      amodal="amodal" in config.modalities, lights_rng=streams.lights,
+                      noise_rng=streams.depth_noise)
+
+
+class SceneFrames:
+    """A shard's frames and the scene each is a view of: a freshly settled scene every
+    ``views_per_scene`` frames, loaded into the views; ``replace`` settles a new one at once
+    (occlusion control's retry), for this frame and those after it until the next is due."""
+
+    def __init__(self, frames: int, views_per_scene: int, build: Callable[[], Scene],
+                 views: SceneViews):
+        self.frames, self.views_per_scene = frames, views_per_scene
+        self._build, self._views = build, views
+        self.scene: Scene | None = None
+
+    def __iter__(self) -> Iterator[tuple[int, Scene]]:
+        for i in range(self.frames):
+            if i % self.views_per_scene == 0:
+                self.replace()
+            yield i, self.scene
+
+    def replace(self) -> Scene:
+        self.scene = self._build()
+        self._views.load(self.scene)
+        return self.scene
+
+
+def shard_attrs(config: GenerateConfig, K: Intrinsics, catalog: Catalog, k: int) -> dict:
+    classes = catalog.class_table()
+    return {
+        "schema": SCHEMA,
+        "K": K.K,
+        "width": K.width,
+        "height": K.height,
+        "depth_scale": DEPTH_SCALE,
+        "classes": json.dumps(classes),
+        "config": json.dumps(config.data_config()),
+        "config_hash": config.hash(),
+        "physics": json.dumps(PhysicsSettings().to_json()),
+        "seed": config.seed,
+        "shard": k,
+    }
+
+
+def target_points(view: View, K: Intrinsics, max_points: int,
+                  rng: np.random.Generator) -> list[np.ndarray]:
+    """Per instance row: (P, 3) float32 camera-frame points of its visible surface (targets
+    only, at most ``max_points``, a random subset); (0, 3) for other rows."""
+    out = []
+    for i, is_target in enumerate(view.instances["is_target"]):
+        if not is_target:
+            out.append(np.zeros((0, 3), np.float32))
+            continue
+        pts = backproject(view.depth, K.K, (view.instance == i + 1) & (view.depth > 0),
+                          DEPTH_SCALE)
+        if len(pts) > max_points:
+            pts = pts[np.sort(rng.choice(len(pts), max_points, replace=False))]
+        out.append(pts)
+    return out
+
+
+def generate_shard(config: GenerateConfig, k: int,
+                   progress: Callable[[int], None] | None = None) -> dict:
+    """Write shard k of the dataset in ``config.out``; returns its sidecar."""
+    state = worker_state(config)
+    K = state.K
+    streams = ShardStreams.spawn(config.seed, k)
+    frames = config.shard_frames(k)
+    scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),
+                               distractors=config.distractors, support=config.support)
+    sampler = ViewSampler()
+    requests = frame_requests(frames, streams.control, config.occlusion, config.occlusion_dist,
+                              config.occlusion_tolerance, config.occlusion_variant,
+                              config.occluder)
+    writer = ShardWriter(Path(config.out) / shard_name(k), frames,
+                         shard_attrs(config, K, state.catalog, k), (K.height, K.width),
+                         config.modalities, config.compression)
+    try:
+        with (SceneViews(state.renderer, appearance(config, streams), state.meshes) as views,
+              Physics(scene_config.physics) as physics):
+            control = OcclusionController(views, physics, state.catalog)
+            scenes = SceneFrames(frames, config.views_per_scene, lambda: build_scene(
+                state.catalog, scene_config, streams.scene, physics), views)
+            for i, scene in scenes:
+                if requests is None:
+                    view = _view_with_a_target(views, scene, sampler, streams.views)
+                    view.instances.update(control_columns(view, None, None))
+                else:
+                    view, record = control.view(scene, requests[i], streams.control)
+                    if not record.reached:  # its target may be buried: a fresh scene
+                        view, again = control.view(scenes.replace(), requests[i],
+                                                   streams.control)
+                        record = record.merge(again)
+                    view.instances.update(control_columns(view, requests[i], record))
+                images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
+                points = (target_points(view, K, config.max_points, streams.points)
+                          if "points" in config.modalities else None)
+                writer.write_frame(i, images, view.instances, points, view.amodal)
+                if progress is not None:
+                    progress(1)
+        return writer.commit({"shard": k, "seed": config.seed, "config_hash": config.hash(),
+                              "gl_renderer": state.gl_renderer(), "pid": os.getpid()})
+    except BaseException:
+        writer.abort()
+        raise
+
+
+def control_columns(view: View, request: OcclusionRequest | None,
+                    record: ControlRecord | None) -> dict[str, np.ndarray]:
+    """The occlusion-control columns of a view's instance rows: ``occlusion_target`` (the
+    level asked for, targets only, else NaN), ``attempts`` (views tried for the frame),
+    ``placed_occluder`` (the row is an occluder placed for this view) and
+    ``floating_occluder`` (that occluder floats, on its row and on the targets' rows)."""
+    n = len(view.instances["instance_id"])
+    target = view.instances["is_target"]
+    placed = np.zeros(n, bool)
+    floating = np.zeros(n, bool)
+    if record is not None and record.placed is not None:
+        placed[-1] = True
+        floating[target | placed] = record.placed == "floating"
+    return {
+        "occlusion_target": np.where(target, request.level if request else np.nan,
+                                     np.nan).astype(np.float32),
+        "attempts": np.full(n, record.attempts if record else 1, np.int16),
+        "placed_occluder": placed,
+        "floating_occluder": floating,
+    }
+
+
+def _view_with_a_target(views: SceneViews, scene: Scene, sampler: ViewSampler,
+                        rng: np.random.Generator) -> View:
+    targets = np.flatnonzero(scene.is_target)
+    for _ in range(VIEW_TRIES):
+        centre = scene.poses[rng.choice(targets), :3, 3]
+        view = views.render(sampler.sample(rng, centre))
+        if np.any(view.instances["visible_px"][targets] > 0):
+            return view
+    return view  # a frame of heavy clutter: kept, its targets marked fully occluded

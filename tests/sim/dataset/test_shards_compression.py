@@ -1,0 +1,68 @@
+"""Image codecs of the shards (--compression): same decoded data, same config hash, and the
+default opens in plain h5py without plugins (the contract, docs/format.md)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from sim.core.errors import ConfigError
+from sim.dataset.shards import ShardWriter
+from sim.generate.config import GenerateConfig
+from tests.conftest import generate
+from tests.sim.generate.test_driver import arrays, assert_same
+
+
+def test_lzf_shards_decode_to_the_default_arrays_under_the_same_hash(reference, tmp_path):
+    out = tmp_path / "gzip"
+    assert generate(out, "--compression", "lzf") == 0
+    assert_same(arrays(reference), arrays(out))
+    manifests = [json.loads((d / "manifest.json").read_text()) for d in (reference, out)]
+    assert manifests[0]["config_hash"] == manifests[1]["config_hash"]
+    assert [m["compression"] for m in manifests] == ["gzip", "lzf"]
+    for folder, codec in ((reference, "gzip"), (out, "lzf")):
+        with h5py.File(folder / "shard-00000.h5", "r") as h5:
+            assert {h5[m].compression for m in ("rgb", "depth", "instance")} == {codec}
+            assert h5["depth"].shuffle
+
+
+def test_plain_h5py_reads_the_default_codec_without_plugins(reference):
+    """A fresh interpreter that imports only h5py and numpy decodes the default shards."""
+    shard = reference / "shard-00000.h5"
+    code = ("import sys, h5py\n"
+            f"h5 = h5py.File({str(shard)!r}, 'r')\n"
+            "print(int(h5['depth'][()].astype('int64').sum()), int(h5['rgb'][()].sum()))\n"
+            "assert 'hdf5plugin' not in sys.modules\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    with h5py.File(shard, "r") as h5:
+        expected = [int(h5["depth"][()].astype(np.int64).sum()), int(h5["rgb"][()].sum())]
+    assert [int(x) for x in done.stdout.split()] == expected
+    assert expected[0] > 0
+
+
+def test_zstd_shard_round_trips_through_hdf5plugin(tmp_path):
+    hdf5plugin = pytest.importorskip("hdf5plugin")
+    rng = np.random.default_rng(0)
+    depth = rng.integers(0, 20000, (2, 48, 64), dtype=np.uint16)
+    writer = ShardWriter(tmp_path / "shard-00000.h5", 2, {"schema": "rotsim.shard/1"}, (48, 64),
+                         ("depth",), "zstd")
+    for i in range(2):
+        writer.write_frame(i, {"depth": depth[i]}, {"instance_id": np.array([1], np.int32)})
+    writer.commit({})
+    with h5py.File(tmp_path / "shard-00000.h5", "r") as h5:
+        plist = h5["depth"].id.get_create_plist()
+        assert hdf5plugin.ZSTD_ID in [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
+        np.testing.assert_array_equal(h5["depth"][()], depth)
+
+
+def test_compression_is_validated_and_left_out_of_the_hash():
+    with pytest.raises(ConfigError, match="--compression"):
+        GenerateConfig(compression="bzip2")
+    assert GenerateConfig(compression="lzf").hash() == GenerateConfig().hash()

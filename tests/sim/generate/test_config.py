@@ -1,0 +1,50 @@
+"""String modes are Literal types checked where the configuration is built: a typo is an
+error naming the flag, and an option object is built by keyword."""
+
+from __future__ import annotations
+
+import pytest
+
+from learn.data import DataError, SegmentOptions
+from sim.control.request import RESTING_FIRST, OcclusionRequest
+from sim.core.errors import ConfigError
+from sim.generate.config import GenerateConfig
+
+
+def test_segment_options_are_keyword_only_and_checked():
+    with pytest.raises(TypeError):
+        SegmentOptions(256, "gt")  # positional: refused
+    with pytest.raises(DataError, match=r"^--translation: expected gt or centroid, got centriod$"):
+        SegmentOptions(translation="centriod")
+    assert SegmentOptions(translation="centroid").translation == "centroid"
+
+
+@pytest.mark.parametrize("field, flag, expected", [
+    ("occluder", "--occluder", "auto, resting or floating"),
+    ("occlusion_variant", "--occlusion-variant", "inframe or trunc"),
+    ("shading", "--shading", "flat or realistic"),
+    ("support", "--support", "random, table or bin"),
+    ("backend", "--backend", "local or ray"),
+])
+def test_generate_modes_name_the_flag(field, flag, expected):
+    with pytest.raises(ConfigError) as err:
+        GenerateConfig(**{field: "typo"})
+    assert str(err.value) == f"{flag}: expected {expected}, got typo"
+
+
+def test_occlusion_request_checks_its_modes_and_band():
+    with pytest.raises(ConfigError, match="^--occluder: expected auto, resting or floating"):
+        OcclusionRequest(0.2, 0.3, 0.25, occluder_mode="rest")
+    with pytest.raises(ConfigError, match="^--occlusion-variant: expected inframe or trunc"):
+        OcclusionRequest(0.2, 0.3, 0.25, variant="truncated")
+    with pytest.raises(ConfigError, match="^--occlusion: expected 0 <= LO <= level <= HI <= 1"):
+        OcclusionRequest(0.3, 0.2, 0.25)
+
+
+def test_placements_per_mode():
+    auto = OcclusionRequest(0.2, 0.3, 0.25)
+    assert [auto.placements(a) for a in (1, RESTING_FIRST, RESTING_FIRST + 1)] == [
+        ("resting",), ("resting",), ("resting", "floating")]
+    for mode in ("resting", "floating"):
+        request = OcclusionRequest(0.2, 0.3, 0.25, occluder_mode=mode)
+        assert request.placements(1) == request.placements(99) == (mode,)

@@ -1,0 +1,66 @@
+"""The render, occlusion and occlusion-control tests again under EGL.
+
+The OpenGL platform is fixed when ``sim.render`` is first imported, so the EGL run is a pytest
+subprocess with ``PYOPENGL_PLATFORM=egl``. Mesa's EGL runs on llvmpipe without a GPU
+(scripts/setup.sh installs libegl1, libegl-mesa0 and libgbm1), which exercises the GPU code
+path: pyrender's own framebuffer, no framebuffer 0. The occlusion-control tests that take
+minutes (distributions, sweeps) run under OSMesa only; the ones kept here run generate's
+controller in spawned workers under EGL.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import subprocess
+import sys
+from xml.etree import ElementTree
+
+import pytest
+
+from tests.helpers import ROOT
+
+EGL_TESTS = ["tests/sim/render/test_renderer.py", "tests/sim/annotate/test_occlusion.py",
+             "tests/sim/control/test_controller.py", "tests/sim/render/test_pyrender_adapter.py"]
+SKIP_UNDER_EGL = "uniform or sweep"  # minutes each; their code paths are covered above
+
+
+def collected(env: dict) -> set[tuple[str, str]]:
+    """(junit classname, name) of every test pytest selects from EGL_TESTS (collection
+    only): ``tests/a/test_b.py::C::test_d[x]`` is ("tests.a.test_b.C", "test_d[x]")."""
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only",
+                          "-p", "no:cacheprovider", "-k", f"not ({SKIP_UNDER_EGL})",
+                          *EGL_TESTS], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    ids = [line.strip().split("::") for line in run.stdout.splitlines() if "::" in line]
+    return {(".".join([parts[0].removesuffix(".py").replace("/", "."), *parts[1:-1]]),
+             parts[-1]) for parts in ids}
+
+
+@pytest.mark.skipif(os.environ.get("PYOPENGL_PLATFORM") == "egl",
+                    reason="this is the EGL run already")
+def test_render_and_occlusion_tests_pass_under_egl(tmp_path):
+    """Every selected test passes under EGL: none fails, none is skipped, and the passed ids
+    are exactly those collected (a renamed or deselected test is noticed)."""
+    if ctypes.util.find_library("EGL") is None:
+        pytest.fail("libEGL is missing: run scripts/setup.sh as root (it installs libegl1 "
+                    "libegl-mesa0 libgbm1)")
+    env = {**os.environ, "PYOPENGL_PLATFORM": "egl"}
+    report = tmp_path / "egl.xml"
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                          "-k", f"not ({SKIP_UNDER_EGL})", f"--junitxml={report}",
+                          *EGL_TESTS], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=280)
+    tail = run.stdout[-4000:] + run.stderr[-2000:]
+    assert run.returncode == 0, f"under EGL:\n{tail}"
+    passed, other = set(), []
+    for case in ElementTree.parse(report).iter("testcase"):
+        key = (case.get("classname"), case.get("name"))
+        if {child.tag for child in case} & {"skipped", "failure", "error"}:
+            other.append(key)
+        else:
+            passed.add(key)
+    assert not other, f"not passed under EGL: {other}"
+    expected = collected({k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"})
+    assert len(expected) >= 25 and passed == expected, (sorted(expected ^ passed), tail)
