@@ -38,19 +38,33 @@ def builtin_asset(name: str) -> Asset:
 
 
 class Catalog:
-    """Objects by name: the built-ins, overridden and extended by the models of a folder."""
+    """Objects by name: the built-ins, overridden and extended by the models of a folder, with
+    one class id each (sim/assets/classes.py)."""
 
     def __init__(self, assets_dir: str | Path | None = None):
         self.assets_dir = Path(assets_dir) if assets_dir else None
         self._loaded: dict[str, Asset] = {}
+        self._replaces: dict[str, str] = {}  # built-in name -> the loaded model in its place
         if self.assets_dir is not None:
-            from sim.assets.loader import load_models_folder
+            from sim.assets.classes import class_table
+            from sim.assets.loader import is_bop_folder, load_models_folder
 
-            self._loaded = {a.name: a for a in load_models_folder(self.assets_dir)}
+            table = class_table(load_models_folder(self.assets_dir), self.assets_dir,
+                                is_bop_folder(self.assets_dir))
+            self._loaded = {a.name: a for a in table.assets}
+            self._replaces = table.replaces
 
     @property
     def names(self) -> list[str]:
-        return sorted(set(BUILTIN_NAMES) | set(self._loaded))
+        return sorted((set(BUILTIN_NAMES) - set(self._replaces)) | set(self._loaded))
+
+    def alias(self, name: str) -> str:
+        """The command-line names of an object besides its own: its alias (``drill``), and for a
+        model in a built-in's place that built-in's name and alias."""
+        built_in = next((b for b, n in self._replaces.items() if n == name), None)
+        if built_in is None:
+            return ALIAS_OF.get(name, "")
+        return ", ".join(x for x in (ALIAS_OF.get(built_in), built_in) if x)
 
     def source(self, name: str) -> str:
         return str(self.assets_dir) if name in self._loaded else "builtin"
@@ -58,6 +72,7 @@ class Catalog:
     def resolve(self, name_or_alias: str) -> str:
         """The full name of an object, or AssetError listing the valid names."""
         name = canonical_name(name_or_alias)
+        name = self._replaces.get(name, name)
         if name not in self.names:
             valid = ", ".join(f"{n} ({ALIAS_OF[n]})" if n in ALIAS_OF else n for n in self.names)
             raise AssetError(f"unknown object {name_or_alias!r}; valid names: {valid}")

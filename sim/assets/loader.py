@@ -30,6 +30,7 @@ from sim.assets.builtin import BUILTIN_SPECS
 from sim.assets.symmetry import check_symmetry
 from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
 from sim.core.classes import FIRST_EXTRA_ID, YCBV_IDS
+from sim.core.quiet import output_to, quiet_import
 
 DENSITY = 500.0  # kg/m^3: an unknown model weighs its hull volume x density; known ones as YCB
 POINTS = 2620
@@ -40,7 +41,7 @@ def load_models_folder(root: str | Path) -> list[Asset]:
     root = Path(root)
     if not root.is_dir():
         raise AssetError(f"--assets {root}: not a folder")
-    if list(root.glob("obj_*.ply")):
+    if is_bop_folder(root):
         return _load_bop(root)
     folders = sorted(p.parent for p in root.glob("*/textured.obj"))
     if not folders:
@@ -54,6 +55,11 @@ def load_models_folder(root: str | Path) -> list[Asset]:
             class_id, next_id = next_id, next_id + 1
         assets.append(load_ycbv_model(folder, class_id))
     return assets
+
+
+def is_bop_folder(root: Path) -> bool:
+    """Whether a models folder is BOP's (``obj_NNNNNN.ply``) rather than YCB-Video's."""
+    return any(Path(root).glob("obj_*.ply"))
 
 
 def load_ycbv_model(folder: Path, class_id: int) -> Asset:
@@ -189,8 +195,10 @@ def _obj_pieces(path: Path) -> list[np.ndarray]:
 
 
 def _cached_vhacd(mesh: trimesh.Trimesh, mesh_path: Path) -> Path:
-    import pybullet
-
+    """The convex pieces of ``mesh`` by pybullet's V-HACD, cached by the mesh's content. What
+    V-HACD prints (its usage text, its progress) goes to ``<digest>.out`` beside its log
+    ``<digest>.log``, never to the terminal; a failure is one AssetError naming both."""
+    pybullet = quiet_import("pybullet")
     digest = hashlib.sha256(mesh.vertices.tobytes() + mesh.faces.tobytes()).hexdigest()[:16]
     cache = Path(os.environ.get("ROTSIM_CACHE", Path.home() / ".cache" / "rotsim")) / "vhacd"
     cache.mkdir(parents=True, exist_ok=True)
@@ -199,9 +207,12 @@ def _cached_vhacd(mesh: trimesh.Trimesh, mesh_path: Path) -> Path:
         src = cache / f"{digest}-in.obj"
         mesh.export(src)
         tmp = cache / f"{digest}-{os.getpid()}.obj"
-        pybullet.vhacd(str(src), str(tmp), str(cache / "vhacd.log"), resolution=50000)
+        log = cache / f"{digest}.log"
+        with output_to(log.with_suffix(".out")):
+            pybullet.vhacd(str(src), str(tmp), str(log), resolution=50000)
         if not tmp.exists():
-            raise AssetError(f"{mesh_path}: convex decomposition (pybullet.vhacd) failed")
+            raise AssetError(f"{mesh_path}: convex decomposition (pybullet.vhacd) failed; "
+                             f"see {log} and {log.with_suffix('.out')}")
         tmp.replace(out)
         src.unlink()
     return out

@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from sim.assets import AssetError, load_catalog
-from sim.core.classes import ALIAS_OF
 from sim.core.errors import fail
 from sim.formats.ycbv_writer import write_models
 
@@ -47,7 +46,7 @@ def list_table(catalog) -> str:
             "|---|---|---|---|---|---|"]
     for a in catalog:
         ext = " x ".join(f"{e * 100:.1f}" for e in a.extents)
-        rows.append(f"| {a.name} | {ALIAS_OF.get(a.name, '')} | {a.class_id} | {ext} | "
+        rows.append(f"| {a.name} | {catalog.alias(a.name)} | {a.class_id} | {ext} | "
                     f"{a.symmetry.describe()} | {catalog.source(a.name)} |")
     return "\n".join(rows)
 

@@ -43,7 +43,9 @@ from tqdm import tqdm
 
 from sim.annotate.amodal import decode_rle, paste_crop
 from sim.annotate.silhouettes import Silhouettes
+from sim.assets.classes import CLASS_NAMES
 from sim.core.camera import Intrinsics
+from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
 from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models
 
@@ -191,7 +193,9 @@ def write_camera(path: Path, info: ShardInfo) -> None:
 
 
 def write_models(folder: Path, assets) -> None:
-    """``obj_NNNNNN.ply`` (mm, ASCII, vertex normals) and ``models_info.json``."""
+    """``obj_NNNNNN.ply`` (mm, ASCII, vertex normals), ``models_info.json``, and our addition
+    ``class_names.json`` (obj_id -> object name, which BOP's tools ignore): what lets
+    ``--assets`` give these models their YCB-Video classes (sim/assets/classes.py)."""
     folder.mkdir(parents=True, exist_ok=True)
     info = {}
     for asset in assets:
@@ -201,6 +205,9 @@ def write_models(folder: Path, assets) -> None:
             mesh.export(file_type="ply", encoding="ascii", vertex_normal=True))
         info[asset.class_id] = model_info(mesh, asset.symmetry)
     (folder / "models_info.json").write_text(_json_by_id(info))
+    # ids 1-21 are YCB-Video's classes in every class table of ours (sim/assets/classes.py)
+    (folder / CLASS_NAMES).write_text(_json_by_id({a.class_id: YCBV_CLASSES.get(a.class_id, a.name)
+                                                   for a in assets}))
 
 
 def model_info(mesh_mm, symmetry) -> dict:

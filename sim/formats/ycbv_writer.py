@@ -171,7 +171,7 @@ def write_lists(folder: Path, lists: dict[str, list[str]], classes: dict[int, st
     named = {**lists, "trainval": lists["train"] + lists["val"], "keyframe": lists["val"]}
     for name, ids in named.items():
         (folder / f"{name}.txt").write_text("".join(f"{i}\n" for i in ids))
-    names = {**YCBV_CLASSES, **classes}
+    names = {**classes, **YCBV_CLASSES}  # ids 1-21 by their YCB-Video names, as the folders
     (folder / "classes.txt").write_text(
         "".join(f"{names.get(i, f'class_{i}')}\n" for i in range(1, max(names) + 1)))
 
@@ -188,18 +188,21 @@ def write_models(folder: Path, assets: Iterable[Asset],
     folder.mkdir(parents=True, exist_ok=True)
     info = {}
     for asset in assets:
-        target, tmp = folder / asset.name, folder / f".{asset.name}.tmp"
+        # a YCB-Video class's folder has the class's name, whatever model stands in for it
+        # (a BOP model keeps its own name in the catalogue: sim/assets/classes.py)
+        name = YCBV_CLASSES.get(asset.class_id, asset.name)
+        target, tmp = folder / name, folder / f".{name}.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir()
         asset.mesh.export(tmp / "textured.obj")
         np.savetxt(tmp / "points.xyz", asset.model_points, fmt="%.17g", delimiter=" ")
         shutil.rmtree(target, ignore_errors=True)
         tmp.replace(target)
-        info[asset.name] = {"class_id": asset.class_id, "mass_kg": asset.mass,
-                            "extents_m": np.round(asset.extents, 6).tolist(),
-                            "symmetry": asset.symmetry.to_json(),
-                            **({"source": source(asset.name)} if source else {}),
-                            **asset.symmetry.to_bop()}
+        info[name] = {"class_id": asset.class_id, "mass_kg": asset.mass,
+                      "extents_m": np.round(asset.extents, 6).tolist(),
+                      "symmetry": asset.symmetry.to_json(),
+                      **({"source": source(asset.name)} if source else {}),
+                      **asset.symmetry.to_bop()}
     (folder / "models_info.json").write_text(json.dumps(info, indent=1))
 
 

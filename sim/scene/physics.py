@@ -12,11 +12,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 import trimesh
 from scipy.spatial.transform import Rotation
 
 from sim.assets import Asset
+from sim.core.quiet import quiet_import
+
+pb = quiet_import("pybullet")  # without its build banner on the terminal
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,6 +17,7 @@ import trimesh
 from sim.assets import builtin_asset, load_catalog
 from sim.assets.loader import model_symmetry, read_models_info
 from sim.cli.assets import main
+from sim.formats.bop_writer import write_models
 
 
 def test_list_shows_the_catalogue(capsys):
@@ -72,3 +77,21 @@ def test_unknown_name_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "unknown object 'dril'" in err and "drill" in err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_listing_bop_models_prints_the_table_and_nothing_else(tmp_path):
+    """V-HACD's usage text and pybullet's banner stay off the terminal (they went there once
+    per model: 1,617 lines for a BOP export's 21 models); the class ids are unique."""
+    models = tmp_path / "export" / "models"
+    catalog = load_catalog()
+    write_models(models, [catalog.get(n) for n in ("drill", "banana", "scissors")])
+    (models / "class_names.json").unlink()  # not known as YCB-Video's: ids of their own
+    env = {**os.environ, "ROTSIM_CACHE": str(tmp_path / "cache")}
+    run = subprocess.run([str(Path(sys.executable).parent / "sim-assets"), "list", "--assets",
+                          str(models)], capture_output=True, text=True, timeout=300, env=env)
+    assert run.returncode == 0 and run.stderr == ""
+    lines = run.stdout.splitlines()
+    assert all(line.startswith("|") for line in lines) and len(lines) == 2 + 24
+    ids = [int(line.split("|")[3]) for line in lines[2:]]
+    assert sorted(ids) == list(range(1, 25))
+    assert list((tmp_path / "cache" / "vhacd").glob("*.out"))  # V-HACD's output, kept
