@@ -93,11 +93,13 @@ def report_markdown(result: EvalResult, cases: list[tuple[str, str]],
     figures = [line for method, name in overlays.items() for line in (
         f"Overlays, {method} (best, median and worst case per occlusion bin):", "",
         f"![overlays {method}]({name})", "")]
-    return Template(TEMPLATE.read_text()).substitute(
+    occluders = occluder_counts(cases)
+    text = Template(TEMPLATE.read_text()).substitute(
         object=result.object["name"], test_data=result.test_data, cases=result.cases,
         skipped=(f"skipped: {', '.join(f'{v} {k}' for k, v in skipped.items())}" if skipped
                  else "none skipped"),
         asset_source=result.object["asset_source"], symmetry=result.object["symmetry"]["kind"],
         clipped=result.clipped_below_0 + result.clipped_above_1, below=result.clipped_below_0,
-        above=result.clipped_above_1, occluders=occluder_counts(cases),
+        above=result.clipped_above_1, occluders="\n" + occluders if occluders else "",
         tables="\n".join(tables), overlays="\n".join(figures))
+    return text.rstrip("\n") + "\n"

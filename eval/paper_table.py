@@ -13,9 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-
-from eval.binning import BinStats
 
 OBJECTS = {"banana": "011_banana", "drill": "035_power_drill", "clamp": "052_extra_large_clamp"}
 PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyframes
@@ -33,16 +32,31 @@ def our_rows(metrics: dict) -> list[tuple[str, dict[str, str]]]:
                          f"(expected one of {', '.join(OBJECTS.values())})")
     rows = []
     for method, m in metrics["methods"].items():
-        bins = {b["label"]: BinStats(**b) for b in m["rot_err_deg"]["paper_bins"]}
-        low, moderate = bins["low"], bins["moderate"]
-        cell = f"{_mean(low)} / {_mean(moderate)}"
+        low, moderate = (PaperCell.of(m["rot_err_deg"]["paper_bins"], label)
+                         for label in ("low", "moderate"))
         rows.append((f"{method.upper()} (ours; {metrics['test_data']}; "
-                     f"n = {low.n} / {moderate.n})", {column: cell}))
+                     f"n = {low.n} / {moderate.n})", {column: f"{low} / {moderate}"}))
     return rows
 
 
-def _mean(stats: BinStats) -> str:
-    return "-" if stats.n == 0 else f"{stats.mean:.1f}"
+@dataclass(frozen=True)
+class PaperCell:
+    """One of Table 1's numbers: the mean error (degrees) of a paper bin and its n."""
+
+    n: int
+    mean: float
+
+    @classmethod
+    def of(cls, paper_bins: list[dict], label: str) -> PaperCell:
+        """The bin ``label`` of metrics.json's ``paper_bins`` (by label, not position; only n
+        and mean are read, so reports of any version do)."""
+        b = next((b for b in paper_bins if b["label"] == label), None)
+        if b is None:
+            raise KeyError(f"paper bin {label!r} missing from metrics.json")
+        return cls(int(b["n"]), float(b["mean"]))
+
+    def __str__(self) -> str:
+        return "-" if self.n == 0 else f"{self.mean:.1f}"
 
 
 def markdown(reports: list[dict]) -> str:

@@ -30,12 +30,14 @@ CSV_FIELDS = ["method", "frame_id", "group", "occluder", "object", "occlusion", 
 
 
 def method_colours(methods: list[str]) -> dict[str, str]:
-    """Method -> matplotlib colour: FIXED_COLOURS by the method's name (a PN or DG run by its
-    first two letters), the other methods the next colours in order (C4, C5, ...)."""
-    colours, spare = {}, (f"C{i}" for i in range(4, 10_000))
+    """Method -> matplotlib colour: the first method of each kind in FIXED_COLOURS (a PN or DG
+    run by its first two letters) gets that kind's colour; the other methods, a second PN run
+    included, the next colours in order (C4, C5, ...)."""
+    colours, spare, taken = {}, (f"C{i}" for i in range(4, 10_000)), set()
     for m in methods:
-        key = m if m in FIXED_COLOURS else m[:2].lower()
-        colours[m] = FIXED_COLOURS.get(key) or next(spare)
+        fixed = FIXED_COLOURS.get(m if m in FIXED_COLOURS else m[:2].lower())
+        colours[m] = fixed if fixed is not None and fixed not in taken else next(spare)
+        taken.add(colours[m])
     return colours
 
 

@@ -6,7 +6,8 @@ silhouettes (``count_silhouettes``: the OR pass plus the border tiles of instanc
 past the image), as ``SceneViews.render`` times them (in CPU time unless --clock wall). With
 ``--baseline DIR`` (a checkout of an earlier revision, e.g. the main branch) the same views
 are measured with that tree's ``sim`` in a subprocess, so before and after come from one run,
-and their pixel counts are compared. Prints a table and writes JSON (--json).
+and their pixel counts are compared. The baseline must have the staged layout
+(``sim/annotate/``: 2026-12-16 on), since this script's measuring function imports from it. Prints a table and writes JSON (--json).
 
     .venv/bin/python scripts/bench_silhouettes.py [--views 100] [--baseline /work/main]
 """

@@ -20,6 +20,7 @@ def check_choice(flag: str, value: object, literal: Any, error: type[Exception])
     if value not in get_args(literal):
         raise error(f"{flag}: expected {options_text(literal)}, got {value}")
 
+
 def parse_pair(text: str, flag: str, cast=float, expected: str = "LO:HI (two numbers)"):
     """"A:B" -> (cast(A), cast(B)); ConfigError naming the flag otherwise."""
     try:

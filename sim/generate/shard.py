@@ -180,6 +180,8 @@ def generate_shard(config: GenerateConfig, k: int,
                                                    streams.control)
                         record = record.merge(again)
                     view.instances.update(control_columns(view, requests[i], record))
+                view.instances["left_bin"] = np.full(len(view.instances["instance_id"]),
+                                                     scenes.scene.left_bin, np.int16)
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, streams.points)
                           if "points" in config.modalities else None)

@@ -36,7 +36,7 @@ def run_shard(config: GenerateConfig, k: int,
         return generate_shard(config, k, progress)
     except Exception as exc:
         raise ShardFailure(k, describe_error(exc),
-                         exc.errno if isinstance(exc, OSError) else None) from None
+                           exc.errno if isinstance(exc, OSError) else None) from None
 
 
 def describe_error(exc: BaseException) -> str:

@@ -43,6 +43,8 @@ class Scene:
     poses : (N, 4, 4) object-to-world poses after settling.
     is_target : (N,) bool.
     support : the boxes of the table top or bin (world frame); its top face is at z = 0.
+    left_bin : objects that came to rest (partly) over the bin's walls and were removed (a
+        distractor) or dropped again (a target) before the scene was kept; 0 on a table.
     """
 
     objects: list[Asset]
@@ -52,6 +54,7 @@ class Scene:
     support_rgb: tuple[float, float, float]
     kind: str
     settle_steps: int
+    left_bin: int = 0
 
     @property
     def target_centre(self) -> np.ndarray:
@@ -112,7 +115,7 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
         poses = drop_poses(assets, inner, rng)
         bodies = [physics.add_object(a, T) for a, T in zip(assets, poses)]
         kept = [True] * len(bodies)
-        steps = _settle_and_check(physics, bodies, support, kept)
+        steps, left_bin = _settle_and_check(physics, bodies, assets, support, kept)
         for _ in range(config.redrops):
             lost = [i for i in range(len(targets)) if not kept[i]]
             if not lost:
@@ -122,7 +125,8 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
                 bodies[i] = physics.add_object(assets[i], _drop_pose(rng, 0.5 * _xy_range(
                     assets[i], inner), z))
                 kept[i] = True
-            steps += _settle_and_check(physics, bodies, support, kept)
+            more_steps, more_left = _settle_and_check(physics, bodies, assets, support, kept)
+            steps, left_bin = steps + more_steps, left_bin + more_left
         if not any(kept[: len(targets)]):
             raise RuntimeError("no target stayed on the support")
         keep = [i for i, k in enumerate(kept) if k]
@@ -134,30 +138,65 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
             support_rgb=tuple(rng.uniform(0.2, 0.9, 3)),
             kind=str(kind),
             settle_steps=steps,
+            left_bin=left_bin,
         )
     finally:
         if own:
             physics.close()
 
 
-def _settle_and_check(physics: Physics, bodies: list[int], support: list[SupportBox],
-                      kept: list[bool]) -> int:
+def _settle_and_check(physics: Physics, bodies: list[int], assets: list[Asset],
+                      support: list[SupportBox], kept: list[bool]) -> tuple[int, int]:
     """Settle the bodies still kept, then drop (remove, mark not kept) those that left the
-    support or ended embedded more than 2 mm in another body or the support (a thin object
-    can be wedged into a neighbour), and settle again what rested on them. Updates ``kept``
-    in place; returns the steps taken."""
+    support, came to rest (partly) over a bin's walls, or ended embedded more than 2 mm in
+    another body or the support (a thin object can be wedged into a neighbour), and settle
+    again what rested on them; objects over a wall are looked for again after each settle (up
+    to WALL_CHECKS times). Updates ``kept`` in place; returns the steps taken and how many
+    objects were over a wall."""
     live = [i for i, k in enumerate(kept) if k]
     steps = physics.settle([bodies[i] for i in live], floor_z=-0.05)
     gone = {i for i in live if not on_support(physics.pose(bodies[i]), support)}
-    live = [i for i in live if i not in gone]
+    over_wall = _over_wall(physics, bodies, assets, support, live, gone)
+    live = [i for i in live if i not in gone | over_wall]
     embedded = physics.embedded([bodies[i] for i in live])
     wedged = {i for i in live if bodies[i] in embedded}
-    for i in gone | wedged:
-        physics.remove(bodies[i])
-        kept[i] = False
-    if wedged:
-        steps += physics.settle([bodies[i] for i in live if i not in wedged], floor_z=-0.05)
-    return steps
+    removed, left_bin, checks = gone | over_wall | wedged, len(over_wall), 1
+    while True:
+        for i in removed:
+            physics.remove(bodies[i])
+            kept[i] = False
+        live = [i for i in live if i not in removed]
+        if not (wedged or over_wall) or checks == WALL_CHECKS:
+            return steps, left_bin
+        steps += physics.settle([bodies[i] for i in live], floor_z=-0.05)
+        over_wall = _over_wall(physics, bodies, assets, support, live, set())
+        removed, wedged, left_bin, checks = over_wall, set(), left_bin + len(over_wall), checks + 1
+
+
+def _over_wall(physics: Physics, bodies: list[int], assets: list[Asset],
+               support: list[SupportBox], live: list[int], gone: set[int]) -> set[int]:
+    return {i for i in live if i not in gone
+            and not inside_walls(assets[i], physics.pose(bodies[i]), support)}
+
+
+#: times a bin scene is checked for objects over its walls, each after a settle
+WALL_CHECKS = 3
+
+
+#: how far (m) a resting object's hull may reach past the bin's inner wall faces: contact and
+#: the solver's penetration slop, not an object over the wall
+WALL_TOLERANCE = 0.003
+
+
+def inside_walls(asset: Asset, pose: np.ndarray, support: list[SupportBox],
+                 tolerance: float = WALL_TOLERANCE) -> bool:
+    """Whether all of an object's collision hull (at its (4, 4) world pose) lies within the
+    bin's inner wall faces (the floor's outline), to ``tolerance``; always True on a table (one
+    support box)."""
+    if len(support) == 1:
+        return True
+    hull = np.vstack(asset.collision) @ pose[:3, :3].T + pose[:3, 3]
+    return bool(np.all(np.abs(hull[:, :2]) <= support[0].size[:2] / 2 + tolerance))
 
 
 def on_support(pose: np.ndarray, support: list[SupportBox]) -> bool:

@@ -11,10 +11,8 @@ from tests.helpers import ROOT
 
 def metrics(name: str = "035_power_drill") -> dict:
     def bins(low_mean: float, moderate_mean: float, n_moderate: int = 4) -> list[dict]:
-        stats = {"no_output": 0, "ci95": 1.0, "median": 1.0}
-        return [{"label": "low", "lo": 0.0, "hi": 0.2, "n": 10, "mean": low_mean, **stats},
-                {"label": "moderate", "lo": 0.2, "hi": 1.0, "n": n_moderate,
-                 "mean": moderate_mean, **stats}]
+        return [{"label": "low", "n": 10, "mean": low_mean},
+                {"label": "moderate", "n": n_moderate, "mean": moderate_mean}]
     return {"object": {"name": name}, "test_data": "synthetic t",
             "methods": {"pn": {"rot_err_deg": {"paper_bins": bins(7.25, 19.96)}},
                         "dg": {"rot_err_deg": {"paper_bins": bins(3.0, 0.0, n_moderate=0)}}}}

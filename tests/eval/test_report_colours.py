@@ -14,3 +14,5 @@ def test_pn_and_dg_keep_their_colours_in_any_order():
 def test_other_methods_take_the_next_colours():
     assert method_colours(["baseline", "pn", "other"]) == {"baseline": "C4", "pn": "C0",
                                                            "other": "C5"}
+    # a second run of a kind is told apart from the first
+    assert method_colours(["pn", "pn80k", "dg"]) == {"pn": "C0", "pn80k": "C4", "dg": "C1"}

@@ -98,8 +98,8 @@ def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
                     try:
                         future.result()  # raises the worker's ShardFailure
                     except BrokenProcessPool:
-                        raise ShardFailure(shard_of[future], "its worker process died (killed, "
-                                         "out of memory or crashed)") from None
+                        raise ShardFailure(shard_of[future], "its worker process died "
+                                           "(killed, out of memory or crashed)") from None
         except BaseException:
             for future in pending:
                 future.cancel()

@@ -7,7 +7,7 @@ from importlib import metadata
 
 import pytest
 
-from sim.core.camera import Intrinsics  # imports sim first: it chooses the OpenGL platform
+from sim.core.camera import Intrinsics
 from sim.render.pyrender_adapter import (
     TESTED_VERSION,
     Offscreen,
