@@ -22,7 +22,7 @@ import numpy as np
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
 from sim.dataset.instances import frame_occluders, read_instances
-from sim.dataset.shards import open_shard
+from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_occlusion import occlusion_table
 from sim.formats.ycbv_reader import YCBVideo, read_posecnn
 
@@ -93,7 +93,7 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
         with open_shard(Path(root) / name) as h5:
             if "rgb" not in h5:
                 raise DataError(f"{root}/{name}: no rgb stored (needed for overlays)")
-            return h5["rgb"][int(frame)], np.asarray(h5.attrs["K"])
+            return h5["rgb"][int(frame)], frame_K(h5, int(frame))
 
     return TestSet(cases, ds.identity(), ds.asset.model_points, {}, image_of,
                    f"synthetic {root}")

@@ -26,7 +26,7 @@ from sim.assets import load_catalog
 from sim.core.flags import check_choice
 from sim.core.geometry import backproject
 from sim.dataset.instances import read_instances
-from sim.dataset.shards import open_shard
+from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_reader import YCBVideo
 
 
@@ -259,7 +259,7 @@ class ShardSegments(SegmentDataset):
             h5 = self._file(item.shard)
             mask = h5["instance"][item.frame] == item.instance_id
             depth = h5["depth"][item.frame] * float(h5.attrs["depth_scale"])
-            pts = image_segment(mask, depth, np.asarray(h5.attrs["K"]), self.augment, rng,
+            pts = image_segment(mask, depth, frame_K(h5, item.frame), self.augment, rng,
                                 self.options.points)
         else:
             pts = self.stored_points(index)

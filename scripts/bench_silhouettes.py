@@ -7,7 +7,8 @@ past the image), as ``SceneViews.render`` times them (in CPU time unless --clock
 ``--baseline DIR`` (a checkout of an earlier revision, e.g. the main branch) the same views
 are measured with that tree's ``sim`` in a subprocess, so before and after come from one run,
 and their pixel counts are compared. The baseline must have the staged layout
-(``sim/annotate/``: 2026-12-16 on), since this script's measuring function imports from it. Prints a table and writes JSON (--json).
+(``sim/annotate/``: 2026-12-16 on), since this script's measuring function imports from it.
+Prints a table and writes JSON (--json).
 
     .venv/bin/python scripts/bench_silhouettes.py [--views 100] [--baseline /work/main]
 """

@@ -79,3 +79,16 @@ def backend(request):
     kernels.set_backend(request.param)
     yield request.param
     kernels.set_backend("auto")
+
+
+@pytest.fixture(scope="session")
+def mixed(tmp_path_factory) -> Path:
+    """12 frames, 6 scenes of 2 views, each scene seen by one of YCB-Video's two cameras
+    (``--camera ycbv``; seed 3 draws both)."""
+    from sim.cli.generate import main
+
+    out = tmp_path_factory.mktemp("mixed") / "ds"
+    assert main(["--objects", "drill", "--frames", "12", "--frames-per-shard", "6",
+                 "--views-per-scene", "2", "--distractors", "1:2", "--workers", "2",
+                 "--seed", "3", "--camera", "ycbv", "--out", str(out)]) == 0
+    return out

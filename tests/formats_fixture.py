@@ -24,6 +24,8 @@ from tests.helpers import hand_scene
 
 #: A camera of neither YCB-Video kind (0 in ``cameras``).
 OTHER_CAMERA = Intrinsics(600.0, 600.0, 320.0, 240.0)
+#: the shards' camera names of the codes
+CAMERA_NAMES = {0: "file", 1: "ycbv1", 2: "ycbv2"}
 OBJECTS = ("035_power_drill", "011_banana", "025_mug")
 
 
@@ -57,11 +59,12 @@ def write_hand_dataset(out: Path, cameras: list[int], amodal: bool = False) -> P
             views.load(hand_scene(assets, frame_poses(k)))
             view = views.render(np.eye(4))
             view.instances.update(control_columns(view, None, None))
-            writer = ShardWriter(out / shard_name(k), 1, shard_attrs(config, K, catalog, k),
+            writer = ShardWriter(out / shard_name(k), 1,
+                                 shard_attrs(config, (K.width, K.height), catalog, k),
                                  (K.height, K.width), ("rgb", "depth", "instance"))
-            writer.write_frame(0, {"rgb": view.rgb, "depth": view.depth,
-                                   "instance": view.instance}, view.instances,
-                               amodal=view.amodal)
+            writer.write_frame(0, CAMERA_NAMES[code], K.K,
+                               {"rgb": view.rgb, "depth": view.depth, "instance": view.instance},
+                               view.instances, amodal=view.amodal)
             writer.commit({"shard": k})
     finally:
         for r in renderers.values():

@@ -38,6 +38,10 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
     add("--allow-version-change", action="store_const", const=True,
         help="resume a dataset made with other package versions or another GL renderer "
              "(refused by default: the data would mix; the change is recorded in the manifest)")
+    add("--camera", metavar="ycbv1|ycbv2|ycbv|FILE",
+        help="YCB-Video camera 1 (default) or 2, ycbv: each scene one of the two (half and "
+             "half by seed), or a BOP camera.json or JSON/YAML file with fx, fy, cx, cy, width, "
+             "height")
     add("--compression", choices=["gzip", "lzf", "zstd"],
         help="image codec: gzip (default, any HDF5 reader), lzf (faster, larger files, "
              "plain h5py), zstd (fastest and smallest; needs hdf5plugin to write and read)")
@@ -47,5 +51,5 @@ def generate_options(args: argparse.Namespace) -> dict:
     keys = ("objects", "frames", "out", "seed", "workers", "frames_per_shard",
             "views_per_scene", "distractors", "assets", "modalities", "depth_noise", "shading",
             "support", "max_points", "backend", "ray_address", "occlusion", "occlusion_dist",
-            "occlusion_tolerance", "occlusion_variant", "occluder", "compression")
+            "occlusion_tolerance", "occlusion_variant", "occluder", "compression", "camera")
     return {k: getattr(args, k) for k in keys}

@@ -1,4 +1,5 @@
-"""Cameras: intrinsics, the OpenCV/OpenGL frame conversion, look-at poses, view sampling.
+"""Cameras: intrinsics, the OpenCV/OpenGL frame conversion, look-at poses, view sampling, and
+the cameras ``--camera`` names or reads from a file.
 
 Conventions (docs/design.md): camera frame is OpenCV (x right, y down, z forward); a camera pose
 ``T_world_cam`` maps camera to world coordinates; an object pose ``T_cam_obj`` maps object to
@@ -8,8 +9,11 @@ camera coordinates.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from sim.core.errors import ConfigError
 
 #: YCB-Video camera 1 (sequences 0000-0059), 640x480.
 YCBV_CAMERA_1 = (1066.778, 1067.487, 312.9869, 241.3109)
@@ -102,3 +106,48 @@ class ViewSampler:
         look = np.asarray(target, float) + rng.uniform(-self.jitter, self.jitter, 3)
         eye = look + d * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         return look_at(eye, look, roll=np.deg2rad(rng.uniform(-self.roll, self.roll)))
+
+
+#: ``--camera``'s named cameras: YCB-Video's two (docs/design.md)
+NAMED_CAMERAS = {"ycbv1": Intrinsics.ycbv(1), "ycbv2": Intrinsics.ycbv(2)}
+#: ``--camera`` values that name cameras: each scene draws one of its set, evenly
+CAMERA_SETS = {"ycbv1": ("ycbv1",), "ycbv2": ("ycbv2",), "ycbv": ("ycbv1", "ycbv2")}
+FILE_KEYS = ("fx", "fy", "cx", "cy", "width", "height")
+
+
+def read_camera_file(path: str | Path) -> Intrinsics:
+    """Intrinsics from a BOP ``camera.json`` (cx, cy, fx, fy, width, height, depth_scale) or a
+    small JSON or YAML file with fx, fy, cx, cy, width and height; ConfigError naming the file
+    and what is missing."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())  # JSON is YAML
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"--camera {path}: cannot read it ({exc.__class__.__name__})") \
+            from None
+    missing = [k for k in FILE_KEYS if not isinstance(data, dict) or k not in data]
+    if missing:
+        raise ConfigError(f"--camera {path}: expected {', '.join(FILE_KEYS)} (a BOP camera.json "
+                          f"or a JSON/YAML file); missing {', '.join(missing)}")
+    try:
+        K = Intrinsics(*(float(data[k]) for k in FILE_KEYS[:4]), int(data["width"]),
+                       int(data["height"]))
+    except (TypeError, ValueError):
+        raise ConfigError(f"--camera {path}: fx, fy, cx, cy must be numbers and width, height "
+                          "integers") from None
+    if min(K.fx, K.fy, K.width, K.height) <= 0:
+        raise ConfigError(f"--camera {path}: focal lengths and image size must be positive")
+    return K
+
+
+def camera_choices(spec: str) -> dict[str, Intrinsics]:
+    """The cameras a ``--camera`` value lets a scene draw from, by name: ``ycbv1``, ``ycbv2``,
+    both for ``ycbv``, or the one of a file (named ``file``)."""
+    if spec in CAMERA_SETS:
+        return {name: NAMED_CAMERAS[name] for name in CAMERA_SETS[spec]}
+    if not Path(spec).is_file():
+        raise ConfigError(f"--camera {spec}: expected ycbv1, ycbv2, ycbv or a camera file "
+                          "(BOP camera.json, or JSON/YAML with fx, fy, cx, cy, width, height)")
+    return {"file": read_camera_file(spec)}

@@ -11,7 +11,7 @@ import numpy as np
 
 from sim.core.bins import OCCLUSION_EDGES, clip_occlusion
 from sim.dataset.instances import read_instances
-from sim.dataset.shards import check_shard, open_shard
+from sim.dataset.shards import check_shard, frame_cameras, frame_intrinsics, open_shard
 
 
 @dataclass
@@ -29,12 +29,15 @@ class DatasetReport:
     instances: int = 0
     shards: int = 0
     per_class: dict[str, int] = field(default_factory=dict)
+    per_camera: dict[str, int] = field(default_factory=dict)  # frames by camera
     target_occlusion: np.ndarray = field(default_factory=lambda: np.zeros(0))
     target_occlusion_trunc: np.ndarray = field(default_factory=lambda: np.zeros(0))
     damaged: dict[str, str] = field(default_factory=dict)
 
     def markdown(self) -> str:
         lines = [f"**{self.frames} frames, {self.instances} instances in {self.shards} shards**",
+                 "", "cameras (frames): " + ", ".join(f"{name} {n}" for name, n in
+                                                    sorted(self.per_camera.items())),
                  "", "| class | instances |", "|---|---|"]
         lines += [f"| {name} | {n} |" for name, n in sorted(self.per_class.items())]
         o, clipped = clip_occlusion(self.target_occlusion)
@@ -67,6 +70,8 @@ def inspect_dataset(root: Path) -> DatasetReport:
                                         "is_target"))
             report.frames += expected
             report.shards += 1
+            for name in frame_cameras(h5):
+                report.per_camera[name] = report.per_camera.get(name, 0) + 1
             report.instances += len(table["class_id"])
             ids, counts = np.unique(table["class_id"], return_counts=True)
             for cid, n in zip(ids, counts):
@@ -118,14 +123,22 @@ def contact_sheet(root: Path, path: Path, count: int = 4) -> None:
     shard = sorted(root.glob("shard-*.h5"))[0]
     rows = []
     with open_shard(shard) as h5:
-        K = Intrinsics.from_matrix(h5.attrs["K"], h5.attrs["width"], h5.attrs["height"])
+        Ks = frame_intrinsics(h5)
         classes = json.loads(h5.attrs["classes"])
         table = read_instances(h5)
         frames = np.linspace(0, h5["instance"].shape[0] - 1, min(count, h5["instance"].shape[0]))
-        with Renderer(K) as renderer:
+        renderers: dict[Intrinsics, Renderer] = {}  # one per camera of the frames shown
+        try:
             for f in np.unique(frames.astype(int)):
+                K = Intrinsics.from_matrix(Ks[f], h5.attrs["width"], h5.attrs["height"])
+                if K not in renderers:
+                    renderers[K] = Renderer(K)
+                renderer = renderers[K]
                 rows.append(_sheet_row(h5, table, int(f), renderer, catalog, classes,
                                        to_render_mesh))
+        finally:
+            for renderer in renderers.values():
+                renderer.close()
     sheet = np.concatenate(rows, axis=0)
     small = cv2.resize(sheet, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
     cv2.imwrite(str(path), cv2.cvtColor(small, cv2.COLOR_RGB2BGR))

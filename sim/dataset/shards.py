@@ -1,4 +1,7 @@
-"""The shard contract (version 1): HDF5 shards, per-shard sidecars, the manifest (docs/design.md).
+"""The shard contract (version 2): HDF5 shards, per-shard sidecars, the manifest (docs/design.md).
+
+Version 2 records each frame's camera (``K`` (F, 3, 3) and ``camera`` (F,) names); version 1
+shards, with one ``K`` in the attributes, are read as before (``frame_intrinsics``).
 
 A dataset is a folder: ``manifest.json`` plus ``shard-NNNNN.h5``; shard k holds frames
 [k F, min((k + 1) F, N)). A shard is written under a unique temporary name and renamed when
@@ -21,7 +24,12 @@ from typing import Literal, get_args
 import h5py
 import numpy as np
 
-SCHEMA = "rotsim.shard/1"
+from sim.core.camera import NAMED_CAMERAS
+
+SCHEMA = "rotsim.shard/2"
+#: the versions ``open_shard`` reads: 1 had one camera per shard, in its attributes
+READABLE_SCHEMAS = ("rotsim.shard/1", SCHEMA)
+CAMERA_NAME = "S16"  # a frame's camera name: ycbv1, ycbv2 or file
 DISK_MARGIN = 1 << 20  # bytes kept free beyond a shard's estimated size
 
 #: Codecs of the image datasets (``--compression``), each with the shuffle filter. ``gzip``
@@ -103,20 +111,25 @@ class ShardWriter:
             if name in modalities:
                 self._h5.create_dataset(name, (frames, *shp), dtype, chunks=(1, *shp),
                                         **compression)
+        self._h5.create_dataset("K", (frames, 3, 3), np.float64)
+        self._h5.create_dataset("camera", (frames,), CAMERA_NAME)
         self._rows: dict[str, list] = {}
         self._points: list[np.ndarray] = []
         self._amodal: list[np.ndarray] = []
 
-    def write_frame(self, i: int, images: dict[str, np.ndarray], instances: dict[str, np.ndarray],
-                    points: list[np.ndarray] | None = None,
+    def write_frame(self, i: int, camera: str, K: np.ndarray, images: dict[str, np.ndarray],
+                    instances: dict[str, np.ndarray], points: list[np.ndarray] | None = None,
                     amodal: list[np.ndarray] | None = None) -> None:
-        """Frame i's images, its instance rows, and (optionally) one point array per row and
-        one amodal mask (COCO run lengths, sim/annotate/amodal.py) per row.
+        """Frame i's camera (its name and (3, 3) K), images, instance rows, and (optionally)
+        one point array per row and one amodal mask (COCO run lengths,
+        sim/annotate/amodal.py) per row.
 
         Raises OSError(ENOSPC) as soon as the free disk space cannot hold the rest of the
         shard (HDF5 itself fails on a full disk only when it flushes, and not cleanly).
         """
         self._check_space(i)
+        self._h5["K"][i] = K
+        self._h5["camera"][i] = camera.encode()
         for name, image in images.items():
             if name in self._h5:
                 self._h5[name][i] = image
@@ -212,7 +225,33 @@ def open_shard(path: str | Path) -> h5py.File:
         h5 = h5py.File(path, "r")
     except OSError as exc:
         raise ShardError(f"{path}: cannot open shard ({exc})") from exc
-    if h5.attrs.get("schema") != SCHEMA:
+    if h5.attrs.get("schema") not in READABLE_SCHEMAS:
         h5.close()
-        raise ShardError(f"{path}: not a {SCHEMA} shard (schema {h5.attrs.get('schema')!r})")
+        raise ShardError(f"{path}: not a {' or '.join(READABLE_SCHEMAS)} shard (schema "
+                         f"{h5.attrs.get('schema')!r})")
     return h5
+
+
+def frame_intrinsics(h5: h5py.File) -> np.ndarray:
+    """(F, 3, 3) K of every frame of an open shard, in pixels: version 2's per-frame ``K``,
+    or version 1's one ``K`` attribute for all its frames."""
+    if "K" in h5:
+        return h5["K"][:]
+    frames = next((h5[m].shape[0] for m in ("depth", "instance", "rgb") if m in h5), None)
+    if frames is None:
+        frames = int(h5["instances/frame"][:].max()) + 1 if len(h5["instances/frame"]) else 0
+    return np.repeat(np.asarray(h5.attrs["K"], float)[None], frames, axis=0)
+
+
+def frame_K(h5: h5py.File, f: int) -> np.ndarray:
+    """(3, 3) K of frame f of an open shard (either version)."""
+    return h5["K"][f] if "K" in h5 else np.asarray(h5.attrs["K"], float)
+
+
+def frame_cameras(h5: h5py.File) -> list[str]:
+    """(F,) camera name of every frame (version 1: ``ycbv1``, its only camera)."""
+    if "camera" in h5:
+        return [c.decode() for c in h5["camera"][:]]
+    K = np.asarray(h5.attrs["K"], float)
+    name = next((n for n, c in NAMED_CAMERAS.items() if np.allclose(c.K, K)), "file")
+    return [name] * len(frame_intrinsics(h5))

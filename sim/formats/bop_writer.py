@@ -137,13 +137,13 @@ class SceneFiles:
             cv2.imwrite(str(self.folder / "rgb" / f"{im_id:06d}{self.config.rgb_ext}"),
                         cv2.cvtColor(h5["rgb"][f], cv2.COLOR_RGB2BGR), params)
         cv2.imwrite(str(self.folder / "depth" / f"{im_id:06d}.png"), depth)
-        self.camera[im_id] = {"cam_K": info.K.ravel().tolist(),
+        self.camera[im_id] = {"cam_K": frame.K.ravel().tolist(),
                               "depth_scale": info.depth_scale * 1000.0}
         masks = self._amodal(frame, depth.shape)
         truncated = t["full_px_trunc"][rows] > t["full_px"][rows]
         rendered = None
         if masks is None or truncated.any():
-            rendered = silhouettes.counts(Intrinsics.from_matrix(info.K, info.width, info.height),
+            rendered = silhouettes.counts(Intrinsics.from_matrix(frame.K, info.width, info.height),
                                           t["class_id"][rows], t["pose"][rows])
         if masks is None:
             masks = [paste_crop(*m, depth.shape) for m in rendered.masks]
@@ -185,7 +185,7 @@ def _json_by_id(content: dict) -> str:
 
 
 def write_camera(path: Path, info: ShardInfo) -> None:
-    K = info.K
+    K = info.Ks[0]  # BOP's dataset camera; every image's own is its scene_camera's cam_K
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"cx": K[0, 2], "cy": K[1, 2], "depth_scale": info.depth_scale
                                 * 1000.0, "fx": K[0, 0], "fy": K[1, 1], "height": info.height,

@@ -16,7 +16,7 @@ from sim.core.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
 from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
 from sim.dataset.instances import read_instances
-from sim.dataset.shards import open_shard
+from sim.dataset.shards import frame_intrinsics, open_shard
 
 #: YCB-Video's two cameras (docs/design.md): fx, fy, cx, cy at 640 x 480.
 YCBV_CAMERAS = {1: YCBV_CAMERA_1, 2: YCBV_CAMERA_2}
@@ -37,20 +37,28 @@ def ycbv_camera(K: np.ndarray, width: int, height: int) -> int | None:
 
 @dataclass
 class ShardInfo:
-    """One shard's path, frame count and camera: K (3, 3) pixels, width, height, depth_scale
-    (metres per depth unit)."""
+    """One shard's path, frame count and cameras: Ks (F, 3, 3) pixels, one per frame, the
+    image width and height, depth_scale (metres per depth unit)."""
 
     path: Path
     frames: int
-    K: np.ndarray
+    Ks: np.ndarray
     width: int
     height: int
     depth_scale: float
 
-    @property
-    def camera_key(self) -> tuple:
-        """Hashable identity of the camera (frames of one key may share a sequence)."""
-        return (*np.round(self.K, 6).ravel().tolist(), self.width, self.height)
+    def camera_key(self, f: int) -> tuple:
+        """Hashable identity of frame f's camera (frames of one key may share a sequence)."""
+        return (*np.round(self.Ks[f], 6).ravel().tolist(), self.width, self.height)
+
+    def runs(self) -> list[tuple[int, int]]:
+        """[first, stop) frame ranges of one camera each, in order."""
+        out, first = [], 0
+        for f in range(1, self.frames + 1):
+            if f == self.frames or self.camera_key(f) != self.camera_key(first):
+                out.append((first, f))
+                first = f
+        return out
 
 
 @dataclass
@@ -65,6 +73,11 @@ class SourceFrame:
     rows: np.ndarray
     table: dict[str, np.ndarray]
     shard: ShardInfo
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) intrinsics of this frame's camera, pixels."""
+        return self.shard.Ks[self.index]
 
 
 class Dataset:
@@ -87,7 +100,7 @@ class Dataset:
             if missing:
                 raise ExportError(f"{path}: no {' or '.join(missing)} images (generate with "
                                   "--modalities including depth,instance to export)")
-            return ShardInfo(path, int(h5["depth"].shape[0]), np.asarray(h5.attrs["K"], float),
+            return ShardInfo(path, int(h5["depth"].shape[0]), frame_intrinsics(h5),
                              int(h5.attrs["width"]), int(h5.attrs["height"]),
                              float(h5.attrs["depth_scale"]))
 

@@ -3,7 +3,8 @@
 Sequences follow YCB-Video's camera rule, which the widely used loaders rely on (DenseFusion's
 ``datasets/ycb/dataset.py`` and the loaders derived from it pick the intrinsics from the
 sequence number and ignore ``intrinsic_matrix``): camera-1 frames go into sequences 0000-0059,
-camera-2 frames into 0060 and later. Frames are packed into sequences of
+camera-2 frames into 0060 and later, each frame by its own camera (a shard of ``--camera
+ycbv`` holds both). Frames are packed into sequences of
 ``frames_per_sequence`` (YCB-Video's hold 1,000 to 2,500); frames with intrinsics of neither
 camera get sequences of their own after the camera-2 ones, with a warning naming the readers
 that will misread them (``other_intrinsics_ok`` silences it).
@@ -80,19 +81,25 @@ class Sequence:
         return sum(stop - first for _, first, stop in self.parts)
 
 
+Piece = tuple[ShardInfo, int, int]  # frames [first, stop) of one shard, of one camera
+
+
 def plan_sequences(shards: list[ShardInfo], config: YCBVExportConfig) -> list[Sequence]:
-    """Assign every frame a sequence by the camera rule (see the module docstring)."""
-    groups: dict[tuple, list[ShardInfo]] = {}
+    """Assign every frame a sequence by the camera rule (see the module docstring), each
+    frame by its own camera."""
+    groups: dict[tuple, list[Piece]] = {}
     for info in shards:
-        groups.setdefault(info.camera_key, []).append(info)
-    by_camera = {1: [], 2: []}
+        for first, stop in info.runs():
+            groups.setdefault(info.camera_key(first), []).append((info, first, stop))
+    by_camera: dict[int, list[list[Piece]]] = {1: [], 2: []}
     others = []
     for members in groups.values():
-        cam = ycbv_camera(members[0].K, members[0].width, members[0].height)
+        info, first, _ = members[0]
+        cam = ycbv_camera(info.Ks[first], info.width, info.height)
         (by_camera[cam] if cam else others).append(members)
-    by_camera[1] = [s for g in by_camera[1] for s in g]
-    by_camera[2] = [s for g in by_camera[2] for s in g]
-    n1 = sum(s.frames for s in by_camera[1])
+    by_camera[1] = [p for g in by_camera[1] for p in g]
+    by_camera[2] = [p for g in by_camera[2] for p in g]
+    n1 = sum(stop - first for _, first, stop in by_camera[1])
     size = config.frames_per_sequence
     if size is None:
         size = max(DEFAULT_FRAMES_PER_SEQUENCE, -(-n1 // CAMERA_1_SEQUENCES))
@@ -108,14 +115,13 @@ def plan_sequences(shards: list[ShardInfo], config: YCBVExportConfig) -> list[Se
     return sequences
 
 
-def _pack(shards: list[ShardInfo], size: int, start: int, camera: int | None) -> list[Sequence]:
+def _pack(pieces: list[Piece], size: int, start: int, camera: int | None) -> list[Sequence]:
     sequences: list[Sequence] = []
-    for info in shards:
-        first = 0
-        while first < info.frames:
+    for info, first, end in pieces:
+        while first < end:
             if not sequences or sequences[-1].frames == size:
                 sequences.append(Sequence(start + len(sequences), camera, []))
-            stop = min(info.frames, first + size - sequences[-1].frames)
+            stop = min(end, first + size - sequences[-1].frames)
             sequences[-1].parts.append((info, first, stop))
             first = stop
     return sequences
@@ -209,7 +215,7 @@ def write_models(folder: Path, assets: Iterable[Asset],
 def write_frame(base: Path, frame: SourceFrame) -> None:
     """The four files of one frame (objects with visible pixels only in the meta)."""
     h5, f, t = frame.h5, frame.index, frame.table
-    K = frame.shard.K
+    K = frame.K
     factor = 1.0 / frame.shard.depth_scale
     rows = frame.rows[t["visible_px"][frame.rows] > 0]
     instance = h5["instance"][f]

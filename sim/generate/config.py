@@ -17,6 +17,7 @@ from typing import Literal
 
 from sim.control.request import OccluderMode
 from sim.core.bins import OcclusionVariant
+from sim.core.camera import CAMERA_SETS, Intrinsics, camera_choices
 from sim.core.errors import ConfigError
 from sim.core.flags import check_choice, parse_pair
 from sim.dataset.shards import ImageCodec
@@ -24,6 +25,7 @@ from sim.dataset.shards import ImageCodec
 MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
 DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
+DEFAULT_CAMERA = "ycbv1"
 
 
 Shading = Literal["flat", "realistic"]
@@ -55,6 +57,7 @@ class GenerateConfig:
     occlusion_variant: OcclusionVariant = "inframe"
     occluder: OccluderMode = "auto"
     compression: ImageCodec = "gzip"  # image codec (sim/dataset/shards.py)
+    camera: str = DEFAULT_CAMERA  # ycbv1, ycbv2, ycbv (each scene one of both) or a file
 
     def __post_init__(self):
         if self.frames < 1:
@@ -92,6 +95,7 @@ class GenerateConfig:
         if not 0.0 < self.occlusion_tolerance <= 0.5:
             raise ConfigError("--occlusion-tolerance: expected a value in (0, 0.5], got "
                               f"{self.occlusion_tolerance}")
+        camera_choices(self.camera)  # ConfigError naming --camera
         if self.compression == "zstd" and importlib.util.find_spec("hdf5plugin") is None:
             raise ConfigError("--compression zstd: needs the hdf5plugin package (pip install "
                               "'rotsim[zstd]'); gzip and lzf need nothing beyond h5py")
@@ -109,7 +113,17 @@ class GenerateConfig:
         d = asdict(self)
         for key in NOT_HASHED:
             d.pop(key)
+        # the default camera is left out, so that datasets made before --camera keep their
+        # hash; a camera file counts by its intrinsics, not its path
+        if self.camera == DEFAULT_CAMERA:
+            d.pop("camera")
+        elif self.camera not in CAMERA_SETS:
+            d["camera"] = asdict(camera_choices(self.camera)["file"])
         return d
+
+    def cameras(self) -> dict[str, Intrinsics]:
+        """The cameras a scene draws from, by name (``sim/core/camera.py camera_choices``)."""
+        return camera_choices(self.camera)
 
     def hash(self) -> str:
         blob = json.dumps(self.data_config(), sort_keys=True, separators=(",", ":"))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Iterator
+from contextlib import ExitStack
 from pathlib import Path
 from typing import NamedTuple
 
@@ -44,6 +45,8 @@ class ShardStreams(NamedTuple):
     lights: np.random.Generator  # realistic shading's lights
     depth_noise: np.random.Generator
     points: np.random.Generator  # the stored subset of each segment's points
+    camera: np.random.Generator  # the camera of each scene (--camera ycbv); spawned last, so
+    #                              that the streams before it are those of earlier versions
 
     @classmethod
     def spawn(cls, seed: int, k: int) -> ShardStreams:
@@ -53,31 +56,42 @@ class ShardStreams(NamedTuple):
 
 class _WorkerState:
     """What a worker process keeps between shards: the catalogue, one renderer (its OpenGL
-    context) for the camera of every shard (YCB-Video camera 1), and the render meshes made in
-    that context."""
+    context) per camera of ``--camera``, made on first use, and the render meshes made in each
+    context."""
 
     def __init__(self, config: GenerateConfig):
-        self.K = Intrinsics.ycbv()
-        self.key = config.assets
+        self.key = (config.assets, config.camera)
         self.catalog: Catalog = load_catalog(config.assets)
-        self.renderer = Renderer(self.K)
-        self.meshes: dict = {}  # asset name -> render mesh (SceneViews' cache)
+        self.cameras = config.cameras()
+        self._renderers: dict[str, Renderer] = {}
+        self.meshes: dict[str, dict] = {}  # camera -> asset name -> render mesh
+
+    def renderer(self, camera: str) -> Renderer:
+        if camera not in self._renderers:
+            self._renderers[camera] = Renderer(self.cameras[camera])
+            self.meshes[camera] = {}
+        return self._renderers[camera]
 
     def gl_renderer(self) -> str:
-        return self.renderer.renderer_name()
+        return self.renderer(next(iter(self.cameras))).renderer_name()
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
 
 
 _STATE: _WorkerState | None = None
 
 
 def worker_state(config: GenerateConfig) -> _WorkerState:
-    """This process's worker state for ``config``, built on first use (or when the assets
-    change): a local worker builds it when it starts, before its first shard."""
+    """This process's worker state for ``config``, built on first use (or when the assets or
+    the cameras change): a local worker builds it when it starts, before its first shard."""
     global _STATE
-    if _STATE is None or _STATE.key != config.assets:
+    if _STATE is None or _STATE.key != (config.assets, config.camera):
         if _STATE is not None:
-            _STATE.renderer.close()
+            _STATE.close()
         _STATE = _WorkerState(config)
+        _STATE.renderer(next(iter(_STATE.cameras)))  # the first context, at start-up
     return _STATE
 
 
@@ -92,14 +106,16 @@ def appearance(config: GenerateConfig, streams: ShardStreams) -> Appearance:
 
 class SceneFrames:
     """A shard's frames and the scene each is a view of: a freshly settled scene every
-    ``views_per_scene`` frames, loaded into the views; ``replace`` settles a new one at once
-    (occlusion control's retry), for this frame and those after it until the next is due."""
+    ``views_per_scene`` frames, seen by a camera drawn for it (``choose``) and loaded into that
+    camera's views; ``replace`` settles a new one at once (occlusion control's retry), for this
+    frame and those after it until the next is due."""
 
     def __init__(self, frames: int, views_per_scene: int, build: Callable[[], Scene],
-                 views: SceneViews):
+                 choose: Callable[[], str], views: dict[str, SceneViews]):
         self.frames, self.views_per_scene = frames, views_per_scene
-        self._build, self._views = build, views
+        self._build, self._choose, self._views = build, choose, views
         self.scene: Scene | None = None
+        self.camera: str = ""
 
     def __iter__(self) -> Iterator[tuple[int, Scene]]:
         for i in range(self.frames):
@@ -107,19 +123,26 @@ class SceneFrames:
                 self.replace()
             yield i, self.scene
 
+    @property
+    def views(self) -> SceneViews:
+        """The views of the current scene's camera."""
+        return self._views[self.camera]
+
     def replace(self) -> Scene:
+        self.camera = self._choose()
         self.scene = self._build()
-        self._views.load(self.scene)
+        self.views.load(self.scene)
         return self.scene
 
 
-def shard_attrs(config: GenerateConfig, K: Intrinsics, catalog: Catalog, k: int) -> dict:
+def shard_attrs(config: GenerateConfig, size: tuple[int, int], catalog: Catalog, k: int) -> dict:
+    """The attributes of shard k (its cameras are per frame, ``K`` and ``camera``); ``size``:
+    (width, height) of its images, pixels."""
     classes = catalog.class_table()
     return {
         "schema": SCHEMA,
-        "K": K.K,
-        "width": K.width,
-        "height": K.height,
+        "width": size[0],
+        "height": size[1],
         "depth_scale": DEPTH_SCALE,
         "classes": json.dumps(classes),
         "config": json.dumps(config.data_config()),
@@ -151,7 +174,8 @@ def generate_shard(config: GenerateConfig, k: int,
                    progress: Callable[[int], None] | None = None) -> dict:
     """Write shard k of the dataset in ``config.out``; returns its sidecar."""
     state = worker_state(config)
-    K = state.K
+    cameras = state.cameras
+    width, height = image_size(cameras)
     streams = ShardStreams.spawn(config.seed, k)
     frames = config.shard_frames(k)
     scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),
@@ -161,31 +185,42 @@ def generate_shard(config: GenerateConfig, k: int,
                               config.occlusion_tolerance, config.occlusion_variant,
                               config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
-                         shard_attrs(config, K, state.catalog, k), (K.height, K.width),
-                         config.modalities, config.compression)
+                         shard_attrs(config, (width, height), state.catalog, k),
+                         (height, width), config.modalities, config.compression)
+    names = list(cameras)
+
+    def choose() -> str:  # one camera per scene, evenly, from its own stream
+        return names[int(streams.camera.integers(len(names)))] if len(names) > 1 else names[0]
+
     try:
-        with (SceneViews(state.renderer, appearance(config, streams), state.meshes) as views,
-              Physics(scene_config.physics) as physics):
-            control = OcclusionController(views, physics, state.catalog)
+        with ExitStack() as stack, Physics(scene_config.physics) as physics:
+            look = appearance(config, streams)
+            views = {c: stack.enter_context(SceneViews(state.renderer(c), look, state.meshes[c]))
+                     for c in names}
+            control = {c: OcclusionController(v, physics, state.catalog)
+                       for c, v in views.items()}
             scenes = SceneFrames(frames, config.views_per_scene, lambda: build_scene(
-                state.catalog, scene_config, streams.scene, physics), views)
+                state.catalog, scene_config, streams.scene, physics), choose, views)
             for i, scene in scenes:
                 if requests is None:
-                    view = _view_with_a_target(views, scene, sampler, streams.views)
+                    view = _view_with_a_target(scenes.views, scene, sampler, streams.views)
                     view.instances.update(control_columns(view, None, None))
                 else:
-                    view, record = control.view(scene, requests[i], streams.control)
+                    view, record = control[scenes.camera].view(scene, requests[i],
+                                                               streams.control)
                     if not record.reached:  # its target may be buried: a fresh scene
-                        view, again = control.view(scenes.replace(), requests[i],
-                                                   streams.control)
+                        view, again = control[scenes.camera].view(scenes.replace(), requests[i],
+                                                                  streams.control)
                         record = record.merge(again)
                     view.instances.update(control_columns(view, requests[i], record))
                 view.instances["left_bin"] = np.full(len(view.instances["instance_id"]),
                                                      scenes.scene.left_bin, np.int16)
+                K = cameras[scenes.camera]
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, streams.points)
                           if "points" in config.modalities else None)
-                writer.write_frame(i, images, view.instances, points, view.amodal)
+                writer.write_frame(i, scenes.camera, K.K, images, view.instances, points,
+                                   view.amodal)
                 if progress is not None:
                     progress(1)
         return writer.commit({"shard": k, "seed": config.seed, "config_hash": config.hash(),
@@ -193,6 +228,14 @@ def generate_shard(config: GenerateConfig, k: int,
     except BaseException:
         writer.abort()
         raise
+
+
+def image_size(cameras: dict[str, Intrinsics]) -> tuple[int, int]:
+    """(width, height) that every camera of a dataset shares (its images are one size)."""
+    sizes = {(c.width, c.height) for c in cameras.values()}
+    if len(sizes) != 1:
+        raise ValueError(f"cameras of different image sizes: {sorted(sizes)}")
+    return sizes.pop()
 
 
 def control_columns(view: View, request: OcclusionRequest | None,

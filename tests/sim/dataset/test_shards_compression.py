@@ -54,7 +54,8 @@ def test_zstd_shard_round_trips_through_hdf5plugin(tmp_path):
     writer = ShardWriter(tmp_path / "shard-00000.h5", 2, {"schema": "rotsim.shard/1"}, (48, 64),
                          ("depth",), "zstd")
     for i in range(2):
-        writer.write_frame(i, {"depth": depth[i]}, {"instance_id": np.array([1], np.int32)})
+        writer.write_frame(i, "ycbv1", np.eye(3), {"depth": depth[i]},
+                           {"instance_id": np.array([1], np.int32)})
     writer.commit({})
     with h5py.File(tmp_path / "shard-00000.h5", "r") as h5:
         plist = h5["depth"].id.get_create_plist()

@@ -64,7 +64,7 @@ def read_ply(path):
 def shard_rows(ds, k):
     with open_shard(ds / f"shard-{k:05d}.h5") as h5:
         t = {n: h5["instances"][n][:] for n in h5["instances"]}
-        return t, h5["instance"][0], h5["depth"][0], np.asarray(h5.attrs["K"])
+        return t, h5["instance"][0], h5["depth"][0], np.asarray(h5["K"][0])
 
 
 def frames(out):

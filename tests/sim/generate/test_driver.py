@@ -62,7 +62,7 @@ def test_dataset_follows_the_shard_contract(reference):
         r = int(np.flatnonzero(table["is_target"][:])[0])
         seg = pts[offsets[r]:offsets[r + 1]]
         assert 0 < len(seg) <= 2048
-        K = h5.attrs["K"]
+        K = h5["K"][frames[r]]  # the frame's own camera (shard contract 2)
         uv = seg[:, :2] / seg[:, 2:] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
         f, iid = frames[r], table["instance_id"][r]
         u, v = np.round(uv).astype(int).T
