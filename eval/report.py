@@ -95,7 +95,9 @@ def plot_error_vs_occlusion(result: EvalResult, key: str, path: Path) -> None:
         mean = np.array([b.mean for b in bins])
         ci = np.nan_to_num(np.array([b.ci95 for b in bins]))
         ax.plot(x, mean, "o-", color=colours[m.method], label=m.method)
-        ax.fill_between(x, mean - ci, mean + ci, color=colours[m.method], alpha=0.2)
+        # an error lies in [0, 180] degrees, and so does its mean: the band is cut there
+        ax.fill_between(x, np.clip(mean - ci, 0, 180), np.clip(mean + ci, 0, 180),
+                        color=colours[m.method], alpha=0.2)
     ax.axvline(0.2, color="k", ls="--", lw=1)
     ax.set(xlabel="occlusion factor O (bins of 0.1)", ylabel="mean rotation error (degrees)",
            xlim=(0, 1), title="error vs occlusion (band: 95% CI)")
