@@ -37,9 +37,15 @@ def read_points_xyz(path) -> np.ndarray:
                      for line in path.read_text().splitlines()])
 
 
-def segment_offset_mm(root, frame_id: str, cls: int, camera) -> float:
+def points_xyz_tree(model_dir) -> cKDTree:
+    """The model as DenseFusion's reader has it: its points.xyz."""
+    return cKDTree(read_points_xyz(model_dir / "points.xyz"))
+
+
+def segment_offset_mm(root, frame_id: str, cls: int, camera, model=points_xyz_tree) -> float:
     """Median distance (mm) of a label segment, back-projected with ``camera`` and moved into
-    the object frame by the meta's pose, to the model's points.xyz."""
+    the object frame by the meta's pose, to the model (``model(models/<name>)``, a KD-tree;
+    by default of its points.xyz)."""
     base = root / "data" / frame_id
     depth = cv2.imread(f"{base}-depth.png", cv2.IMREAD_UNCHANGED)
     label = cv2.imread(f"{base}-label.png", cv2.IMREAD_UNCHANGED)
@@ -53,8 +59,7 @@ def segment_offset_mm(root, frame_id: str, cls: int, camera) -> float:
     cloud = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z], axis=1)
     obj = (cloud - pose[:, 3]) @ pose[:, :3]
     names = (root / "image_sets" / "classes.txt").read_text().split()
-    model = read_points_xyz(root / "models" / names[cls - 1] / "points.xyz")
-    return float(np.median(cKDTree(model).query(obj)[0]) * 1000)
+    return float(np.median(model(root / "models" / names[cls - 1]).query(obj)[0]) * 1000)
 
 
 def test_more_than_60_shards_follow_the_camera_rule(many_shards, tmp_path):

@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 
 from sim.cli.export import main as export_main
 from tests.sim.formats.test_ycbv_writer import CAM1, CAM2, densefusion_camera
+from tests.sim.formats.test_ycbv_writer import segment_offset_mm as ycbv_segment_offset_mm
 
 MIN_PIXELS = 200  # segments smaller than this are too few points for a median
 _SURFACES: dict = {}
@@ -30,22 +31,9 @@ def surface(path) -> cKDTree:
 
 
 def segment_offset_mm(root, frame_id: str, cls: int, camera) -> float:
-    """Median distance (mm) of a label segment, back-projected with ``camera`` and moved into
-    the object frame by the meta's pose, to the model's surface (textured.obj)."""
-    base = root / "data" / frame_id
-    depth = cv2.imread(f"{base}-depth.png", cv2.IMREAD_UNCHANGED)
-    label = cv2.imread(f"{base}-label.png", cv2.IMREAD_UNCHANGED)
-    meta = scipy.io.loadmat(f"{base}-meta.mat")
-    classes = list(meta["cls_indexes"].flatten().astype(int))
-    pose = meta["poses"][:, :, classes.index(cls)] if meta["poses"].ndim == 3 else meta["poses"]
-    fx, fy, cx, cy = camera
-    v, u = np.nonzero((label == cls) & (depth > 0))
-    z = depth[v, u] / meta["factor_depth"][0][0]
-    cloud = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z], axis=1)
-    obj = (cloud - pose[:, 3]) @ pose[:, :3]
-    names = (root / "image_sets" / "classes.txt").read_text().split()
-    model = surface(root / "models" / names[cls - 1] / "textured.obj")
-    return float(np.median(model.query(obj)[0]) * 1000)
+    """test_ycbv_writer's reader, against the model's surface (textured.obj) densely sampled."""
+    return ycbv_segment_offset_mm(root, frame_id, cls, camera,
+                                  lambda folder: surface(folder / "textured.obj"))
 
 
 def shard_cameras(ds) -> list[tuple[float, float, float, float]]:
