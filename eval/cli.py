@@ -2,11 +2,14 @@
 
     eval-run --checkpoint runs/pn/best.pt --checkpoint runs/dg/best.pt \\
              --data data/drill_test --object drill --out reports/drill
+    eval-run --pretrained pn:drill --data data/drill_test --object drill --out reports/shipped
     eval-run --checkpoint runs/pn/best.pt --ycbv YCB_Video_Dataset \\
              --posecnn-results YCB_Video_Dataset/results_PoseCNN_RSS2018 \\
              --segmentation posecnn --translation posecnn --object drill --out reports/ycbv
     eval-run --checkpoint runs/pbr/best.pt --bop bop/ycbv --split test \\
              --targets bop/ycbv/test_targets_bop19.json --object drill --out reports/bop
+    eval-run --pretrained pn:drill --data data/drill_scan_test \\
+             --registration data/scans/035_power_drill/registration.json --object drill ...
 
 --data takes a sim-generate dataset or a sim-sweep folder (one row per level). Every method is
 scored on every case; a method without a pose for a case (PoseCNN's missed detection, a segment
@@ -18,6 +21,7 @@ metrics.json, samples.csv and PNG plots into --out (docs/reproduce.md: what is c
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -29,6 +33,7 @@ from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
+from learn.weights import pretrained_path
 from sim.assets import AssetError
 from sim.core.errors import ConfigError, fail
 from sim.dataset.shards import ShardError
@@ -41,7 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     add = p.add_argument
     add("--checkpoint", action="append", default=[], metavar="PT",
-        help="a learn-train checkpoint (repeat to compare)")
+        help="a learn-train checkpoint or weights file (repeat to compare)")
+    add("--pretrained", action="append", default=[], metavar="ARCH:OBJECT",
+        help="a shipped model of weights/ (e.g. pn:drill, dg:banana, pn:clamp-sym; repeat)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", metavar="DIR", help="a sim-generate dataset or sim-sweep folder")
     src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root")
@@ -54,10 +61,21 @@ def build_parser() -> argparse.ArgumentParser:
     add("--posecnn-results", metavar="DIR", help="PoseCNN's results_PoseCNN_RSS2018 folder")
     add("--segmentation", choices=["gt", "posecnn"], default="gt")
     add("--translation", choices=["gt", "posecnn", "centroid"], default="gt")
+    add("--registration", metavar="JSON",
+        help="registration.json of sim-assets register: score models of the built-in on test "
+             "scenes of the registered scan")
     add("--object", required=True)
     add("--out", required=True, metavar="REPORT")
     add("--seed", type=int, default=0, help="seed of the test-time point sampling")
     return p
+
+
+def read_registration(path: str) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise DataError(f"--registration {path}: expected the registration.json of "
+                        f"sim-assets register ({exc.__class__.__name__})") from exc
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,9 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         keep_freed_memory()
         check_kernel_backend()
-        if not args.checkpoint and not args.posecnn_results:
-            raise DataError("give at least one --checkpoint (or --posecnn-results for the "
-                            "PoseCNN rows alone)")
+        checkpoints = args.checkpoint + [pretrained_path(n) for n in args.pretrained]
+        if not checkpoints and not args.posecnn_results:
+            raise DataError("give at least one --checkpoint or --pretrained (or "
+                            "--posecnn-results for the PoseCNN rows alone)")
         if args.data:
             test = synthetic_test_set(args.data, args.object, args.translation)
         elif args.bop:
@@ -76,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
                                  args.translation, args.posecnn_results)
-        scores = evaluate(args.checkpoint, test, args.seed)
+        registration = read_registration(args.registration) if args.registration else None
+        scores = evaluate(checkpoints, test, args.seed, registration)
         write_report(Path(args.out), test, scores)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
             ConfigError, KeyError) as exc:

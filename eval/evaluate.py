@@ -21,12 +21,23 @@ from learn.checkpoint import CheckpointError
 from learn.predict import Predictor
 
 
-def check_compatible(predictor: Predictor, test: TestSet) -> None:
-    """Refuse a checkpoint whose object frame differs from the test data's."""
+def check_compatible(predictor: Predictor, test: TestSet,
+                     registration: dict | None = None) -> None:
+    """Refuse a checkpoint whose object frame differs from the test data's, unless
+    ``registration`` (a registration.json of ``sim-assets register``) registers the test
+    object's model to the checkpoint's: its two points hashes are the two identities'."""
     mine, theirs = predictor.identity, test.identity
     if mine.name != theirs.name:
         raise CheckpointError(f"--checkpoint {predictor.path}: trained for {mine.name}, but "
                               f"the test object is {theirs.name}")
+    if registration is not None:
+        if (registration.get("builtin_points_hash"), registration.get("registered_points_hash")
+                ) != (mine.points_hash, theirs.points_hash):
+            raise CheckpointError(
+                f"--registration: it registers other models than the checkpoint's "
+                f"({predictor.path}, {mine.asset_source}) and the test data's "
+                f"({theirs.asset_source}) (their points hashes differ from its)")
+        return
     mismatch = mine.frame_mismatch(theirs)
     if mismatch is not None:
         raise CheckpointError(
@@ -78,14 +89,16 @@ def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0) -> list[Score]:
-    """Scores of every checkpoint and every baseline on every case of the test set."""
+def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0,
+             registration: dict | None = None) -> list[Score]:
+    """Scores of every checkpoint and every baseline on every case of the test set
+    (``registration``: see ``check_compatible``)."""
     if not test.cases:
         raise CheckpointError("no test cases: nothing to evaluate")
     predictors, names = [], set()
     for path in checkpoints:
         p = Predictor.load(path)
-        check_compatible(p, test)
+        check_compatible(p, test, registration)
         predictors.append((method_name(path, names), p))
         names.add(predictors[-1][0])
     runnable = [i for i, c in enumerate(test.cases) if c.has_input]

@@ -131,17 +131,27 @@ def save_checkpoint(path: Path, payload: dict) -> None:
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: str | Path) -> dict:
-    """The checkpoint's dict (tensors on the CPU); CheckpointError when it is not one of ours."""
+def read_torch_file(path: str | Path, flag: str = "--checkpoint") -> dict:
+    """The dict a file of ours holds (tensors on the CPU, ``weights_only=True``);
+    CheckpointError naming ``flag`` and the file when it is missing or not readable
+    (truncated, damaged, another program's)."""
     path = Path(path)
     if not path.is_file():
-        raise CheckpointError(f"--checkpoint {path}: no such file")
+        raise CheckpointError(f"{flag} {path}: no such file")
     try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
-        raise CheckpointError(f"--checkpoint {path}: not a readable checkpoint "
-                              f"({exc.__class__.__name__})") from exc
-    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise CheckpointError(f"{flag} {path}: not a readable checkpoint, truncated or "
+                              f"damaged ({exc.__class__.__name__})") from exc
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{flag} {path}: not a rotsim checkpoint")
+    return payload
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """The checkpoint's dict (tensors on the CPU); CheckpointError when it is not one of ours."""
+    ckpt = read_torch_file(path)
+    if ckpt.get("format") != FORMAT:
         raise CheckpointError(f"--checkpoint {path}: not a rotsim checkpoint (expected "
                               f"format {FORMAT})")
     return ckpt

@@ -1,6 +1,6 @@
 """Prediction API: load a checkpoint and predict rotations for point segments.
 
->>> predictor = Predictor.load("runs/drill_pn/best.pt")
+>>> predictor = Predictor.load("weights/pn_drill.pt")          # or a run's best.pt
 >>> R = predictor.predict([segment_a, segment_b], seed=0)   # (2, 3, 3)
 
 Segments are (P, 3) camera-frame points (metres) with the translation already removed; each is
@@ -11,13 +11,15 @@ repeatable.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from learn.checkpoint import ObjectIdentity, load_checkpoint
+from learn.checkpoint import ObjectIdentity
 from learn.data import sample_points
 from learn.models import RotationNet, build_model
+from learn.weights import load_model_file
 
 
 @dataclass
@@ -28,8 +30,9 @@ class Predictor:
     path: str
 
     @classmethod
-    def load(cls, path) -> Predictor:
-        ckpt = load_checkpoint(path)
+    def load(cls, path: str | Path) -> Predictor:
+        """From a learn-train checkpoint or a released weights file (learn/weights.py)."""
+        ckpt = load_model_file(path)
         c = ckpt["config"]
         model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"])
         model.load_state_dict(ckpt["model"])

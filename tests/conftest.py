@@ -92,3 +92,19 @@ def mixed(tmp_path_factory) -> Path:
                  "--views-per-scene", "2", "--distractors", "1:2", "--workers", "2",
                  "--seed", "3", "--camera", "ycbv", "--out", str(out)]) == 0
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_runs(drill80, tmp_path_factory) -> dict[str, Path]:
+    """best.pt of a tiny PN and a tiny DG (width 0.25, 64 points, 1 epoch) trained on drill80,
+    by arch."""
+    from learn.cli import main
+
+    runs = {}
+    for arch in ("pn", "dg"):
+        run = tmp_path_factory.mktemp("runs") / arch
+        assert main(["--data", str(drill80), "--object", "drill", "--arch", arch,
+                     "--batch-size", "16", "--points", "64", "--width", "0.25",
+                     "--epochs", "1", "--workers", "0", "--out", str(run)]) == 0
+        runs[arch] = run / "best.pt"
+    return runs

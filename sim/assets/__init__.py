@@ -66,6 +66,15 @@ class Catalog:
             return ALIAS_OF.get(name, "")
         return ", ".join(x for x in (ALIAS_OF.get(built_in), built_in) if x)
 
+    def builtin_of(self, name: str) -> str:
+        """The built-in a loaded model stands in place of (itself when it has a built-in's
+        name); AssetError when there is none."""
+        built_in = next((b for b, n in self._replaces.items() if n == name), None)
+        built_in = built_in or (name if name in BUILTIN_NAMES else None)
+        if built_in is None:
+            raise AssetError(f"{name} is not in a built-in's place (no built-in to compare)")
+        return built_in
+
     def source(self, name: str) -> str:
         return str(self.assets_dir) if name in self._loaded else "builtin"
 

@@ -294,16 +294,9 @@ def test_eval_run_refuses_a_checkpoint_of_another_object_or_frame(ycbv_fixture, 
 
 
 @pytest.fixture(scope="module")
-def synthetic_runs(drill80, tmp_path_factory) -> list[str]:
-    """--checkpoint flags of tiny PN and DG drill checkpoints trained on drill80."""
-    runs = []
-    for arch in ("pn", "dg"):
-        run = tmp_path_factory.mktemp("runs") / arch
-        assert train_main(["--data", str(drill80), "--object", "drill", "--arch", arch,
-                           "--batch-size", "16", "--points", "64", "--width", "0.25",
-                           "--epochs", "1", "--workers", "0", "--out", str(run)]) == 0
-        runs += ["--checkpoint", str(run / "best.pt")]
-    return runs
+def synthetic_runs(tiny_runs) -> list[str]:
+    """--checkpoint flags of the tiny PN and DG drill checkpoints."""
+    return [flag for arch in ("pn", "dg") for flag in ("--checkpoint", str(tiny_runs[arch]))]
 
 
 def test_eval_run_on_synthetic_data_compares_checkpoints(drill80, synthetic_runs, tmp_path):

@@ -1,0 +1,47 @@
+"""Scoring across geometries: a model of the built-in on scenes of a registered scan."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from eval.cli import main as eval_main
+from sim.assets import builtin_asset, load_catalog
+from sim.assets.registration import REGISTRATION_FILE, register, write_registered
+from tests.conftest import generate
+
+
+@pytest.fixture(scope="module")
+def scan_scenes(ycb_sample, tmp_path_factory):
+    """(registration.json, a tiny dataset whose drill is the real scan in the built-in frame)."""
+    root = tmp_path_factory.mktemp("scan")
+    scan, builtin = load_catalog(ycb_sample).get("drill"), builtin_asset("035_power_drill")
+    reg = register(scan.mesh, builtin.mesh, samples=500)
+    folder = write_registered(ycb_sample / "035_power_drill", root / "models", reg,
+                              builtin.points_hash())
+    data = root / "ds"
+    assert generate(data, "--assets", str(root / "models")) == 0
+    return folder / REGISTRATION_FILE, data
+
+
+def test_a_registered_scan_is_scored_only_with_its_registration(tiny_runs, scan_scenes,
+                                                                 tmp_path, capsys):
+    reg, data = scan_scenes
+    args = ["--checkpoint", str(tiny_runs["pn"]), "--data", str(data), "--object", "drill"]
+    assert eval_main([*args, "--out", str(tmp_path / "a")]) == 2
+    assert "object frame" in capsys.readouterr().err
+    assert eval_main([*args, "--registration", str(reg), "--out", str(tmp_path / "b")]) == 0
+    metrics = json.loads((tmp_path / "b" / "metrics.json").read_text())
+    assert metrics["object"]["points_hash"] == json.loads(reg.read_text())[
+        "registered_points_hash"]
+    wrong = json.loads(reg.read_text())
+    wrong["builtin_points_hash"] = "0" * 64
+    bad = tmp_path / "wrong.json"
+    bad.write_text(json.dumps(wrong))
+    assert eval_main([*args, "--registration", str(bad), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("eval-run: error: --registration")
+    assert eval_main([*args, "--registration", str(tmp_path), "--out", str(tmp_path / "d")]) == 2
+    assert "expected the registration.json" in capsys.readouterr().err
+    assert not any((tmp_path / d).exists() for d in "acd")

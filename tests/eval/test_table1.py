@@ -1,0 +1,102 @@
+"""docs/results/table1.json: rows from eval-run reports, replaced by key, rendered with goals."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from eval.cli import main as eval_main
+from eval.table1 import (
+    Table1Error,
+    Table1Row,
+    goal,
+    main,
+    markdown,
+    read_table,
+    row_from_report,
+    upsert,
+    write_table,
+)
+
+CHECKPOINT = {"config": {"arch": "dg", "loss": "geodesic"}, "history": [{}] * 15}
+
+
+def metrics(name: str = "035_power_drill", low: float = 2.25, moderate: float = 3.0) -> dict:
+    bins = [{"label": "moderate", "n": 140, "mean": moderate},  # read by label, not position
+            {"label": "low", "n": 900, "mean": low}]
+    return {"object": {"name": name}, "methods": {"dg_drill": {"rot_err_deg": {
+        "paper_bins": bins}}}}
+
+
+def row(**kw) -> Table1Row:
+    return row_from_report(metrics(**kw), "dg_drill", CHECKPOINT, 20000, "synthetic", "cmd")
+
+
+def test_a_row_takes_the_paper_bins_by_label_and_the_training_from_the_checkpoint():
+    r = row()
+    assert (r.method, r.object, r.test, r.loss) == ("dg", "drill", "synthetic", "geodesic")
+    assert (r.low, r.moderate, r.n_low, r.n_moderate) == (2.25, 3.0, 900, 140)
+    assert (r.epochs, r.train_frames, r.command) == (15, 20000, "cmd")
+    assert row_from_report(metrics("019_pitcher_base"), "dg_drill", CHECKPOINT, 1, "real-scan",
+                           "c").object == "pitcher"
+
+
+def test_bad_reports_are_refused_by_what_is_wrong():
+    with pytest.raises(Table1Error, match="003_cracker_box"):
+        row(name="003_cracker_box")
+    with pytest.raises(Table1Error, match="--method 'pn'.*dg_drill"):
+        row_from_report(metrics(), "pn", CHECKPOINT, 1, "synthetic", "c")
+    with pytest.raises(Table1Error, match="--test 'real'"):
+        row_from_report(metrics(), "dg_drill", CHECKPOINT, 1, "real", "c")
+
+
+def test_goal_is_at_or_under_the_paper_row_of_object_and_method():
+    # the paper's DG+gt drill row is 4.3 / 2.6 (docs/design.md)
+    assert goal(row(low=4.3, moderate=2.6)) == "met"
+    assert goal(row(low=4.31, moderate=2.6)) == "not met (low)"
+    assert goal(row(low=1.0, moderate=9.0)) == "not met (moderate)"
+    assert goal(row(low=math.nan, moderate=1.0)) == "not met (low)"  # an empty bin
+    assert goal(row(name="019_pitcher_base")) == "no paper row"
+
+
+def test_upsert_replaces_by_key_and_orders_like_the_paper(tmp_path):
+    drill, banana = row(), row(name="011_banana")
+    rows = upsert(upsert([], drill), banana)
+    assert [r.object for r in rows] == ["banana", "drill"]
+    newer = row(low=1.5)
+    rows = upsert(rows, newer)
+    assert len(rows) == 2 and rows[1].low == 1.5
+    path = tmp_path / "results" / "table1.json"
+    write_table(path, rows + [row(name="019_pitcher_base", moderate=math.nan)])
+    doc = json.loads(path.read_text())
+    assert doc["rows"][2]["moderate"] is None and doc["rows"][1]["low"] == 1.5
+    assert read_table(path)[:2] == rows and math.isnan(read_table(path)[2].moderate)
+
+
+def test_markdown_puts_the_paper_figures_beside_ours():
+    lines = markdown([row(), row(name="019_pitcher_base")]).splitlines()
+    assert lines[2] == ("| drill | DG | geodesic | synthetic | 2.2 / 3.0 | 900 / 140 | 4.3 / 2.6 "
+                        "| not met (moderate) | 15 | 20,000 |")
+    assert lines[3].startswith("| pitcher | DG |") and "| - | no paper row |" in lines[3]
+
+
+def test_add_writes_a_row_from_a_real_report(tiny_runs, drill80, tmp_path, capsys):
+    report = tmp_path / "report"
+    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80),
+                      "--object", "drill", "--out", str(report)]) == 0
+    table = tmp_path / "table1.json"
+    assert main(["add", "--table", str(table), "--report", str(report), "--checkpoint",
+                 str(tiny_runs["pn"]), "--method", "pn", "--test", "synthetic",
+                 "--train-data", str(drill80), "--command", "eval-run ..."]) == 0
+    (r,) = read_table(table)
+    bins = {b["label"]: b for b in json.loads((report / "metrics.json").read_text())
+            ["methods"]["pn"]["rot_err_deg"]["paper_bins"]}
+    assert (r.method, r.epochs, r.train_frames) == ("pn", 1, 80)
+    assert r.n_low == bins["low"]["n"] and r.low == pytest.approx(bins["low"]["mean"], abs=1e-3)
+    assert main(["add", "--table", str(table), "--report", str(tmp_path), "--checkpoint",
+                 str(tiny_runs["pn"]), "--method", "pn", "--test", "synthetic",
+                 "--train-data", str(drill80), "--command", "c"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("eval.table1: --report") and read_table(table) == [r]
