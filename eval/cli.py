@@ -21,12 +21,12 @@ metrics.json, samples.csv and PNG plots into --out (docs/reproduce.md: what is c
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from eval.bop_source import bop_test_set
 from eval.evaluate import evaluate
+from eval.registration import in_registered_frame, read_registration
 from eval.report import write_report
 from eval.sources import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
@@ -70,14 +70,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def read_registration(path: str) -> dict:
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise DataError(f"--registration {path}: expected the registration.json of "
-                        f"sim-assets register ({exc.__class__.__name__})") from exc
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
@@ -96,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
                                  args.translation, args.posecnn_results)
         registration = read_registration(args.registration) if args.registration else None
+        if registration is not None:
+            test = in_registered_frame(test, registration, args.translation)
         scores = evaluate(checkpoints, test, args.seed, registration)
         write_report(Path(args.out), test, scores)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,

@@ -93,3 +93,40 @@ def test_study_scenes_refuses_sets_of_different_sizes(tmp_path, drill80, referen
     assert done.returncode == 2
     assert "--train: the sets must have one frame count, got [6, 80]" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny_runs):
+    """A finished tiny PN run as runs/pn_drill, drill80 as its training and test data: one
+    synthetic row with the weights file's sha256, the float16 file scored beside it, and the
+    tables between their markers; the unfinished runs are skipped."""
+    import hashlib
+    import json
+    import shutil
+
+    runs, data = tmp_path / "runs", tmp_path / "data"
+    (runs / "pn_drill").mkdir(parents=True)
+    shutil.copy(tiny_runs["pn"], runs / "pn_drill" / "last.pt")
+    data.mkdir()
+    for name in ("drill_train", "drill_test"):
+        (data / name).symlink_to(drill80)
+    doc, wdoc = tmp_path / "learning.md", tmp_path / "weights.md"
+    doc.write_text("# L\n\n<!-- table1:begin -->\nold\n<!-- table1:end -->\n\nrest\n")
+    wdoc.write_text("# W\n<!-- precision:begin -->\n<!-- precision:end -->\n")
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts/table1_rows.py"), "--runs", str(runs), "--data",
+         str(data), "--reports", str(tmp_path / "reports"), "--table", str(tmp_path / "t.json"),
+         "--doc", str(doc), "--weights", str(tmp_path / "w"), "--weights-doc", str(wdoc)],
+        capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert "dg_drill: not finished, skipped" in out.stderr
+    (row,) = json.loads((tmp_path / "t.json").read_text())["rows"]
+    weights = Path(row["weights"])
+    assert row["sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
+    assert (row["method"], row["object"], row["test"], row["epochs"]) == ("pn", "drill",
+                                                                         "synthetic", 1)
+    assert row["train_frames"] == 80 and row["command"].startswith("learn-train --data data/")
+    text = doc.read_text()
+    assert "old" not in text and text.endswith("rest\n") and "| drill | PN | geodesic |" in text
+    line = next(x for x in wdoc.read_text().splitlines() if x.startswith(f"| {weights} |"))
+    diff = [abs(float(v)) for v in line.split("|")[-2].split("/")]
+    assert max(diff) < 0.5  # float16 weights move these figures by less than half a degree

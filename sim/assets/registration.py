@@ -15,7 +15,7 @@ to the built-in mesh and the built-in's points to the transformed scan.
 ``write_registered`` copies a YCB-Video model folder with every vertex (``v``), normal (``vn``)
 and model point (``points.xyz``) moved into the built-in frame, texture coordinates, faces and
 materials unchanged, and writes ``registration.json`` beside it: the transform, the residuals,
-and the points hashes of the built-in and of the registered model, which ``eval-run
+and the points hashes of the built-in, of the scan and of the registered model, which ``eval-run
 --registration`` checks before it scores a model of one on test scenes of the other.
 """
 
@@ -182,7 +182,7 @@ def transform_obj(src: Path, dst: Path, T: np.ndarray) -> None:
 
 
 def write_registered(scan_folder: Path, out_root: Path, registration: Registration,
-                     builtin_points_hash: str) -> Path:
+                     builtin_points_hash: str, scan_points_hash: str) -> Path:
     """``out_root/<name>/``: the scan's YCB-Video model folder in the built-in frame, with
     registration.json (module docstring). Returns the new folder."""
     from sim.assets.loader import load_models_folder
@@ -200,7 +200,7 @@ def write_registered(scan_folder: Path, out_root: Path, registration: Registrati
             shutil.copy2(f, dst / f.name)
     (registered,) = [a for a in load_models_folder(out_root) if a.name == scan_folder.name]
     doc = {"scan": str(scan_folder), "name": scan_folder.name,
-           "builtin_points_hash": builtin_points_hash,
+           "builtin_points_hash": builtin_points_hash, "scan_points_hash": scan_points_hash,
            "registered_points_hash": registered.points_hash(), **registration.to_json()}
     (dst / REGISTRATION_FILE).write_text(json.dumps(doc, indent=1) + "\n")
     return dst

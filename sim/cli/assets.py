@@ -86,7 +86,8 @@ def register_model(catalog, name: str, out: Path) -> None:
     if scan.source is None or not (Path(scan.source) / "textured.obj").is_file():
         raise AssetError(f"register {name}: {scan.source} is not a YCB-Video model folder")
     reg = register(scan.mesh, builtin.mesh)
-    folder = write_registered(Path(scan.source), out, reg, builtin.points_hash())
+    folder = write_registered(Path(scan.source), out, reg, builtin.points_hash(),
+                              scan.points_hash())
     j = reg.to_json()
     print(f"registered {full} to the built-in {builtin.name}: mean surface distance "
           f"{j['scan_to_builtin_mm']['mean']:.2f} mm scan to built-in, "

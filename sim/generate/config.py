@@ -60,6 +60,8 @@ class GenerateConfig:
     camera: str = DEFAULT_CAMERA  # ycbv1, ycbv2, ycbv (each scene one of both) or a file
 
     def __post_init__(self):
+        if self.assets is not None:  # recorded absolute, so readers find it from anywhere
+            object.__setattr__(self, "assets", str(Path(self.assets).resolve()))
         if self.frames < 1:
             raise ConfigError(f"--frames: expected a positive count, got {self.frames}")
         if self.frames_per_shard < 1:

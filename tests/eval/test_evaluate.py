@@ -19,7 +19,7 @@ def scan_scenes(ycb_sample, tmp_path_factory):
     scan, builtin = load_catalog(ycb_sample).get("drill"), builtin_asset("035_power_drill")
     reg = register(scan.mesh, builtin.mesh, samples=500)
     folder = write_registered(ycb_sample / "035_power_drill", root / "models", reg,
-                              builtin.points_hash())
+                              builtin.points_hash(), scan.points_hash())
     data = root / "ds"
     assert generate(data, "--assets", str(root / "models")) == 0
     return folder / REGISTRATION_FILE, data

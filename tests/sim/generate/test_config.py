@@ -48,3 +48,12 @@ def test_placements_per_mode():
     for mode in ("resting", "floating"):
         request = OcclusionRequest(0.2, 0.3, 0.25, occluder_mode=mode)
         assert request.placements(1) == request.placements(99) == (mode,)
+
+
+def test_assets_are_recorded_absolute_so_readers_find_them_from_anywhere(tmp_path,
+                                                                        monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    config = GenerateConfig(assets="models")
+    assert config.assets == str((tmp_path / "models").resolve())
+    assert config.data_config()["assets"] == config.assets
+    assert GenerateConfig().assets is None

@@ -1,0 +1,83 @@
+"""Test sets in a registered frame: scoring a model of a built-in object on data of a real
+model of it (``sim-assets register``, sim/assets/registration.py).
+
+registration.json holds T (scan frame -> built-in frame) and three points hashes: the
+built-in's, the scan's as registered, the registered copy's. Test data made from the
+registered copy (``sim-generate --assets`` its folder) are in the built-in frame already. Test
+data in the scan's own frame (YCB-Video or BOP annotations of that model) are moved: every pose
+P (object -> camera) becomes P T^-1, the model points T p, the symmetry group's rotations
+R S R^T, and a translation taken from a pose (``gt``, ``posecnn``) becomes that moved pose's;
+a segment centroid stays. Either way the result's identity carries the registered copy's
+points hash, which ``check_compatible`` (eval/evaluate.py) matches with the checkpoint's
+built-in.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from eval.sources import TestSet
+from learn.checkpoint import ObjectIdentity
+from learn.data import DataError
+
+
+def read_registration(path: str | Path) -> dict:
+    """registration.json; DataError naming --registration when it is not one."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        np.asarray(doc["transform"], float).reshape(4, 4)
+        for key in ("builtin_points_hash", "scan_points_hash", "registered_points_hash"):
+            str(doc[key])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise DataError(f"--registration {path}: expected the registration.json of "
+                        f"sim-assets register ({exc.__class__.__name__})") from exc
+    return doc
+
+
+def rotated_symmetry(symmetry: dict, R: np.ndarray) -> dict:
+    """A Symmetry.to_json() of an object rotated by R: elements R S R^T, axis R a."""
+    discrete = [(R @ np.asarray(S) @ R.T).round(9).tolist() for S in symmetry["discrete"]]
+    axis = symmetry.get("axis")
+    return {**symmetry, "discrete": discrete,
+            "axis": None if axis is None else (R @ np.asarray(axis)).tolist()}
+
+
+def in_registered_frame(test: TestSet, registration: dict, translation: str) -> TestSet:
+    """``test`` in the built-in frame of ``registration`` (module docstring); DataError when
+    its object is neither the scan nor the registered copy."""
+    ident = test.identity
+    if ident.points_hash == registration["registered_points_hash"]:
+        return test
+    if ident.points_hash != registration["scan_points_hash"]:
+        raise DataError(f"--registration: the test data's {ident.name} ({ident.asset_source}) "
+                        "is neither the registered scan nor its registered copy (points hash "
+                        f"{ident.points_hash[:12]})")
+    T = np.asarray(registration["transform"], float)
+    T_inv = np.linalg.inv(T)
+    R, t = T[:3, :3], T[:3, 3]
+
+    def moved(P: np.ndarray | None) -> np.ndarray | None:
+        return None if P is None else P @ T_inv
+
+    cases = []
+    for c in test.cases:
+        pose, baselines = moved(c.pose), {k: moved(v) for k, v in c.baselines.items()}
+        if translation == "gt":
+            shift = pose[:3, 3]
+        elif translation == "posecnn":
+            shift = None if baselines.get("PoseCNN") is None else baselines["PoseCNN"][:3, 3]
+        else:
+            shift = c.translation
+        cases.append(replace(c, pose=pose, baselines=baselines, translation=shift))
+    points = None if ident.points is None else np.asarray(ident.points) @ R.T + t
+    identity = ObjectIdentity(ident.name, ident.class_id, f"{ident.asset_source} (registered)",
+                              registration["registered_points_hash"],
+                              rotated_symmetry(ident.symmetry, R), points)
+    return replace(test, cases=cases, identity=identity,
+                   model_points=np.asarray(test.model_points) @ R.T + t,
+                   description=f"{test.description}, in the built-in frame by "
+                               f"{registration.get('name', 'registration')}")

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Table 1 on our data (issue 21), end to end and resumable: rerun it and every dataset and run
+# continues where it stopped. Hours of CPU: run it in the background, e.g.
+#   setsid nohup bash scripts/table1.sh /work/table1 > table1.log 2>&1 &
+# Per object (drill, banana, clamp, pitcher): 20,000 training frames (seed 0) and 2,000 held-out
+# frames (seed 1); the drill and banana scans of tests/data/ycb_sample registered to their
+# built-ins and 2,000 held-out frames of each scan (seed 1, only --assets differs); PN and DG
+# 15 epochs each (the clamp also with the symmetric loss); then scripts/table1_rows.py writes
+# docs/results/table1.json, the weights/ files and the tables of docs/learning.md and
+# weights/README.md. Sizes: FRAMES, TEST_FRAMES, EPOCHS, OBJECTS.
+set -uo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+WORK=${1:-table1_out}
+FRAMES=${FRAMES:-20000}
+TEST_FRAMES=${TEST_FRAMES:-2000}
+EPOCHS=${EPOCHS:-15}
+OBJECTS=${OBJECTS:-"drill banana clamp pitcher"}
+BIN=$REPO/.venv/bin
+declare -A SCAN=([drill]=035_power_drill [banana]=011_banana)
+mkdir -p "$WORK" && cd "$WORK" || exit 2
+
+data() {  # data OUT FLAGS...: a dataset, resumed when its folder exists
+  local out=$1; shift
+  grep -qs '"status": "complete"' "$out/manifest.json" && return 0
+  $BIN/sim-generate "$@" --workers 2 --out "$out" || echo "FAILED $out"
+}
+train() {  # train ARCH OBJECT OUT FLAGS...
+  local arch=$1 obj=$2 out=$3; shift 3
+  [ -f "$out/DONE" ] && return 0
+  local resume=(); [ -f "$out/last.pt" ] && resume=(--resume)
+  $BIN/learn-train --data "data/${obj}_train" --object "$obj" --arch "$arch" \
+    --epochs "$EPOCHS" --out "$out" "${resume[@]}" "$@" && touch "$out/DONE" || echo "FAILED $out"
+}
+
+for obj in $OBJECTS; do
+  data "data/${obj}_train" --objects "$obj" --frames "$FRAMES" --seed 0
+  data "data/${obj}_test" --objects "$obj" --frames "$TEST_FRAMES" --seed 1
+  if [ -n "${SCAN[$obj]:-}" ]; then
+    [ -f "data/scans/$obj/${SCAN[$obj]}/registration.json" ] || \
+      $BIN/sim-assets --assets "$REPO/tests/data/ycb_sample/models" register "$obj" \
+        --out "data/scans/$obj" || echo "FAILED register $obj"
+    data "data/${obj}_scan_test" --assets "data/scans/$obj" --objects "$obj" \
+      --frames "$TEST_FRAMES" --seed 1
+  fi
+  for arch in pn dg; do train "$arch" "$obj" "runs/${arch}_$obj"; done
+  if [ "$obj" = clamp ]; then
+    for arch in pn dg; do train "$arch" clamp "runs/${arch}_clamp_sym" --loss symmetric; done
+  fi
+done
+$BIN/python "$REPO/scripts/table1_rows.py" --runs runs --data data --reports reports
+echo "table1: ALL DONE"

@@ -1,0 +1,151 @@
+"""Table 1's rows from the finished runs of runs/table1_train.sh (issue 21), and the released
+weights behind them (issue 24).
+
+For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file
+(``python -m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on
+the object's held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test
+scenes (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as
+scripts/table1.sh makes them) the "real-scan" row. The rows
+(with the float32 figures, the file's path and sha256) go into --table; the table beside the
+paper's goes into --doc between its table1 markers, and the float32 / float16 comparison into
+weights/README.md between its precision markers. Rerunning redoes every finished run (cheap:
+evaluation only).
+
+    .venv/bin/python scripts/table1_rows.py --runs WORK/runs --data WORK/data
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from study_learning import write_section
+
+from eval.cli import main as eval_main
+from eval.table1 import Table1Row, markdown, read_table, row_from_report, upsert, write_table
+from learn.checkpoint import load_checkpoint
+from learn.weights import WEIGHTS_DIR, export_weights, file_sha256
+
+ROOT = Path(__file__).resolve().parents[1]
+SCANS = {"drill": "035_power_drill", "banana": "011_banana"}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One trained model of the table: its run folder is ARCH_OBJECT[_sym]."""
+
+    arch: str
+    object: str
+    symmetric: bool = False
+
+    @property
+    def stem(self) -> str:
+        return f"{self.arch}_{self.object}{'_sym' if self.symmetric else ''}"
+
+    def train_command(self) -> str:
+        loss = " --loss symmetric" if self.symmetric else ""
+        return (f"learn-train --data data/{self.object}_train --object {self.object} "
+                f"--arch {self.arch} --epochs 15{loss} --out runs/{self.stem}")
+
+
+ROWS = [Spec(a, o) for o in ("drill", "banana", "clamp", "pitcher") for a in ("pn", "dg")] + \
+    [Spec(a, "clamp", True) for a in ("pn", "dg")]
+
+
+def finished(run: Path) -> dict | None:
+    """The run's last checkpoint when it has trained all its epochs, else None."""
+    if not (run / "last.pt").is_file():
+        return None
+    ckpt = load_checkpoint(run / "last.pt")
+    return ckpt if len(ckpt["history"]) >= ckpt["config"]["epochs"] else None
+
+
+def evaluate(model: Path, data: Path, obj: str, out: Path, *extra: str) -> dict:
+    argv = ["--checkpoint", str(model), "--data", str(data), "--object", obj, "--out", str(out),
+            *extra]
+    if eval_main(argv) != 0:
+        raise SystemExit(f"table1_rows: eval-run {shlex.join(argv)} failed")
+    return json.loads((out / "metrics.json").read_text())
+
+
+def label_of(metrics: dict) -> str:
+    (label,) = metrics["methods"]
+    return label
+
+
+def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weights_dir: Path
+            ) -> tuple[list[Table1Row], list[str]]:
+    """The spec's rows (synthetic, and real-scan where there are scan scenes) and its lines of
+    the float32 / float16 comparison."""
+    weights = export_weights(runs / spec.stem / "last.pt", data / f"{spec.object}_train",
+                             weights_dir / f"{spec.stem}.pt")
+    resolved = weights.resolve()
+    rel = str(resolved.relative_to(ROOT) if resolved.is_relative_to(ROOT) else resolved)
+    sha = file_sha256(weights)
+    frames = json.loads((data / f"{spec.object}_train" / "manifest.json").read_text())["frames"]
+    tests = [("synthetic", data / f"{spec.object}_test", [])]
+    scan_reg = data / "scans" / spec.object / SCANS.get(spec.object, "-") / "registration.json"
+    if (data / f"{spec.object}_scan_test" / "manifest.json").is_file() and scan_reg.is_file():
+        tests.append(("real-scan", data / f"{spec.object}_scan_test",
+                      ["--registration", str(scan_reg)]))
+    rows, lines = [], []
+    for test, test_dir, extra in tests:
+        out = reports / f"{spec.stem}_{test}"
+        full = evaluate(runs / spec.stem / "last.pt", test_dir, spec.object, out, *extra)
+        half = evaluate(weights, test_dir, spec.object, out.with_name(out.name + "_fp16"),
+                        *extra)
+        command = (f"{spec.train_command()} && eval-run --checkpoint runs/{spec.stem}/last.pt "
+                   f"--data data/{test_dir.name} --object {spec.object}"
+                   + (f" --registration data/scans/{spec.object}/{SCANS[spec.object]}/"
+                      "registration.json" if extra else "")
+                   + f" --out reports/{out.name}")
+        row = replace(row_from_report(full, label_of(full), ckpt, frames, test, command),
+                      weights=rel, sha256=sha)
+        h = row_from_report(half, label_of(half), ckpt, frames, test, command)
+        rows.append(row)
+        lines.append(f"| {rel} | {test} | {weights.stat().st_size / 1e6:.2f} "
+                     f"| {row.low:.3f} / {row.moderate:.3f} | {h.low:.3f} / {h.moderate:.3f} "
+                     f"| {h.low - row.low:+.3f} / {h.moderate - row.moderate:+.3f} |")
+    return rows, lines
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--runs", type=Path, required=True, help="the runs of runs/table1_train.sh")
+    p.add_argument("--data", type=Path, required=True, help="their data (OBJ_train, OBJ_test)")
+    p.add_argument("--reports", type=Path, default=Path("reports/table1"))
+    p.add_argument("--table", type=Path, default=ROOT / "docs/results/table1.json")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs/learning.md")
+    p.add_argument("--weights", type=Path, default=WEIGHTS_DIR, help="where the files go")
+    p.add_argument("--weights-doc", type=Path, default=WEIGHTS_DIR / "README.md")
+    args = p.parse_args()
+    rows, lines = read_table(args.table), []
+    for spec in ROWS:
+        ckpt = finished(args.runs / spec.stem)
+        if ckpt is None:
+            print(f"table1_rows: {spec.stem}: not finished, skipped", file=sys.stderr)
+            continue
+        new, compared = rows_of(spec, ckpt, args.runs, args.data, args.reports, args.weights)
+        for row in new:
+            rows = upsert(rows, row)
+        lines += compared
+    write_table(args.table, rows)
+    write_section(args.doc, "<!-- table1:begin -->\n" + markdown(rows) + "\n<!-- table1:end -->",
+                  "<!-- table1:begin -->", "<!-- table1:end -->")
+    if lines:
+        write_section(args.weights_doc, "<!-- precision:begin -->\n"
+                      "| file | test | MB | float32: low / moderate (deg) "
+                      "| float16 file: low / moderate | difference |\n|---|---|---|---|---|---|\n"
+                      + "\n".join(lines) + "\n<!-- precision:end -->",
+                      "<!-- precision:begin -->", "<!-- precision:end -->")
+    print(f"table1_rows: {len(rows)} rows in {args.table}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
