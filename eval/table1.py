@@ -9,7 +9,10 @@ A row is one eval-run report of one trained model, with what it was trained on:
 
 ``low`` / ``moderate`` are the mean rotation errors (degrees) of the paper's two bins (O < 0.2,
 O >= 0.2; eval/binning.py), read from metrics.json by label (eval/paper_table.py's
-``PaperCell``); ``epochs`` is the number the checkpoint was trained for, ``train_frames`` the
+``PaperCell``); ``moderate_under_half`` / ``n_moderate_under_half`` are the same mean and count
+over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5): the paper notes that O of
+YCB-Video's test frames is mostly below 0.5, while our test sets reach O = 1, so this is the
+part of our moderate bin its figures speak for (the goal stays the whole bin's). ``epochs`` is the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
 replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
 each row's goal: at or under the paper's row for its object and method.
@@ -48,6 +51,8 @@ class Table1Row:
     epochs: int
     train_frames: int
     command: str
+    moderate_under_half: float = math.nan  # the mean over 0.2 <= O < 0.5
+    n_moderate_under_half: int = 0
     loss: str = "geodesic"       # the training loss: "geodesic" (the paper's) or "symmetric"
     weights: str | None = None   # the shipped file's path in the repository (weights/README.md)
     sha256: str | None = None    # of that file
@@ -58,19 +63,21 @@ class Table1Row:
 
     def to_json(self) -> dict:
         d = asdict(self)
-        for name in ("low", "moderate"):  # NaN (an empty bin) is not JSON
+        for name in ("low", "moderate", "moderate_under_half"):  # NaN (empty) is not JSON
             d[name] = None if math.isnan(d[name]) else round(d[name], 3)
         return d
 
     @classmethod
     def from_json(cls, d: dict) -> Table1Row:
         known = {f.name for f in fields(cls)}
-        missing = sorted(known - set(d) - {"loss", "weights", "sha256"})
+        optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half"}
+        missing = sorted(known - set(d) - optional)
         if missing:
             raise Table1Error(f"a table row lacks {', '.join(missing)}")
         values = {k: v for k, v in d.items() if k in known}
-        for name in ("low", "moderate"):
-            values[name] = math.nan if values[name] is None else float(values[name])
+        for name in ("low", "moderate", "moderate_under_half"):
+            if name in values:
+                values[name] = math.nan if values[name] is None else float(values[name])
         return cls(**values)
 
 
@@ -93,13 +100,23 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
     if method not in metrics["methods"]:
         raise Table1Error(f"--method {method!r}: the report scores "
                           f"{', '.join(metrics['methods'])}")
-    bins = metrics["methods"][method]["rot_err_deg"]["paper_bins"]
-    low, moderate = (PaperCell.of(bins, label) for label in ("low", "moderate"))
+    errors = metrics["methods"][method]["rot_err_deg"]
+    low, moderate = (PaperCell.of(errors["paper_bins"], label) for label in ("low", "moderate"))
+    under_half = pooled(PaperCell.of(errors["fine_bins"], label)
+                        for label in ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     config = checkpoint["config"]
     return Table1Row(method=config["arch"], object=column_of(metrics["object"]["name"]),
                      test=test, low=low.mean, moderate=moderate.mean, n_low=low.n,
-                     n_moderate=moderate.n, epochs=len(checkpoint["history"]),
+                     n_moderate=moderate.n, moderate_under_half=under_half.mean,
+                     n_moderate_under_half=under_half.n, epochs=len(checkpoint["history"]),
                      train_frames=int(train_frames), command=command, loss=config["loss"])
+
+
+def pooled(cells) -> PaperCell:
+    """The mean and count of several bins together (their n-weighted mean)."""
+    cells = [c for c in cells if c.n > 0]
+    n = sum(c.n for c in cells)
+    return PaperCell(n, sum(c.n * c.mean for c in cells) / n if n else math.nan)
 
 
 def read_table(path: Path) -> list[Table1Row]:
@@ -157,8 +174,9 @@ def _cell(value: float, n: int) -> str:
 def markdown(rows: list[Table1Row]) -> str:
     """The table: each row with the paper's figure for its object and method beside it."""
     lines = ["| object | method | loss | test | ours: low / moderate (deg) | n low / moderate "
-             "| paper +gt: low / moderate | goal | epochs | train frames |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| paper +gt: low / moderate | goal | moderate, O < 0.5 only (n) | epochs "
+             "| train frames |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         paper = paper_cell(r)
         lines.append(
@@ -166,7 +184,8 @@ def markdown(rows: list[Table1Row]) -> str:
             f"| {_cell(r.low, r.n_low)} / {_cell(r.moderate, r.n_moderate)} "
             f"| {r.n_low} / {r.n_moderate} "
             f"| {'-' if paper is None else f'{paper[0]:g} / {paper[1]:g}'} | {goal(r)} "
-            f"| {r.epochs} | {r.train_frames:,} |")
+            f"| {_cell(r.moderate_under_half, r.n_moderate_under_half)} "
+            f"({r.n_moderate_under_half}) | {r.epochs} | {r.train_frames:,} |")
     return "\n".join(lines)
 
 

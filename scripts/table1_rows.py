@@ -9,7 +9,7 @@ scripts/table1.sh makes them) the "real-scan" row. The rows
 (with the float32 figures, the file's path and sha256) go into --table; the table beside the
 paper's goes into --doc between its table1 markers, and the float32 / float16 comparison into
 weights/README.md between its precision markers. Rerunning redoes every finished run (cheap:
-evaluation only).
+evaluation only, and an existing report or weights file newer than its model is reused).
 
     .venv/bin/python scripts/table1_rows.py --runs WORK/runs --data WORK/data
 """
@@ -64,7 +64,14 @@ def finished(run: Path) -> dict | None:
     return ckpt if len(ckpt["history"]) >= ckpt["config"]["epochs"] else None
 
 
+def newer(path: Path, than: Path) -> bool:
+    return path.is_file() and path.stat().st_mtime >= than.stat().st_mtime
+
+
 def evaluate(model: Path, data: Path, obj: str, out: Path, *extra: str) -> dict:
+    """eval-run's metrics.json of ``model`` on ``data`` (reused when newer than the model)."""
+    if newer(out / "metrics.json", model):
+        return json.loads((out / "metrics.json").read_text())
     argv = ["--checkpoint", str(model), "--data", str(data), "--object", obj, "--out", str(out),
             *extra]
     if eval_main(argv) != 0:
@@ -81,8 +88,9 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
             ) -> tuple[list[Table1Row], list[str]]:
     """The spec's rows (synthetic, and real-scan where there are scan scenes) and its lines of
     the float32 / float16 comparison."""
-    weights = export_weights(runs / spec.stem / "last.pt", data / f"{spec.object}_train",
-                             weights_dir / f"{spec.stem}.pt")
+    weights, last = weights_dir / f"{spec.stem}.pt", runs / spec.stem / "last.pt"
+    if not newer(weights, last):
+        export_weights(last, data / f"{spec.object}_train", weights)
     resolved = weights.resolve()
     rel = str(resolved.relative_to(ROOT) if resolved.is_relative_to(ROOT) else resolved)
     sha = file_sha256(weights)

@@ -26,8 +26,11 @@ CHECKPOINT = {"config": {"arch": "dg", "loss": "geodesic"}, "history": [{}] * 15
 def metrics(name: str = "035_power_drill", low: float = 2.25, moderate: float = 3.0) -> dict:
     bins = [{"label": "moderate", "n": 140, "mean": moderate},  # read by label, not position
             {"label": "low", "n": 900, "mean": low}]
+    fine = [{"label": "0.2-0.3", "n": 30, "mean": 2.0}, {"label": "0.3-0.4", "n": 10, "mean": 6.0},
+            {"label": "0.4-0.5", "n": 0, "mean": math.nan},
+            {"label": "0.5-0.6", "n": 100, "mean": 40.0}]
     return {"object": {"name": name}, "methods": {"dg_drill": {"rot_err_deg": {
-        "paper_bins": bins}}}}
+        "paper_bins": bins, "fine_bins": fine}}}}
 
 
 def row(**kw) -> Table1Row:
@@ -38,6 +41,8 @@ def test_a_row_takes_the_paper_bins_by_label_and_the_training_from_the_checkpoin
     r = row()
     assert (r.method, r.object, r.test, r.loss) == ("dg", "drill", "synthetic", "geodesic")
     assert (r.low, r.moderate, r.n_low, r.n_moderate) == (2.25, 3.0, 900, 140)
+    # 0.2 <= O < 0.5: (30 x 2 + 10 x 6) / 40, the empty bin and O >= 0.5 left out
+    assert (r.moderate_under_half, r.n_moderate_under_half) == (3.0, 40)
     assert (r.epochs, r.train_frames, r.command) == (15, 20000, "cmd")
     assert row_from_report(metrics("019_pitcher_base"), "dg_drill", CHECKPOINT, 1, "real-scan",
                            "c").object == "pitcher"
@@ -78,7 +83,7 @@ def test_upsert_replaces_by_key_and_orders_like_the_paper(tmp_path):
 def test_markdown_puts_the_paper_figures_beside_ours():
     lines = markdown([row(), row(name="019_pitcher_base")]).splitlines()
     assert lines[2] == ("| drill | DG | geodesic | synthetic | 2.2 / 3.0 | 900 / 140 | 4.3 / 2.6 "
-                        "| not met (moderate) | 15 | 20,000 |")
+                        "| not met (moderate) | 3.0 (40) | 15 | 20,000 |")
     assert lines[3].startswith("| pitcher | DG |") and "| - | no paper row |" in lines[3]
 
 
