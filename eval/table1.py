@@ -12,7 +12,8 @@ O >= 0.2; eval/binning.py), read from metrics.json by label (eval/paper_table.py
 ``PaperCell``); ``moderate_under_half`` / ``n_moderate_under_half`` are the same mean and count
 over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5): the paper notes that O of
 YCB-Video's test frames is mostly below 0.5, while our test sets reach O = 1, so this is the
-part of our moderate bin its figures speak for (the goal stays the whole bin's). ``epochs`` is the number the checkpoint was trained for, ``train_frames`` the
+part of our moderate bin its figures speak for (the goal stays the whole bin's). ``epochs`` is
+the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
 replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
 each row's goal: at or under the paper's row for its object and method.

@@ -66,7 +66,7 @@ def main() -> int:
     dist = surface_distance(builtin.mesh.vertices, builtin.mesh.faces, points)
     lo, hi = builtin.mesh.bounds
     rows = region_table(points, dist, lo, hi)
-    print(f"| axis | third (mm, built-in frame) | points | mean (mm) | 90 % (mm) | over 5 mm |\n"
+    print("| axis | third (mm, built-in frame) | points | mean (mm) | 90 % (mm) | over 5 mm |\n"
           "|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['axis']} | {r['from_mm']:.0f} to {r['to_mm']:.0f} | {r['points']} "
