@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     add = p.add_argument
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", metavar="DIR", help="a sim-generate dataset")
+    add("--more-data", action="append", default=[], metavar="DIR",
+        help="another sim-generate dataset of the object, mixed into --data (repeat)")
     src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root (real training frames)")
     src.add_argument("--bop", metavar="ROOT", help="a BOP dataset (e.g. bop/ycbv), with --split")
     add("--split", default=d.split, help="YCB-Video frame list to train on (default train), or "

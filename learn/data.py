@@ -268,6 +268,28 @@ class ShardSegments(SegmentDataset):
         return points, label, meta
 
 
+class ConcatSegments(SegmentDataset):
+    """Several datasets of one object in one frame as one (``learn-train --more-data``): item
+    i of part p comes after all items of the parts before it; each part samples its points as
+    it would alone (its own options and augmentations)."""
+
+    def __init__(self, parts: list[SegmentDataset]):
+        super().__init__(parts[0].options, parts[0].augment)
+        first = parts[0].identity()
+        for part in parts[1:]:
+            mismatch = first.frame_mismatch(part.identity())
+            if mismatch is not None:
+                raise DataError(f"--more-data: {part.identity().asset_source} is not in the "
+                                f"object frame of {first.asset_source}: {mismatch}")
+        self.parts = parts
+        self.asset, self.asset_source = parts[0].asset, parts[0].asset_source
+        self.items = [(p, i) for p, part in enumerate(parts) for i in range(len(part))]
+
+    def read(self, index: int, rng: np.random.Generator):
+        p, i = self.items[index]
+        return self.parts[p].read(i, rng)
+
+
 class YCBVSegments(SegmentDataset):
     """Ground-truth segments of one object in YCB-Video frames (``--ycbv ROOT``).
 

@@ -23,6 +23,7 @@ from tqdm import tqdm
 from learn.checkpoint import CheckpointError, ObjectIdentity, load_checkpoint, save_checkpoint
 from learn.data import (
     Augment,
+    ConcatSegments,
     DataError,
     SegmentDataset,
     SegmentOptions,
@@ -85,6 +86,7 @@ class TrainConfig:
     object: str
     out: str
     data: str | None = None
+    more_data: tuple[str, ...] = ()  # more sim-generate datasets of the object, mixed in
     ycbv: str | None = None
     bop: str | None = None
     split: str = "train"
@@ -117,6 +119,9 @@ class TrainConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "occlusion", tuple(float(x) for x in self.occlusion))
+        object.__setattr__(self, "more_data", tuple(self.more_data))
+        if self.more_data and self.data is None:
+            raise ConfigError("--more-data: goes with --data (sim-generate datasets only)")
         for flag, value, literal in (("--arch", self.arch, Arch),
                                      ("--recipe", self.recipe, Recipe),
                                      ("--schedule", self.schedule, Schedule),
@@ -166,12 +171,16 @@ class TrainConfig:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["occlusion"] = list(self.occlusion)
+        d["more_data"] = list(self.more_data)
         return d
 
     def hash(self) -> str:
         """16 hex digits of sha256 over the settings that decide the trained network (all
-        but RESUMABLE)."""
+        but RESUMABLE; ``more_data`` only when given, so that runs made before it keep their
+        hash)."""
         d = {k: v for k, v in self.to_dict().items() if k not in RESUMABLE}
+        if not self.more_data:
+            d.pop("more_data")
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -209,12 +218,16 @@ def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset 
 
         return bop_datasets(config)
     if config.data is not None:
-        n_shards = len(read_manifest(config.data)["shards"])
-        train_ids, val_ids = split_by_group(list(range(n_shards)), config.val_fraction,
-                                            config.seed)
+        roots = [config.data, *config.more_data]
+        splits = [split_by_group(list(range(len(read_manifest(r)["shards"]))),
+                                 config.val_fraction, config.seed) for r in roots]
+        train_ids, val_ids = ([s[i] for s in splits] for i in (0, 1))
 
         def make(ids, augment: Augment) -> SegmentDataset:
-            return ShardSegments(config.data, config.object, config.options, augment, ids)
+            parts = [ShardSegments(r, config.object, config.options, augment, i)
+                     for r, i in zip(roots, ids) if i or len(roots) == 1]
+            return parts[0] if len(parts) == 1 else ConcatSegments(parts)
+        val_ids = val_ids if any(val_ids) else []
     else:
         from sim.formats.ycbv_reader import YCBVideo
 
@@ -330,7 +343,8 @@ class Run:
 
     def _restore(self) -> None:
         ckpt = load_checkpoint(self.out / "last.pt")
-        saved = {k: v for k, v in ckpt["config"].items() if k not in RESUMABLE}
+        saved = {"more_data": [], **ckpt["config"]}  # runs from before --more-data had none
+        saved = {k: v for k, v in saved.items() if k not in RESUMABLE}
         now = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE}
         changed = sorted(k for k in now if saved.get(k) != now[k])
         if changed:

@@ -236,3 +236,29 @@ def test_trains_on_the_ycbv_fixture(ycbv_fixture, tmp_path):
                        "--out", str(out)]) == 0
     assert len(read_losses(out)) == 2
     assert load_checkpoint(out / "last.pt")["object"]["asset_source"].startswith("ycbv:")
+
+
+def test_more_data_mixes_datasets_in_one_frame_and_keeps_old_hashes(drill80, reference,
+                                                                     tmp_path, capsys):
+    """--more-data: both datasets' training shards in one run (and their validation shards
+    in validation); the hash of a run without it is what it was before the flag existed (the
+    shipped weights' config and hash were written by the code before it)."""
+    from learn.train import TrainConfig, build_datasets
+    from learn.weights import WEIGHTS_DIR, load_model_file
+
+    one = TrainConfig(object="drill", out="o", data=str(drill80), val_fraction=0.5)
+    two = TrainConfig(object="drill", out="o", data=str(drill80), more_data=[str(reference)],
+                      val_fraction=0.5)
+    (a, va), (b, vb) = build_datasets(one), build_datasets(two)
+    extra_train, extra_val = build_datasets(TrainConfig(object="drill", out="o",
+                                                        data=str(reference), val_fraction=0.5))
+    assert len(b) == len(a) + len(extra_train) and len(vb) == len(va) + len(extra_val)
+    assert b[(1, len(a))][2]["source"] == extra_train[(1, 0)][2]["source"]
+    assert one.hash() != two.hash()
+    shipped = load_model_file(WEIGHTS_DIR / "pn_drill.pt")
+    assert TrainConfig.from_dict(shipped["config"]).hash() == shipped["config_hash"]
+    assert train_main([*TRAIN_ARGS, "--data", str(drill80), "--more-data", str(reference),
+                       "--epochs", "1", "--out", str(tmp_path / "r")]) == 0
+    assert train_main(["--ycbv", "x", "--more-data", str(reference), "--object", "drill",
+                       "--out", str(tmp_path / "y")]) == 2
+    assert "--more-data: goes with --data" in capsys.readouterr().err
