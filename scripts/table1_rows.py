@@ -110,7 +110,7 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
                    f"--data data/{test_dir.name} --object {spec.object}"
                    + (f" --registration data/scans/{spec.object}/{SCANS[spec.object]}/"
                       "registration.json" if extra else "")
-                   + f" --out reports/{out.name}")
+                   + f" --out {out}")
         row = replace(row_from_report(full, label_of(full), ckpt, frames, test, command),
                       weights=rel, sha256=sha)
         h = row_from_report(half, label_of(half), ckpt, frames, test, command)
