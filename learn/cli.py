@@ -27,6 +27,7 @@ from learn.train import (
     Device,
     DeviceError,
     LossKind,
+    Pool,
     Recipe,
     RotationOutput,
     Run,
@@ -76,6 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     recipe.add_argument("--clip-grad", type=float, help="max gradient norm (0 = off)")
     recipe.add_argument("--rotation-output", choices=get_args(RotationOutput))
     add("--points", type=int, default=d.points, help="points sampled per segment")
+    add("--pool", choices=get_args(Pool), default=d.pool,
+        help="DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn's PyTorch)")
     add("--k", type=int, default=d.k, help="DG's neighbours")
     add("--width", type=float, default=d.width, help="channel multiplier (1 = the paper's)")
     add("--loss", choices=get_args(LossKind), default=d.loss)

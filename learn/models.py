@@ -237,6 +237,19 @@ class PooledPointLinear(PointLinear):
         return self.act(top * scale + shift)
 
 
+class MaxAvgPooledPointLinear(PointLinear):
+    """PointLinear, then the max and the mean over the points, concatenated: (B, N, Cin) ->
+    (B, 2 Cout), as the PyTorch DGCNN of WangYueFt/dgcnn pools (``--pool max+avg``). The mean
+    does not commute with the activation, so the per-point output is formed (either form)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = super().forward(x)
+        return torch.cat([max_over(y, 1), y.mean(1)], dim=-1)
+
+
+POOLS = {"max": (PooledPointLinear, 1), "max+avg": (MaxAvgPooledPointLinear, 2)}
+
+
 def regression_head(cin: int, out: int, width: float) -> nn.Sequential:
     """512-256-out MLP with batch norm (the paper's head)."""
     a, b = _c(512, width), _c(256, width)
@@ -384,16 +397,20 @@ class EdgeConv(nn.Module):
 
 class DGCNN(RotationNet):
     """Dynamic graph CNN: EdgeConv 64-64-128-256 (graph recomputed in feature space at each
-    layer), concatenated to 512, 1024 per-point layer, max pool, 512-256-3 head."""
+    layer), concatenated to 512, 1024 per-point layer, max pool (or ``pool="max+avg"``: max
+    and mean concatenated, 2048), 512-256-3 head."""
 
     def __init__(self, in_channels: int = 3, output: str = "axis_angle", width: float = 1.0,
-                 k: int = 10):
+                 k: int = 10, pool: str = "max"):
         super().__init__(output)
+        if pool not in POOLS:
+            raise ValueError(f"--pool: expected one of {', '.join(POOLS)}, got {pool!r}")
         sizes = [in_channels] + [_c(c, width) for c in (64, 64, 128, 256)]
         self.edges = nn.ModuleList([EdgeConv(a, b, k) for a, b in zip(sizes[:-1], sizes[1:])])
         top = _c(1024, width)
-        self.fuse = PooledPointLinear(sum(sizes[1:]), top, nn.LeakyReLU(0.2))
-        self.head = regression_head(top, OUTPUT_SIZE[output], width)
+        layer, factor = POOLS[pool]
+        self.fuse = layer(sum(sizes[1:]), top, nn.LeakyReLU(0.2))
+        self.head = regression_head(factor * top, OUTPUT_SIZE[output], width)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
         x, outs = points, []
@@ -404,12 +421,16 @@ class DGCNN(RotationNet):
 
 
 def build_model(arch: str, in_channels: int = 3, output: str = "axis_angle",
-                width: float = 1.0, k: int = 10, fused: bool = True) -> RotationNet:
+                width: float = 1.0, k: int = 10, fused: bool = True, pool: str = "max"
+                ) -> RotationNet:
+    """PN or DG; ``pool`` (DG only): ``max`` (ours, the paper's) or ``max+avg``."""
     match arch:
         case "pn":
+            if pool != "max":
+                raise ValueError(f"--pool {pool}: PN pools by max only")
             model = PointNet(in_channels, output, width)
         case "dg":
-            model = DGCNN(in_channels, output, width, k)
+            model = DGCNN(in_channels, output, width, k, pool)
         case _:
             raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
     return model.set_fused(fused)

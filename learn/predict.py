@@ -34,7 +34,8 @@ class Predictor:
         """From a learn-train checkpoint or a released weights file (learn/weights.py)."""
         ckpt = load_model_file(path)
         c = ckpt["config"]
-        model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"])
+        model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"],
+                            pool=c.get("pool", "max"))
         model.load_state_dict(ckpt["model"])
         model.eval()
         return cls(model, ObjectIdentity(**ckpt["object"]), c, str(path))

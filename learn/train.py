@@ -39,10 +39,13 @@ from sim.core.errors import ConfigError
 
 #: Fields that may differ between a run and its resumption (left out of the config hash).
 RESUMABLE = ("epochs", "workers", "resume", "device", "out")
+#: Settings added after runs were made, with the value those runs had (out of their hash).
+LATER_DEFAULTS = {"more_data": [], "pool": "max"}
 
 Arch = Literal["pn", "dg"]
 RotationOutput = Literal["axis_angle", "6d"]
 LossKind = Literal["geodesic", "symmetric"]
+Pool = Literal["max", "max+avg"]
 Translation = Literal["gt", "centroid"]
 Schedule = Literal["constant", "cosine"]
 Recipe = Literal["stable", "paper"]
@@ -101,6 +104,7 @@ class TrainConfig:
     clip_grad: float = RECIPES["stable"]["clip_grad"]  # max gradient norm; 0 = no clipping
     points: int = 256
     k: int = 10
+    pool: Pool = "max"  # DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn)
     width: float = 1.0
     rotation_output: RotationOutput = RECIPES["stable"]["rotation_output"]
     loss: LossKind = "geodesic"
@@ -120,6 +124,8 @@ class TrainConfig:
     def __post_init__(self):
         object.__setattr__(self, "occlusion", tuple(float(x) for x in self.occlusion))
         object.__setattr__(self, "more_data", tuple(self.more_data))
+        if self.pool != "max" and self.arch != "dg":
+            raise ConfigError(f"--pool {self.pool}: for --arch dg only (PN pools by max)")
         if self.more_data and self.data is None:
             raise ConfigError("--more-data: goes with --data (sim-generate datasets only)")
         for flag, value, literal in (("--arch", self.arch, Arch),
@@ -127,6 +133,7 @@ class TrainConfig:
                                      ("--schedule", self.schedule, Schedule),
                                      ("--rotation-output", self.rotation_output, RotationOutput),
                                      ("--loss", self.loss, LossKind),
+                                     ("--pool", self.pool, Pool),
                                      ("--translation", self.translation, Translation),
                                      ("--device", self.device, Device)):
             _choice(flag, value, literal)
@@ -176,11 +183,12 @@ class TrainConfig:
 
     def hash(self) -> str:
         """16 hex digits of sha256 over the settings that decide the trained network (all
-        but RESUMABLE; ``more_data`` only when given, so that runs made before it keep their
-        hash)."""
+        but RESUMABLE; the settings added later only where they differ from their
+        LATER_DEFAULTS, so that runs made before them keep their hash)."""
         d = {k: v for k, v in self.to_dict().items() if k not in RESUMABLE}
-        if not self.more_data:
-            d.pop("more_data")
+        for key, default in LATER_DEFAULTS.items():
+            if d[key] == default:
+                d.pop(key)
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -322,7 +330,7 @@ class Run:
         torch.manual_seed(config.seed)
         self.device = resolve_device(config.device, self.world)
         self.model = build_model(config.arch, 3, config.rotation_output, config.width,
-                                 config.k).to(self.device)
+                                 config.k, pool=config.pool).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
         self.loss = RotationLoss(config.loss, self.identity.symmetry)
         self.history: list[dict] = []
@@ -343,7 +351,7 @@ class Run:
 
     def _restore(self) -> None:
         ckpt = load_checkpoint(self.out / "last.pt")
-        saved = {"more_data": [], **ckpt["config"]}  # runs from before --more-data had none
+        saved = {**LATER_DEFAULTS, **ckpt["config"]}  # runs from before a setting existed
         saved = {k: v for k, v in saved.items() if k not in RESUMABLE}
         now = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE}
         changed = sorted(k for k in now if saved.get(k) != now[k])

@@ -84,3 +84,26 @@ def test_negative_scale_takes_the_min():
         var, mean = torch.var_mean(y, dim=(0, 1), correction=0)
         naive = layer.act(-(y.amax(1) - mean) / (var + layer.bn.eps).sqrt() + layer.bn.bias)
     assert (naive - expected).abs().max() > 0.5
+
+
+def test_max_avg_pooling_concatenates_the_max_and_the_mean_of_the_points():
+    """DG with ``pool="max+avg"`` (WangYueFt/dgcnn's PyTorch model): the head sees the max
+    and the mean over the points of the 1024-channel layer, an independent recomputation."""
+    torch.manual_seed(0)
+    model = build_model("dg", width=0.25, k=6, pool="max+avg").eval()
+    x = points(1)
+    seen = {}
+    model.head.register_forward_hook(lambda m, inp, out: seen.update(x=inp[0]))
+    model(x)
+    fuse = model.fuse
+    feats, h = [], x
+    for layer in model.edges:
+        h = layer(h)
+        feats.append(h)
+    per_point = fuse.act(fuse.bn(fuse.linear(torch.cat(feats, -1)).reshape(-1, 256))).view(
+        x.shape[0], x.shape[1], 256)
+    expected = torch.cat([per_point.amax(1), per_point.mean(1)], -1)
+    assert seen["x"].shape == (6, 512)
+    torch.testing.assert_close(seen["x"], expected, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="--pool"):
+        build_model("pn", pool="max+avg")

@@ -262,3 +262,17 @@ def test_more_data_mixes_datasets_in_one_frame_and_keeps_old_hashes(drill80, ref
     assert train_main(["--ycbv", "x", "--more-data", str(reference), "--object", "drill",
                        "--out", str(tmp_path / "y")]) == 2
     assert "--more-data: goes with --data" in capsys.readouterr().err
+
+
+def test_pool_is_for_dg_and_changes_the_hash_only_when_given():
+    from learn.train import TrainConfig
+
+    base = TrainConfig(object="drill", out="o", data="d", arch="dg")
+    assert TrainConfig(object="drill", out="o", data="d", arch="dg", pool="max").hash() == \
+        base.hash()
+    assert TrainConfig(object="drill", out="o", data="d", arch="dg",
+                       pool="max+avg").hash() != base.hash()
+    with pytest.raises(ConfigError, match="--pool max\\+avg: for --arch dg only"):
+        TrainConfig(object="drill", out="o", data="d", arch="pn", pool="max+avg")
+    with pytest.raises(ConfigError, match="--pool"):
+        TrainConfig(object="drill", out="o", data="d", arch="dg", pool="mean")
