@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import get_args
 
 from eval.bop_source import bop_test_set
 from eval.evaluate import evaluate
@@ -33,6 +34,7 @@ from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
+from learn.precision import Precision
 from learn.weights import pretrained_path
 from sim.assets import AssetError
 from sim.core.errors import ConfigError, fail
@@ -67,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     add("--object", required=True)
     add("--out", required=True, metavar="REPORT")
     add("--seed", type=int, default=0, help="seed of the test-time point sampling")
+    add("--precision", choices=get_args(Precision), default="fp32",
+        help="the networks' per-point products in float32 (default) or bfloat16")
     return p
 
 
@@ -90,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         registration = read_registration(args.registration) if args.registration else None
         if registration is not None:
             test = in_registered_frame(test, registration, args.translation)
-        scores = evaluate(checkpoints, test, args.seed, registration)
+        scores = evaluate(checkpoints, test, args.seed, registration, args.precision)
         write_report(Path(args.out), test, scores)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
             ConfigError, KeyError) as exc:

@@ -18,6 +18,7 @@ from eval.metrics import add, adds, rotation_error_deg
 from eval.results import Score
 from eval.sources import TestSet
 from learn.checkpoint import CheckpointError
+from learn.precision import Precision
 from learn.predict import Predictor
 
 
@@ -90,14 +91,14 @@ def pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def evaluate(checkpoints: list[str | Path], test: TestSet, seed: int = 0,
-             registration: dict | None = None) -> list[Score]:
-    """Scores of every checkpoint and every baseline on every case of the test set
-    (``registration``: see ``check_compatible``)."""
+             registration: dict | None = None, precision: Precision = "fp32") -> list[Score]:
+    """Scores of every checkpoint (its products in ``precision``) and every baseline on every
+    case of the test set (``registration``: see ``check_compatible``)."""
     if not test.cases:
         raise CheckpointError("no test cases: nothing to evaluate")
     predictors, names = [], set()
     for path in checkpoints:
-        p = Predictor.load(path)
+        p = Predictor.load(path, precision)
         check_compatible(p, test, registration)
         predictors.append((method_name(path, names), p))
         names.add(predictors[-1][0])

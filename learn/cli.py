@@ -21,6 +21,7 @@ from learn.data import DataError
 from learn.distributed import init_world
 from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
+from learn.precision import Precision
 from learn.train import (
     RECIPES,
     Arch,
@@ -77,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     recipe.add_argument("--clip-grad", type=float, help="max gradient norm (0 = off)")
     recipe.add_argument("--rotation-output", choices=get_args(RotationOutput))
     add("--points", type=int, default=d.points, help="points sampled per segment")
+    add("--precision", choices=get_args(Precision), default=d.precision,
+        help="the per-point products in float32 (default) or bfloat16 (learn/precision.py)")
     add("--pool", choices=get_args(Pool), default=d.pool,
         help="DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn's PyTorch)")
     add("--k", type=int, default=d.k, help="DG's neighbours")

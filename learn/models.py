@@ -38,6 +38,7 @@ from torch.distributed.nn.functional import all_reduce
 from torch.nn import functional as F
 
 from learn.kernels import bags_by_row, edge_layer, knn
+from learn.precision import DTYPES, Precision, centred, centred_product
 from learn.rotations import rotation_6d_to_rotmat, rotvec_to_rotmat
 
 OUTPUT_SIZE = {"axis_angle": 3, "6d": 6}
@@ -128,6 +129,7 @@ class PointLinear(nn.Module):
     (one ``addmm`` with weight scale * W and bias shift), so no pass over y normalises it."""
 
     fused = True
+    dtype = torch.float32  # of the fused form's products (learn/precision.py)
 
     def __init__(self, cin: int, cout: int, act: nn.Module | None = None):
         super().__init__()
@@ -141,7 +143,9 @@ class PointLinear(nn.Module):
         if not self.fused:
             return self.act(self.normalise(self.linear(x)))
         weight, scale, shift = self.folded(x)
-        return self.act(F.linear(x, weight * scale[:, None], shift))
+        if self.dtype == torch.float32:
+            return self.act(F.linear(x, weight * scale[:, None], shift))
+        return self.act(centred_product(x, weight * scale[:, None], self.dtype) + shift)
 
     def normalise(self, y: torch.Tensor) -> torch.Tensor:
         return self.bn(y.reshape(-1, y.shape[-1])).view(y.shape)
@@ -168,26 +172,35 @@ class PointLinear(nn.Module):
 CACHE_BYTES = 4 << 20  # a product chunk this size stays in the CPU's cache between two passes
 
 
-def linear_max_over_points(x: torch.Tensor, weight: torch.Tensor, with_index: bool
+def linear_max_over_points(x: torch.Tensor, weight: torch.Tensor, with_index: bool,
+                           dtype: torch.dtype = torch.float32
                            ) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """(values (B, C), arg-max points (B, C) int64 or None) of the max over the points of
-    x W^T, for x (B, N, Cin) and W (C, Cin). On the CPU in chunks of samples whose (b, N, C)
+    """(values (B, C) float32, arg-max points (B, C) int64 or None) of the max over the points
+    of x W^T, for x (B, N, Cin) and W (C, Cin), the products in ``dtype`` (on centred rows
+    for bfloat16, learn/precision.py). On the CPU in chunks of samples whose (b, N, C)
     product fits in CACHE_BYTES: the max reads it from cache, not from memory (3x faster for
     PN's 128 -> 1024 layer at batch 128, the product's 134 MB written and read otherwise)."""
     B, N, _ = x.shape
     C = weight.shape[0]
+    rows, offset = centred(x, weight, dtype)
+    w = weight.to(dtype)
     chunk = B if x.device.type != "cpu" \
-        else max(1, CACHE_BYTES // max(1, N * C * x.element_size()))
+        else max(1, CACHE_BYTES // max(1, N * C * rows.element_size()))
     values = x.new_empty(B, C)
     index = torch.empty(B, C, dtype=torch.int64, device=x.device) if with_index else None
     for start in range(0, B, chunk):
         part = slice(start, start + chunk)
-        product = x[part] @ weight.T
-        if with_index:
+        product = rows[part] @ w.T
+        if dtype != torch.float32:
+            top = product.max(1) if with_index else (product.amax(1), None)
+            values[part] = top[0]
+            if with_index:
+                index[part] = top[1]
+        elif with_index:
             torch.max(product, 1, out=(values[part], index[part]))
         else:
             torch.amax(product, 1, out=values[part])
-    return values, index
+    return (values if dtype == torch.float32 else values + offset.detach()), index
 
 
 class LinearMaxOverPoints(torch.autograd.Function):
@@ -199,8 +212,9 @@ class LinearMaxOverPoints(torch.autograd.Function):
     values are those of the two matrix products autograd would run."""
 
     @staticmethod
-    def forward(ctx, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-        values, index = linear_max_over_points(x, weight, with_index=True)
+    def forward(ctx, x: torch.Tensor, weight: torch.Tensor,
+                dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        values, index = linear_max_over_points(x, weight, True, dtype)
         ctx.save_for_backward(x, weight, index)
         return values
 
@@ -219,7 +233,7 @@ class LinearMaxOverPoints(torch.autograd.Function):
         if ctx.needs_input_grad[1]:  # bag of c: its arg-max row in every sample
             grad_w = F.embedding_bag(rows.T, x.reshape(B * N, cin), mode="sum",
                                      per_sample_weights=grad.T.contiguous())
-        return grad_x, grad_w
+        return grad_x, grad_w, None
 
 
 class PooledPointLinear(PointLinear):
@@ -231,9 +245,9 @@ class PooledPointLinear(PointLinear):
             return max_over(super().forward(x), 1)
         weight, scale, shift = self.folded(x)
         if torch.is_grad_enabled() and (x.requires_grad or weight.requires_grad):
-            top = LinearMaxOverPoints.apply(x, weight)
+            top = LinearMaxOverPoints.apply(x, weight, self.dtype)
         else:
-            top, _ = linear_max_over_points(x, weight, with_index=False)
+            top, _ = linear_max_over_points(x, weight, False, self.dtype)
         return self.act(top * scale + shift)
 
 
@@ -275,6 +289,15 @@ class RotationNet(nn.Module):
             case "6d":
                 return rotation_6d_to_rotmat(y)
         raise AssertionError(f"unchecked rotation output {self.output!r}")
+
+    def set_precision(self, precision: Precision) -> RotationNet:
+        """The fused form's products in float32 or bfloat16 (learn/precision.py)."""
+        if precision not in DTYPES:
+            raise ValueError(f"--precision: expected fp32 or bf16, got {precision!r}")
+        for module in self.modules():
+            if isinstance(module, (PointLinear, EdgeConv)):
+                module.dtype = DTYPES[precision]
+        return self
 
     def set_fused(self, fused: bool) -> RotationNet:
         """Switch every layer between the fused and the direct form (same parameters)."""
@@ -367,6 +390,7 @@ class EdgeConv(nn.Module):
     """
 
     fused = True
+    dtype = torch.float32  # of the fused form's products (learn/precision.py)
 
     def __init__(self, cin: int, cout: int, k: int):
         super().__init__()
@@ -386,8 +410,8 @@ class EdgeConv(nn.Module):
             edges = self.centre(x)[:, :, None, :] + gathered  # (B, N, k, C')
             return max_over(self.act(self.neighbour.normalise(edges)), 2)
         s, w_b = self.neighbour.signed_weight()
-        a = F.linear(x, self.centre.weight * s[:, None]).reshape(B * N, -1)  # (BN, C')
-        b = F.linear(x, w_b).reshape(B * N, -1)
+        a = centred_product(x, self.centre.weight * s[:, None], self.dtype).reshape(B * N, -1)
+        b = centred_product(x, w_b, self.dtype).reshape(B * N, -1)  # (BN, C') each
         graph = NeighbourGraph(idx)
         mean_s, var = EdgeMoments.apply(a, b, graph) if self.neighbour.bn.training \
             else (None, None)

@@ -19,6 +19,7 @@ import torch
 from learn.checkpoint import ObjectIdentity
 from learn.data import sample_points
 from learn.models import RotationNet, build_model
+from learn.precision import Precision
 from learn.weights import load_model_file
 
 
@@ -30,14 +31,15 @@ class Predictor:
     path: str
 
     @classmethod
-    def load(cls, path: str | Path) -> Predictor:
-        """From a learn-train checkpoint or a released weights file (learn/weights.py)."""
+    def load(cls, path: str | Path, precision: Precision = "fp32") -> Predictor:
+        """From a learn-train checkpoint or a released weights file (learn/weights.py), the
+        per-point products in ``precision`` (learn/precision.py)."""
         ckpt = load_model_file(path)
         c = ckpt["config"]
         model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"],
                             pool=c.get("pool", "max"))
         model.load_state_dict(ckpt["model"])
-        model.eval()
+        model.set_precision(precision).eval()
         return cls(model, ObjectIdentity(**ckpt["object"]), c, str(path))
 
     @property

@@ -34,13 +34,14 @@ from learn.data import (
 )
 from learn.distributed import GlobalBatchSampler, World, convert_sync_batchnorm, sum_over_ranks
 from learn.models import RotationNet, build_model
+from learn.precision import Precision
 from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
 from sim.core.errors import ConfigError
 
 #: Fields that may differ between a run and its resumption (left out of the config hash).
 RESUMABLE = ("epochs", "workers", "resume", "device", "out")
 #: Settings added after runs were made, with the value those runs had (out of their hash).
-LATER_DEFAULTS = {"more_data": [], "pool": "max"}
+LATER_DEFAULTS = {"more_data": [], "pool": "max", "precision": "fp32"}
 
 Arch = Literal["pn", "dg"]
 RotationOutput = Literal["axis_angle", "6d"]
@@ -105,6 +106,7 @@ class TrainConfig:
     points: int = 256
     k: int = 10
     pool: Pool = "max"  # DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn)
+    precision: Precision = "fp32"  # of the per-point products (learn/precision.py)
     width: float = 1.0
     rotation_output: RotationOutput = RECIPES["stable"]["rotation_output"]
     loss: LossKind = "geodesic"
@@ -134,6 +136,7 @@ class TrainConfig:
                                      ("--rotation-output", self.rotation_output, RotationOutput),
                                      ("--loss", self.loss, LossKind),
                                      ("--pool", self.pool, Pool),
+                                     ("--precision", self.precision, Precision),
                                      ("--translation", self.translation, Translation),
                                      ("--device", self.device, Device)):
             _choice(flag, value, literal)
@@ -331,6 +334,7 @@ class Run:
         self.device = resolve_device(config.device, self.world)
         self.model = build_model(config.arch, 3, config.rotation_output, config.width,
                                  config.k, pool=config.pool).to(self.device)
+        self.model.set_precision(config.precision)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
         self.loss = RotationLoss(config.loss, self.identity.symmetry)
         self.history: list[dict] = []
