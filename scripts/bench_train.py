@@ -8,7 +8,10 @@ the two averaged, so each ratio is against the machine's speed of that moment (a
 machine's speed moves by tens of percent within a run); the table shows it per row. Both
 forms of each network are timed in the same run: ``direct`` (batch norm over every point and
 edge, the test reference) and ``fused`` (learn/models.py: max before batch norm, EdgeConv
-statistics from per-point sums, the C kernels of learn/kernels.py; the form learn-train uses).
+statistics from per-point sums, the C kernels of learn/kernels.py; the form learn-train uses),
+and the fused form with its per-point products in bfloat16 (``bf16``, learn/precision.py;
+``--precision bf16``), with the same fields; its ratio is against the float32 ceiling, and
+``speedup`` is its rate over the fused float32 rate of the same run.
 The loader is timed alone, in this process, on one thread, on a small generated dataset
 (or --data DIR).
 
@@ -140,8 +143,9 @@ def main() -> None:
                "batch_size": args.batch_size, "points": args.points, "models": {}}
     for arch in ("pn", "dg"):
         flops = forward_flops(build_model(arch, fused=False).to(device), points)
-        for form in ("direct", "fused"):
-            model = build_model(arch, fused=form == "fused").to(device)
+        for form in ("direct", "fused", "bf16"):
+            model = build_model(arch, fused=form != "direct").to(device)
+            model.set_precision("bf16" if form == "bf16" else "fp32")
             train, train_matmul = beside_matmul(device, train_rate, model, points, labels,
                                                 args.steps)
             infer, infer_matmul = beside_matmul(device, infer_rate, model, points, args.steps)
@@ -152,6 +156,8 @@ def main() -> None:
                 "infer": infer, "infer_matmul_gflops": infer_matmul / 1e9,
                 "infer_ceiling": infer_matmul / flops,
             }
+        fp32, bf16 = (results["models"][f"{arch} {f}"] for f in ("fused", "bf16"))
+        bf16["speedup"] = {k: bf16[k] / fp32[k] for k in ("train", "infer")}
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or small_dataset(Path(tmp))
         results["loader_one_core"] = loader_rate(data, args.points)
@@ -167,16 +173,19 @@ def main() -> None:
               f"{r['train'] / r['train_ceiling']:.2f} | {r['infer']:.0f} | "
               f"{r['infer_matmul_gflops']:.0f} | {r['infer_ceiling']:.0f} | "
               f"{r['infer'] / r['infer_ceiling']:.2f} |")
+    for arch in ("pn", "dg"):
+        up = results["models"][f"{arch} bf16"]["speedup"]
+        print(f"{arch} bf16 over fused float32: train {up['train']:.2f}x, infer "
+              f"{up['infer']:.2f}x")
     fastest = max(r["train"] for r in results["models"].values())
     # the matmul rate again, after the models: how much the machine's speed moved meanwhile
     results["matmul_gflops_after"] = matmul_flops_per_s(device) / 1e9
     print(f"\nmatmul after the models: {results['matmul_gflops_after']:.0f} GFLOP/s (a shared "
           "machine: ratios are only comparable within one run)")
-    # what bf16 products would offer (AMX / tensor cores); the networks train in float32
+    # what bf16 products offer here (AMX, AVX512-BF16, tensor cores; emulated elsewhere)
     results["matmul_bf16_gflops"] = matmul_flops_per_s(device, dtype=torch.bfloat16) / 1e9
     print(f"matmul in bf16: {results['matmul_bf16_gflops']:.0f} GFLOP/s, "
-          f"{results['matmul_bf16_gflops'] / results['matmul_gflops_after']:.1f}x float32's "
-          "(not used: training is float32)")
+          f"{results['matmul_bf16_gflops'] / results['matmul_gflops_after']:.2f}x float32's")
     print(f"loader, one core: {results['loader_one_core']:.0f} segments/s = "
           f"{results['loader_one_core'] / fastest:.1f}x what the fastest training consumes")
     with open(args.json, "w") as fh:
