@@ -7,7 +7,7 @@ network with two seeds each, and each run's error on one held-out test set.
 The curves are the validation error per epoch (each seed holds out its own shards, the same
 for both precisions); the verdict compares the test errors: bf16 "within the seed spread"
 when its mean over the seeds differs from float32's by no more than float32's two seeds differ
-from each other. Writes results.json in --runs (a rerun skips the runs done), the plot into
+from each other, else outside it, below or above. Writes results.json in --runs (a rerun skips the runs done), the plot into
 --plots and the section of --doc between its precision markers.
 """
 
@@ -56,8 +56,10 @@ def verdict(results: list[dict]) -> tuple[str, float, float]:
     by = {p: [r["test_mean_deg"] for r in results if r["precision"] == p] for p in PRECISIONS}
     spread = abs(by["fp32"][0] - by["fp32"][1])
     gap = float(np.mean(by["bf16"]) - np.mean(by["fp32"]))
-    inside = abs(gap) <= spread
-    return ("within" if inside else "outside"), spread, gap
+    if abs(gap) <= spread:
+        return "within the seed-to-seed spread", spread, gap
+    side = "below" if gap < 0 else "above"
+    return f"outside the seed-to-seed spread, {side} float32's", spread, gap
 
 
 def plot(results: list[dict], path: Path, arch: str) -> None:
@@ -89,7 +91,7 @@ def section(results: list[dict], args, image: str) -> str:
             f"{args.limit}`):\n\n| precision | seed | last val error (deg) | test mean error "
             f"(deg) | minutes |\n|---|---|---|---|---|\n{rows}\n\nbf16's test error is "
             f"{gap:+.2f} degrees from float32's (mean of the seeds); float32's seeds differ by "
-            f"{spread:.2f}: **{text} the seed-to-seed spread**.\n\n![{image}]({image})\n{END}")
+            f"{spread:.2f}: **{text}**.\n\n![{image}]({image})\n{END}")
 
 
 def main() -> int:

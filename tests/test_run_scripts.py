@@ -130,3 +130,17 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     line = next(x for x in wdoc.read_text().splitlines() if x.startswith(f"| {weights} |"))
     diff = [abs(float(v)) for v in line.split("|")[-2].split("/")]
     assert max(diff) < 0.5  # float16 weights move these figures by less than half a degree
+
+
+def test_study_precision_verdict_against_the_seed_spread():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from study_precision import verdict
+
+    def runs(fp32, bf16):
+        return [{"precision": p, "test_mean_deg": v} for p, vs in (("fp32", fp32),
+                                                                  ("bf16", bf16)) for v in vs]
+    assert verdict(runs([10.0, 12.0], [11.5, 12.5]))[0] == "within the seed-to-seed spread"
+    text, spread, gap = verdict(runs([25.0, 26.04], [23.39, 23.2]))
+    assert text == "outside the seed-to-seed spread, below float32's"
+    assert round(spread, 2) == 1.04 and round(gap, 3) == -2.225
+    assert verdict(runs([10.0, 10.5], [12.0, 12.0]))[0].endswith("above float32's")
