@@ -7,8 +7,9 @@ network with two seeds each, and each run's error on one held-out test set.
 The curves are the validation error per epoch (each seed holds out its own shards, the same
 for both precisions); the verdict compares the test errors: bf16 "within the seed spread"
 when its mean over the seeds differs from float32's by no more than float32's two seeds differ
-from each other, else outside it, below or above. Writes results.json in --runs (a rerun skips the runs done), the plot into
---plots and the section of --doc between its precision markers.
+from each other, else outside it, below or above. Writes results.json in --runs (a rerun
+skips the runs done), the plot into --plots and the section of --doc between its precision
+markers.
 """
 
 from __future__ import annotations
