@@ -144,3 +144,15 @@ def test_study_precision_verdict_against_the_seed_spread():
     assert text == "outside the seed-to-seed spread, below float32's"
     assert round(spread, 2) == 1.04 and round(gap, 3) == -2.225
     assert verdict(runs([10.0, 10.5], [12.0, 12.0]))[0].endswith("above float32's")
+
+
+def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
+    csv_path = tmp_path / "samples.csv"
+    rows = [(0.05, 1.0), (0.1, 2.0), (0.15, 40.0), (0.19, 170.0), (0.5, 99.0), (-0.1, 3.0)]
+    csv_path.write_text("method,occlusion,rot_err_deg\n"
+                        + "".join(f"pn,{o},{e}\n" for o, e in rows))
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/error_tail.py"), str(csv_path)],
+                         capture_output=True, text=True, check=True)
+    # five cases below O = 0.2 (the negative O clipped to 0): 1, 2, 3, 40, 170
+    assert out.stdout.startswith("low O: n 5, median 3.0, 90 % 118.0, over 30: 40.0 %, "
+                                 "over 90: 20.0 %, over 150: 20.0 %")

@@ -3,7 +3,8 @@ centring, and PN's and DG's outputs and gradients within stated bounds.
 
 The bounds come from measurements on these inputs (32 clouds of 256 points, each its own
 rotation, anisotropic size of 1-11 cm and offset; width-0.25 networks, 6D output, training
-mode): PN's output moves by 2.4 % (relative norm) and its gradient keeps a cosine of 0.973
+mode; measured once, the perturbation figures by a one-off probe outside the suite): PN's
+output moves by 2.4 % (relative norm) and its gradient keeps a cosine of 0.973
 with float32's; DG's by 10 % and 0.906. The same networks in float32 with their inputs
 perturbed by a relative 2^-9 (bfloat16's rounding) move by 0.9 % / 0.998 (PN) and 18 % /
 0.875 (DG): DG's kNN graph makes it as sensitive to rounding-sized changes of its input as
