@@ -2,9 +2,13 @@
 plot_run.py summarise memory and learning curves, study_scenes.py trains one run per
 training set."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = "import time; x = bytearray(80 * 2**20); x[::4096] = b'1' * len(x[::4096]); time.sleep(3)"
@@ -156,3 +160,87 @@ def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
     # five cases below O = 0.2 (the negative O clipped to 0): 1, 2, 3, 40, 170
     assert out.stdout.startswith("low O: n 5, median 3.0, 90 % 118.0, over 30: 40.0 %, "
                                  "over 90: 20.0 %, over 150: 20.0 %")
+
+
+def test_paired_compare_pairs_two_samples_csv_by_frame_id(tmp_path):
+    header = "method,frame_id,occlusion,rot_err_deg\n"
+    (tmp_path / "a.csv").write_text(header + "pn,f0,0.1,1.0\npn,f1,0.1,2.0\npn,f2,0.5,10.0\n"
+                                    "yolo,f0,0.1,99\n")
+    # B's rows in another order: pairing is by frame_id, not by position
+    (tmp_path / "b.csv").write_text(header + "dg,f2,0.5,4.0\ndg,f1,0.1,3.0\ndg,f0,0.1,2.0\n")
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
+                          str(tmp_path / "a.csv"), str(tmp_path / "b.csv"),
+                          "--json", str(tmp_path / "out.json")],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    assert "| low | 2 | 1.50 | 2.50 | +1.00 [+1.00, +1.00] | 0 % |" in out.stdout
+    bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
+    assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "B better"
+    (tmp_path / "c.csv").write_text(header + "dg,f0,0.1,2.0\n")
+    bad = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
+                          str(tmp_path / "a.csv"), str(tmp_path / "c.csv")],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "not the same cases" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+
+def test_half_turn_finds_the_cases_whose_ends_are_swapped():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from half_turn import HALF_TURNS, half_turn_bins
+    from scipy.spatial.transform import Rotation
+
+    R_true = Rotation.random(8, random_state=1).as_matrix()
+    wobble = Rotation.from_rotvec([0.0, 0.0, np.radians(5.0)]).as_matrix()
+    # cases 0-2 (low O): right to 5 degrees; 3-4 (low O) and 5-7 (moderate): the half turn
+    # about y, then the 5-degree wobble in the object frame
+    R_pred = np.stack([R @ wobble if i < 3 else R @ HALF_TURNS["y"] @ wobble
+                       for i, R in enumerate(R_true)])
+    low, moderate = half_turn_bins(R_pred, R_true, np.array([0.1] * 5 + [0.5] * 3),
+                                   HALF_TURNS["y"])
+    assert (low.n, moderate.n) == (5, 3)
+    assert low.nearer_turn == 0.4 and moderate.nearer_turn == 1.0
+    assert low.mean_up_to_turn == pytest.approx(5.0) and moderate.median_up_to_turn == \
+        pytest.approx(5.0)
+    # a half turn composed with a 5-degree turn about a perpendicular axis is 180 degrees away
+    assert moderate.median == pytest.approx(180.0, abs=1e-3)  # acos near -1
+    assert low.median == pytest.approx(5.0)
+
+
+def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80):
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
+                          str(tiny_runs["pn"]), "--data", str(drill80), "--object", "drill",
+                          "--axis", "z"], capture_output=True, text=True, check=True, cwd=ROOT)
+    rows = [line.split("|")[1:-1] for line in out.stdout.splitlines()
+            if line.startswith("| low") or line.startswith("| moderate")]
+    assert len(rows) == 2
+    for _, _, mean, median, mean_turn, median_turn, share in rows:
+        assert float(mean_turn) <= float(mean) and float(median_turn) <= float(median)
+        assert 0 <= float(share.strip(" %")) <= 100
+    bad = subprocess.run([sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
+                          str(tiny_runs["pn"]), "--data", str(drill80), "--object", "banana"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and bad.stderr.startswith("half_turn: ")
+    assert "Traceback" not in bad.stderr
+
+
+def test_segment_sizes_counts_what_the_shards_hold(drill80):
+    import h5py
+
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/segment_sizes.py"), "--data",
+                          str(drill80), "--object", "drill", "--points", "1500"],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    rows = {line.split("|")[1].strip(): line.split("|")[2:-1]
+            for line in out.stdout.splitlines() if line.startswith("| ")}
+    # read the shards here with h5py alone: per target row, its stored point count and its O
+    sizes, occlusion = [], []
+    for shard in sorted(drill80.glob("shard-*.h5")):
+        with h5py.File(shard, "r") as h5:
+            t = h5["instances"]
+            counts = np.diff(t["points_offsets"][:])
+            keep = t["is_target"][:].astype(bool) & (counts > 0)
+            sizes += list(counts[keep])
+            occlusion += list(t["occlusion"][:][keep])
+    sizes, low = np.array(sizes), np.clip(occlusion, 0, 1) < 0.2
+    for label, sel in (("low", low), ("moderate", ~low)):
+        n, median, _, under = rows[label]
+        assert int(n) == sel.sum() and abs(float(median) - np.median(sizes[sel])) <= 0.5
+        assert int(under.split()[0]) == np.count_nonzero(sizes[sel] < 1500)
