@@ -12,7 +12,11 @@ O >= 0.2; eval/binning.py), read from metrics.json by label (eval/paper_table.py
 ``PaperCell``); ``moderate_under_half`` / ``n_moderate_under_half`` are the same mean and count
 over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5): the paper notes that O of
 YCB-Video's test frames is mostly below 0.5, while our test sets reach O = 1, so this is the
-part of our moderate bin its figures speak for (the goal stays the whole bin's). ``epochs`` is
+part of our moderate bin its figures speak for (the goal stays the whole bin's). ``low_sym`` /
+``moderate_sym`` are the symmetry-aware means (eval-run's ``rot_err_sym_deg``: the least error
+over the object's symmetry group) for an object that declares one (the clamp's half turn), NaN
+otherwise; a model trained with ``--loss symmetric`` answers any pose of the group, so its goal
+is judged on them, and every other row's on the plain error, the paper's. ``epochs`` is
 the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
 replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
@@ -38,6 +42,9 @@ class Table1Error(ValueError):
     """A report, checkpoint or table that cannot make a Table 1 row."""
 
 
+FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym")
+
+
 @dataclass(frozen=True)
 class Table1Row:
     """One result: mean rotation errors (degrees) at low / moderate O and what produced them."""
@@ -55,6 +62,8 @@ class Table1Row:
     moderate_under_half: float = math.nan  # the mean over 0.2 <= O < 0.5
     n_moderate_under_half: int = 0
     loss: str = "geodesic"       # the training loss: "geodesic" (the paper's) or "symmetric"
+    low_sym: float = math.nan    # symmetry-aware means, for an object with a declared symmetry
+    moderate_sym: float = math.nan
     weights: str | None = None   # the shipped file's path in the repository (weights/README.md)
     sha256: str | None = None    # of that file
 
@@ -64,19 +73,20 @@ class Table1Row:
 
     def to_json(self) -> dict:
         d = asdict(self)
-        for name in ("low", "moderate", "moderate_under_half"):  # NaN (empty) is not JSON
+        for name in FLOAT_FIELDS:  # NaN (empty) is not JSON
             d[name] = None if math.isnan(d[name]) else round(d[name], 3)
         return d
 
     @classmethod
     def from_json(cls, d: dict) -> Table1Row:
         known = {f.name for f in fields(cls)}
-        optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half"}
+        optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half",
+                    "low_sym", "moderate_sym"}
         missing = sorted(known - set(d) - optional)
         if missing:
             raise Table1Error(f"a table row lacks {', '.join(missing)}")
         values = {k: v for k, v in d.items() if k in known}
-        for name in ("low", "moderate", "moderate_under_half"):
+        for name in FLOAT_FIELDS:
             if name in values:
                 values[name] = math.nan if values[name] is None else float(values[name])
         return cls(**values)
@@ -103,6 +113,9 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
                           f"{', '.join(metrics['methods'])}")
     errors = metrics["methods"][method]["rot_err_deg"]
     low, moderate = (PaperCell.of(errors["paper_bins"], label) for label in ("low", "moderate"))
+    sym = metrics["methods"][method].get("rot_err_sym_deg")
+    low_sym, moderate_sym = ((PaperCell.of(sym["paper_bins"], label).mean for label in
+                              ("low", "moderate")) if sym else (math.nan, math.nan))
     under_half = pooled(PaperCell.of(errors["fine_bins"], label)
                         for label in ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     config = checkpoint["config"]
@@ -110,7 +123,8 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
                      test=test, low=low.mean, moderate=moderate.mean, n_low=low.n,
                      n_moderate=moderate.n, moderate_under_half=under_half.mean,
                      n_moderate_under_half=under_half.n, epochs=len(checkpoint["history"]),
-                     train_frames=int(train_frames), command=command, loss=config["loss"])
+                     train_frames=int(train_frames), command=command, loss=config["loss"],
+                     low_sym=low_sym, moderate_sym=moderate_sym)
 
 
 def pooled(cells) -> PaperCell:
@@ -157,32 +171,42 @@ def paper_cell(row: Table1Row) -> tuple[float, float] | None:
     return PAPER_TABLE1[f"{row.method.upper()}+gt"].get(row.object)
 
 
+def judged(row: Table1Row) -> tuple[float, float]:
+    """The (low, moderate) the goal is judged on: the symmetry-aware means for a model trained
+    with the symmetric loss, the plain ones (the paper's) otherwise."""
+    return (row.low_sym, row.moderate_sym) if row.loss == "symmetric" else (row.low, row.moderate)
+
+
 def goal(row: Table1Row) -> str:
-    """``met`` when both figures are at or under the paper's row, else which is not."""
+    """``met`` when both judged figures (``judged``) are at or under the paper's row, else which
+    is not."""
     paper = paper_cell(row)
     if paper is None:
         return "no paper row"
-    over = [name for name, ours, theirs in (("low", row.low, paper[0]),
-                                            ("moderate", row.moderate, paper[1]))
+    low, moderate = judged(row)
+    over = [name for name, ours, theirs in (("low", low, paper[0]),
+                                            ("moderate", moderate, paper[1]))
             if not ours <= theirs]  # an empty bin (NaN) does not meet its goal
     return "met" if not over else "not met (" + ", ".join(over) + ")"
 
 
 def _cell(value: float, n: int) -> str:
-    return "-" if n == 0 else f"{value:.1f}"
+    return "-" if n == 0 or math.isnan(value) else f"{value:.1f}"
 
 
 def markdown(rows: list[Table1Row]) -> str:
     """The table: each row with the paper's figure for its object and method beside it."""
-    lines = ["| object | method | loss | test | ours: low / moderate (deg) | n low / moderate "
+    lines = ["| object | method | loss | test | ours: low / moderate (deg) "
+             "| symmetry-aware: low / moderate | n low / moderate "
              "| paper +gt: low / moderate | goal | moderate, O < 0.5 only (n) | epochs "
              "| train frames |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         paper = paper_cell(r)
         lines.append(
             f"| {r.object} | {r.method.upper()} | {r.loss} | {r.test} "
             f"| {_cell(r.low, r.n_low)} / {_cell(r.moderate, r.n_moderate)} "
+            f"| {_cell(r.low_sym, r.n_low)} / {_cell(r.moderate_sym, r.n_moderate)} "
             f"| {r.n_low} / {r.n_moderate} "
             f"| {'-' if paper is None else f'{paper[0]:g} / {paper[1]:g}'} | {goal(r)} "
             f"| {_cell(r.moderate_under_half, r.n_moderate_under_half)} "

@@ -23,18 +23,23 @@ from eval.table1 import (
 CHECKPOINT = {"config": {"arch": "dg", "loss": "geodesic"}, "history": [{}] * 15}
 
 
-def metrics(name: str = "035_power_drill", low: float = 2.25, moderate: float = 3.0) -> dict:
+def metrics(name: str = "035_power_drill", low: float = 2.25, moderate: float = 3.0,
+            sym: tuple[float, float] | None = None) -> dict:
     bins = [{"label": "moderate", "n": 140, "mean": moderate},  # read by label, not position
             {"label": "low", "n": 900, "mean": low}]
     fine = [{"label": "0.2-0.3", "n": 30, "mean": 2.0}, {"label": "0.3-0.4", "n": 10, "mean": 6.0},
             {"label": "0.4-0.5", "n": 0, "mean": math.nan},
             {"label": "0.5-0.6", "n": 100, "mean": 40.0}]
-    return {"object": {"name": name}, "methods": {"dg_drill": {"rot_err_deg": {
-        "paper_bins": bins, "fine_bins": fine}}}}
+    method = {"rot_err_deg": {"paper_bins": bins, "fine_bins": fine}}
+    if sym is not None:  # an object with a declared symmetry: eval-run adds the aware error
+        method["rot_err_sym_deg"] = {"paper_bins": [{"label": "low", "n": 900, "mean": sym[0]},
+                                                    {"label": "moderate", "n": 140,
+                                                     "mean": sym[1]}], "fine_bins": fine}
+    return {"object": {"name": name}, "methods": {"dg_drill": method}}
 
 
-def row(**kw) -> Table1Row:
-    return row_from_report(metrics(**kw), "dg_drill", CHECKPOINT, 20000, "synthetic", "cmd")
+def row(checkpoint: dict = CHECKPOINT, **kw) -> Table1Row:
+    return row_from_report(metrics(**kw), "dg_drill", checkpoint, 20000, "synthetic", "cmd")
 
 
 def test_a_row_takes_the_paper_bins_by_label_and_the_training_from_the_checkpoint():
@@ -46,6 +51,21 @@ def test_a_row_takes_the_paper_bins_by_label_and_the_training_from_the_checkpoin
     assert (r.epochs, r.train_frames, r.command) == (15, 20000, "cmd")
     assert row_from_report(metrics("019_pitcher_base"), "dg_drill", CHECKPOINT, 1, "real-scan",
                            "c").object == "pitcher"
+    assert math.isnan(r.low_sym) and math.isnan(r.moderate_sym)  # the drill declares none
+
+
+def test_a_symmetric_object_has_aware_means_and_the_symmetric_loss_is_judged_on_them():
+    # the paper's DG+gt clamp row is 34.1 / 68.2 (docs/design.md)
+    plain = row(name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
+    assert (plain.object, plain.low_sym, plain.moderate_sym) == ("clamp", 3.0, 9.0)
+    assert goal(plain) == "not met (low, moderate)"  # the paper's loss: the plain error
+    symmetric = {"config": {"arch": "dg", "loss": "symmetric"}, "history": [{}] * 15}
+    aware = row(symmetric, name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
+    assert aware.loss == "symmetric" and goal(aware) == "met"
+    assert goal(row(symmetric, name="052_extra_large_clamp", sym=(40.0, 9.0))) == "not met (low)"
+    line = markdown([aware]).splitlines()[2]
+    assert line.startswith("| clamp | DG | symmetric | synthetic | 80.0 / 90.0 | 3.0 / 9.0 |")
+    assert Table1Row.from_json(aware.to_json()) == aware
 
 
 def test_bad_reports_are_refused_by_what_is_wrong():
@@ -82,8 +102,8 @@ def test_upsert_replaces_by_key_and_orders_like_the_paper(tmp_path):
 
 def test_markdown_puts_the_paper_figures_beside_ours():
     lines = markdown([row(), row(name="019_pitcher_base")]).splitlines()
-    assert lines[2] == ("| drill | DG | geodesic | synthetic | 2.2 / 3.0 | 900 / 140 | 4.3 / 2.6 "
-                        "| not met (moderate) | 3.0 (40) | 15 | 20,000 |")
+    assert lines[2] == ("| drill | DG | geodesic | synthetic | 2.2 / 3.0 | - / - | 900 / 140 "
+                        "| 4.3 / 2.6 | not met (moderate) | 3.0 (40) | 15 | 20,000 |")
     assert lines[3].startswith("| pitcher | DG |") and "| - | no paper row |" in lines[3]
 
 

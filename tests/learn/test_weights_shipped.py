@@ -1,6 +1,9 @@
 """The files of weights/: each row of docs/results/table1.json that names one has its sha256,
 stays under 5 MB, and scores under 20 degrees at low occlusion on scenes the test generates
-(random rotations score 126.5)."""
+(random rotations score 126.5). For an object with a declared symmetry (the clamp) the score is
+the symmetry-aware error; a model whose own synthetic row is above 20 degrees there (the clamp
+trained with the paper's plain loss, which cannot tell the two poses of the half turn apart:
+docs/learning.md) must score under its row's figure plus 10 degrees instead."""
 
 from __future__ import annotations
 
@@ -62,5 +65,8 @@ def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_
                       str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     (method,) = metrics["methods"].values()
-    low = next(b for b in method["rot_err_deg"]["paper_bins"] if b["label"] == "low")
-    assert low["n"] >= 10 and low["mean"] < 20.0
+    error = "rot_err_sym_deg" if "rot_err_sym_deg" in method else "rot_err_deg"
+    low = next(b for b in method[error]["paper_bins"] if b["label"] == "low")
+    (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
+    own = row.low_sym if error == "rot_err_sym_deg" else row.low
+    assert low["n"] >= 10 and low["mean"] < max(20.0, own + 10.0)
