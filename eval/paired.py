@@ -12,6 +12,10 @@ O = 1), over the cases where both methods produced a pose:
 - ``b_better``: the share of cases with err_B < err_A, and ``sign_p``, the two-sided exact
   sign test of "B as often better as worse" (scipy's ``binomtest`` on the wins among the
   non-tied cases): a median-like verdict that the tail of a few failed cases cannot swing.
+
+A bin of fewer than ``MIN_CASES`` pairs gets its figures but no verdict: a bootstrap of a
+handful of cases says nothing. The interval is a percentile one, which covers less than 95 %
+for heavy tails at small n (the top bins of O, n of 50-100): read it as nominal there.
 """
 
 from __future__ import annotations
@@ -25,18 +29,23 @@ from scipy import stats
 from eval.binning import in_bin
 
 BOOTSTRAP_RESAMPLES = 10_000
+MIN_CASES = 20  # pairs a bin needs for a verdict
+_CHUNK = 500  # resamples drawn at a time: a (500, n) index array, not (10,000, n)
 
 
 @dataclass(frozen=True)
 class PairedDifference:
-    """One bin: n paired cases (both with a pose), the two means (deg), the mean difference
-    B - A (deg) and its 95% bootstrap interval, the share of cases where B is better, and the
-    sign test's p. Statistics are NaN for an empty bin."""
+    """One bin: n paired cases (both with a pose), the misses of each method among the bin's
+    cases (left out of the pairs), the two means (deg), the mean difference B - A (deg) and
+    its 95% bootstrap interval, the share of cases where B is better, and the sign test's p.
+    Statistics are NaN for an empty bin."""
 
     label: str
     lo: float
     hi: float
     n: int
+    misses_a: int
+    misses_b: int
     mean_a: float
     mean_b: float
     diff: float
@@ -48,8 +57,8 @@ class PairedDifference:
     @property
     def verdict(self) -> str:
         """What the interval says: B better, B worse, or no difference resolved."""
-        if self.n == 0:
-            return "no cases"
+        if self.n < MIN_CASES:
+            return "too few cases"
         if self.ci_hi < 0:
             return "B better"
         if self.ci_lo > 0:
@@ -65,17 +74,20 @@ def paired_difference(err_a: np.ndarray, err_b: np.ndarray, label: str = "all",
     a, b = np.asarray(err_a, float), np.asarray(err_b, float)
     if a.shape != b.shape or a.ndim != 1:
         raise ValueError(f"paired errors must be two (k,) arrays, got {a.shape} and {b.shape}")
+    misses = int(np.count_nonzero(~np.isfinite(a))), int(np.count_nonzero(~np.isfinite(b)))
     both = np.isfinite(a) & np.isfinite(b)
     a, b = a[both], b[both]
     n = len(a)
     if n == 0:
-        return PairedDifference(label, lo, hi, 0, *[math.nan] * 7)
+        return PairedDifference(label, lo, hi, 0, *misses, *[math.nan] * 7)
     d = b - a
     rng = np.random.default_rng(seed)
-    means = d[rng.integers(0, n, (resamples, n))].mean(axis=1)
+    means = np.concatenate([d[rng.integers(0, n, (min(_CHUNK, resamples - start), n))].mean(1)
+                            for start in range(0, resamples, _CHUNK)])
     wins, losses = int(np.count_nonzero(d < 0)), int(np.count_nonzero(d > 0))
     sign_p = stats.binomtest(wins, wins + losses).pvalue if wins + losses else 1.0
-    return PairedDifference(label, lo, hi, n, float(a.mean()), float(b.mean()), float(d.mean()),
+    return PairedDifference(label, lo, hi, n, *misses, float(a.mean()), float(b.mean()),
+                            float(d.mean()),
                             float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5)),
                             wins / n, float(sign_p))
 

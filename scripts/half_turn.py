@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from eval.binning import PAPER_BINS, in_bin
+from eval.evaluate import check_compatible
 from eval.metrics import rotation_error_deg
 from eval.sources import shard_test_set
 from learn.checkpoint import CheckpointError
@@ -54,6 +55,8 @@ def half_turn_errors(R_pred: np.ndarray, R_true: np.ndarray, turn: np.ndarray
 
 def half_turn_bins(R_pred: np.ndarray, R_true: np.ndarray, occlusion: np.ndarray,
                    turn: np.ndarray) -> list[HalfTurnBin]:
+    """The paper's two occlusion bins of (B, 3, 3) predictions against (B, 3, 3) labels of
+    cases with occlusion (B,), ``turn`` (3, 3) the object-frame half turn."""
     plain, turned = half_turn_errors(R_pred, R_true, turn)
     either = np.minimum(plain, turned)
     rows = []
@@ -73,11 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--object", required=True)
     p.add_argument("--axis", choices=sorted(HALF_TURNS), default="y",
                    help="the object-frame axis of the half turn")
-    p.add_argument("--json", type=Path)
+    p.add_argument("--json", type=Path, help="also write the rows here")
     args = p.parse_args(argv)
     try:
+        if args.json and not args.json.parent.is_dir():
+            raise DataError(f"--json {args.json}: its folder does not exist")
         test = shard_test_set(args.data, args.object)
         predictor = Predictor.load(args.checkpoint)
+        check_compatible(predictor, test)
     except (CheckpointError, DataError, AssetError, OSError) as exc:
         print(f"half_turn: {exc}", file=sys.stderr)
         return 2

@@ -6,7 +6,8 @@ better and the sign test's p. Prints a Markdown table; ``--json`` writes the row
         [--method-a NAME] [--method-b NAME] [--json out.json]
 
 Each CSV is eval-run's samples.csv; a method is picked by name when the file holds several
-(default: the file's first). Cases are paired by frame_id; both files must hold the same cases.
+(default: the file's first). Cases are paired by (frame_id, group): a sim-sweep set repeats a
+frame id at every level, in another group; both files must hold the same cases.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -25,37 +27,52 @@ from eval.paired import paired_bins
 
 
 class InputError(ValueError):
-    pass
+    """A samples.csv that cannot be read or paired: names the file and what was expected."""
 
 
-def read_errors(path: Path, method: str | None, flag: str) -> tuple[str, dict[str, tuple]]:
-    """(method, {frame_id: (occlusion, rot_err_deg)}) of one samples.csv."""
+Case = tuple[str, str]  # (frame_id, group)
+
+
+def read_errors(path: Path, method: str | None, flag: str
+                ) -> tuple[str, dict[Case, tuple[float, float]]]:
+    """(method, {(frame_id, group): (occlusion, rot_err_deg)}) of one samples.csv."""
     try:
-        rows = list(csv.DictReader(open(path)))
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
         method = method or rows[0]["method"]
-        cases = {r["frame_id"]: (float(r["occlusion"]), float(r["rot_err_deg"]))
-                 for r in rows if r["method"] == method}
+        mine = [r for r in rows if r["method"] == method]
+        cases = {(r["frame_id"], r.get("group", "")): (float(r["occlusion"]),
+                                                       float(r["rot_err_deg"])) for r in mine}
     except (OSError, KeyError, ValueError, IndexError) as exc:
         raise InputError(f"{flag} {path}: expected eval-run's samples.csv ({exc!r})") from exc
     if not cases:
         raise InputError(f"{flag} {path}: no rows of method {method!r}")
+    if len(cases) != len(mine):
+        raise InputError(f"{flag} {path}: method {method!r} has {len(mine) - len(cases)} "
+                         "repeated (frame_id, group) cases")
     return method, cases
+
+
+def _json_value(v):
+    return None if isinstance(v, float) and math.isnan(v) else v
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("a", type=Path, help="samples.csv of method A")
     p.add_argument("b", type=Path, help="samples.csv of method B")
-    p.add_argument("--method-a")
-    p.add_argument("--method-b")
-    p.add_argument("--json", type=Path)
+    p.add_argument("--method-a", help="the method of A's file (default: its first)")
+    p.add_argument("--method-b", help="the method of B's file (default: its first)")
+    p.add_argument("--json", type=Path, help="also write the rows here")
     args = p.parse_args(argv)
     try:
         name_a, a = read_errors(args.a, args.method_a, "A")
         name_b, b = read_errors(args.b, args.method_b, "B")
         if a.keys() != b.keys():
             raise InputError(f"{args.a} and {args.b}: not the same cases "
-                             f"({len(a.keys() ^ b.keys())} frame ids in one only)")
+                             f"({len(a.keys() ^ b.keys())} cases in one only)")
+        if args.json and not args.json.parent.is_dir():
+            raise InputError(f"--json {args.json}: its folder does not exist")
     except InputError as exc:
         print(f"paired_compare: {exc}", file=sys.stderr)
         return 2
@@ -64,17 +81,19 @@ def main(argv: list[str] | None = None) -> int:
     rows = paired_bins(np.array([a[i][1] for i in ids]), np.array([b[i][1] for i in ids]),
                        occlusion, PAPER_BINS + FINE_BINS)
     print(f"A = {name_a} ({args.a}), B = {name_b} ({args.b}); rotation error, degrees\n")
-    print("| O bin | n | A mean | B mean | B - A (95% CI) | B better on | sign p | mean verdict |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| O bin | n | misses A / B | A mean | B mean | B - A (95% CI) | B better on | sign p "
+          "| mean verdict |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r.label} | {r.n} | {r.mean_a:.2f} | {r.mean_b:.2f} | {r.diff:+.2f} "
-              f"[{r.ci_lo:+.2f}, {r.ci_hi:+.2f}] | {100 * r.b_better:.0f} % | {r.sign_p:.2g} "
-              f"| {r.verdict} |")
+        print(f"| {r.label} | {r.n} | {r.misses_a} / {r.misses_b} | {r.mean_a:.2f} "
+              f"| {r.mean_b:.2f} | {r.diff:+.2f} [{r.ci_lo:+.2f}, {r.ci_hi:+.2f}] "
+              f"| {100 * r.b_better:.0f} % | {r.sign_p:.2g} | {r.verdict} |")
     if args.json:
         args.json.write_text(json.dumps(
             {"a": {"method": name_a, "samples": str(args.a)},
              "b": {"method": name_b, "samples": str(args.b)},
-             "bins": [asdict(r) | {"verdict": r.verdict} for r in rows]}, indent=1) + "\n")
+             "bins": [{k: _json_value(v) for k, v in asdict(r).items()}
+                      | {"verdict": r.verdict} for r in rows]}, indent=1) + "\n")
     return 0
 
 

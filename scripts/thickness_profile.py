@@ -64,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"thickness_profile: {exc}", file=sys.stderr)
         return 2
     print(f"{scan.name} along x (mm): the built-in and the registered scan ({args.folder})\n")
+    of = {name: profiles(np.asarray(trimesh.sample.sample_surface(a.mesh, SAMPLES, seed=0)[0]))
+          for name, a in (("built-in", builtin), ("scan", scan))}
     for part, header in (("slices", "thickness, tenths of the length, -x to +x"),
                          ("centreline", "centreline y, tenths of the length"),
                          ("-x end", "5 mm steps in from the -x end"),
@@ -71,10 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         columns = END_STEPS if part.endswith("end") else 10
         print(f"| {header} |" + " |" * columns)
         print("|---" * (1 + columns) + "|")
-        for name, asset in (("built-in", builtin), ("scan", scan)):
-            pts, _ = trimesh.sample.sample_surface(asset.mesh, SAMPLES, seed=0)
-            row = profiles(np.asarray(pts))[part]
-            print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in row) + " |")
+        for name, profile in of.items():
+            print(f"| {name} | " + " | ".join(f"{v:.1f}" for v in profile[part]) + " |")
         print()
     return 0
 

@@ -162,25 +162,30 @@ def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
                                  "over 90: 20.0 %, over 150: 20.0 %")
 
 
-def test_paired_compare_pairs_two_samples_csv_by_frame_id(tmp_path):
-    header = "method,frame_id,occlusion,rot_err_deg\n"
-    (tmp_path / "a.csv").write_text(header + "pn,f0,0.1,1.0\npn,f1,0.1,2.0\npn,f2,0.5,10.0\n"
-                                    "yolo,f0,0.1,99\n")
-    # B's rows in another order: pairing is by frame_id, not by position
-    (tmp_path / "b.csv").write_text(header + "dg,f2,0.5,4.0\ndg,f1,0.1,3.0\ndg,f0,0.1,2.0\n")
+def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
+    header = "method,frame_id,group,occlusion,rot_err_deg\n"
+    # f0 twice, in two groups (a sim-sweep set repeats frame ids at every level)
+    (tmp_path / "a.csv").write_text(header + "pn,f0,0.0,0.1,1.0\npn,f0,0.2,0.1,2.0\n"
+                                    "pn,f2,0.0,0.5,10.0\nyolo,f0,0.0,0.1,99\n")
+    # B's rows in another order: pairing is by case, not by position
+    (tmp_path / "b.csv").write_text(header + "dg,f2,0.0,0.5,4.0\ndg,f0,0.2,0.1,3.0\n"
+                                    "dg,f0,0.0,0.1,2.0\n")
     out = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
                           str(tmp_path / "a.csv"), str(tmp_path / "b.csv"),
                           "--json", str(tmp_path / "out.json")],
                          capture_output=True, text=True, check=True, cwd=ROOT)
-    assert "| low | 2 | 1.50 | 2.50 | +1.00 [+1.00, +1.00] | 0 % |" in out.stdout
+    assert "| low | 2 | 0 / 0 | 1.50 | 2.50 | +1.00 [+1.00, +1.00] | 0 % |" in out.stdout
     bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
-    assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "B better"
-    (tmp_path / "c.csv").write_text(header + "dg,f0,0.1,2.0\n")
-    bad = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
-                          str(tmp_path / "a.csv"), str(tmp_path / "c.csv")],
-                         capture_output=True, text=True, cwd=ROOT)
-    assert bad.returncode == 2 and "not the same cases" in bad.stderr
-    assert "Traceback" not in bad.stderr
+    assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "too few cases"
+    assert bins["0.9-1.0"]["n"] == 0 and bins["0.9-1.0"]["diff"] is None  # NaN is not JSON
+    (tmp_path / "c.csv").write_text(header + "dg,f0,0.0,0.1,2.0\n")
+    (tmp_path / "d.csv").write_text(header + "dg,f0,0.0,0.1,2.0\ndg,f0,0.0,0.1,3.0\n")
+    for other, message in (("c.csv", "not the same cases"), ("d.csv", "1 repeated")):
+        bad = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
+                              str(tmp_path / "a.csv"), str(tmp_path / other)],
+                             capture_output=True, text=True, cwd=ROOT)
+        assert bad.returncode == 2 and message in bad.stderr
+        assert "Traceback" not in bad.stderr
 
 
 def test_half_turn_finds_the_cases_whose_ends_are_swapped():
@@ -220,6 +225,10 @@ def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80):
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and bad.stderr.startswith("half_turn: ")
     assert "Traceback" not in bad.stderr
+    other = subprocess.run([sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
+                            str(ROOT / "weights/pn_banana.pt"), "--data", str(drill80),
+                            "--object", "drill"], capture_output=True, text=True, cwd=ROOT)
+    assert other.returncode == 2 and "trained for 011_banana" in other.stderr
 
 
 def test_segment_sizes_counts_what_the_shards_hold(drill80):

@@ -69,4 +69,4 @@ def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_
     low = next(b for b in method[error]["paper_bins"] if b["label"] == "low")
     (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
     own = row.low_sym if error == "rot_err_sym_deg" else row.low
-    assert low["n"] >= 10 and low["mean"] < max(20.0, own + 10.0)
+    assert low["n"] >= 10 and low["mean"] < (own + 10.0 if own > 20.0 else 20.0)
