@@ -10,7 +10,8 @@ A row is one eval-run report of one trained model, with what it was trained on:
 ``low`` / ``moderate`` are the mean rotation errors (degrees) of the paper's two bins (O < 0.2,
 O >= 0.2; eval/binning.py), read from metrics.json by label (eval/paper_table.py's
 ``PaperCell``); ``moderate_under_half`` / ``n_moderate_under_half`` are the same mean and count
-over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5): the paper notes that O of
+over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5), of the error the goal is
+judged on (below): the paper notes that O of
 YCB-Video's test frames is mostly below 0.5, while our test sets reach O = 1, so this is the
 part of our moderate bin its figures speak for (the goal stays the whole bin's). ``low_sym`` /
 ``moderate_sym`` are the symmetry-aware means (eval-run's ``rot_err_sym_deg``: the least error
@@ -116,9 +117,10 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
     sym = metrics["methods"][method].get("rot_err_sym_deg")
     low_sym, moderate_sym = ((PaperCell.of(sym["paper_bins"], label).mean for label in
                               ("low", "moderate")) if sym else (math.nan, math.nan))
-    under_half = pooled(PaperCell.of(errors["fine_bins"], label)
-                        for label in ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     config = checkpoint["config"]
+    judged_errors = sym if sym and config["loss"] == "symmetric" else errors
+    under_half = pooled(PaperCell.of(judged_errors["fine_bins"], label)
+                        for label in ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     return Table1Row(method=config["arch"], object=column_of(metrics["object"]["name"]),
                      test=test, low=low.mean, moderate=moderate.mean, n_low=low.n,
                      n_moderate=moderate.n, moderate_under_half=under_half.mean,

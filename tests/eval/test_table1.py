@@ -34,7 +34,8 @@ def metrics(name: str = "035_power_drill", low: float = 2.25, moderate: float = 
     if sym is not None:  # an object with a declared symmetry: eval-run adds the aware error
         method["rot_err_sym_deg"] = {"paper_bins": [{"label": "low", "n": 900, "mean": sym[0]},
                                                     {"label": "moderate", "n": 140,
-                                                     "mean": sym[1]}], "fine_bins": fine}
+                                                     "mean": sym[1]}],
+                                     "fine_bins": [dict(b, mean=b["mean"] / 2) for b in fine]}
     return {"object": {"name": name}, "methods": {"dg_drill": method}}
 
 
@@ -59,9 +60,11 @@ def test_a_symmetric_object_has_aware_means_and_the_symmetric_loss_is_judged_on_
     plain = row(name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
     assert (plain.object, plain.low_sym, plain.moderate_sym) == ("clamp", 3.0, 9.0)
     assert goal(plain) == "not met (low, moderate)"  # the paper's loss: the plain error
+    assert plain.moderate_under_half == 3.0  # of the plain error, (30 x 2 + 10 x 6) / 40
     symmetric = {"config": {"arch": "dg", "loss": "symmetric"}, "history": [{}] * 15}
     aware = row(symmetric, name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
     assert aware.loss == "symmetric" and goal(aware) == "met"
+    assert aware.moderate_under_half == 1.5  # of the symmetry-aware error (halved fine bins)
     assert goal(row(symmetric, name="052_extra_large_clamp", sym=(40.0, 9.0))) == "not met (low)"
     line = markdown([aware]).splitlines()[2]
     assert line.startswith("| clamp | DG | symmetric | synthetic | 80.0 / 90.0 | 3.0 / 9.0 |")
