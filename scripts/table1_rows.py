@@ -26,7 +26,15 @@ from pathlib import Path
 from study_learning import write_section
 
 from eval.cli import main as eval_main
-from eval.table1 import Table1Row, markdown, read_table, row_from_report, upsert, write_table
+from eval.table1 import (
+    Table1Row,
+    judged,
+    markdown,
+    read_table,
+    row_from_report,
+    upsert,
+    write_table,
+)
 from learn.checkpoint import load_checkpoint
 from learn.weights import WEIGHTS_DIR, export_weights, file_sha256
 
@@ -115,9 +123,10 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
                       weights=rel, sha256=sha)
         h = row_from_report(half, label_of(half), ckpt, frames, test, command)
         rows.append(row)
+        (f_low, f_mod), (h_low, h_mod) = judged(row), judged(h)
         lines.append(f"| {rel} | {test} | {weights.stat().st_size / 1e6:.2f} "
-                     f"| {row.low:.3f} / {row.moderate:.3f} | {h.low:.3f} / {h.moderate:.3f} "
-                     f"| {h.low - row.low:+.3f} / {h.moderate - row.moderate:+.3f} |")
+                     f"| {f_low:.3f} / {f_mod:.3f} | {h_low:.3f} / {h_mod:.3f} "
+                     f"| {h_low - f_low:+.3f} / {h_mod - f_mod:+.3f} |")
     return rows, lines
 
 
