@@ -1,9 +1,10 @@
 """Compare two methods case by case on one test set, per occlusion bin (eval/paired.py): the
 mean paired difference B - A with its 95% bootstrap interval, the share of cases where B is
-better and the sign test's p. Prints a Markdown table; ``--json`` writes the rows.
+better and the sign test's p. Prints a Markdown table; ``--json`` writes the rows, ``--plot``
+both figures by fine bin of O.
 
     .venv/bin/python scripts/paired_compare.py reports/pn/samples.csv reports/dg/samples.csv \
-        [--method-a NAME] [--method-b NAME] [--json out.json]
+        [--method-a NAME] [--method-b NAME] [--json out.json] [--plot out.png]
 
 Each CSV is eval-run's samples.csv; a method is picked by name when the file holds several
 (default: the file's first). Cases are paired by (frame_id, group): a sim-sweep set repeats a
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from eval.binning import FINE_BINS, PAPER_BINS
-from eval.paired import paired_bins
+from eval.paired import PairedDifference, paired_bins
 
 
 class InputError(ValueError):
@@ -57,6 +58,35 @@ def _json_value(v):
     return None if isinstance(v, float) and math.isnan(v) else v
 
 
+def plot(rows: list[PairedDifference], name_a: str, name_b: str, path: Path) -> None:
+    """Two panels by fine bin of O: B - A with its 95% interval, and the share of cases where
+    B is better (50 %: as often better as worse)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fine = [r for r in rows if r.label not in dict.fromkeys(label for label, _, _ in PAPER_BINS)
+            and r.n > 0]
+    x = np.array([(r.lo + r.hi) / 2 for r in fine])
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    diff = np.array([r.diff for r in fine])
+    left.errorbar(x, diff, yerr=[diff - [r.ci_lo for r in fine], [r.ci_hi for r in fine] - diff],
+                  fmt="o", capsize=3)
+    left.axhline(0, color="grey", lw=1)
+    left.set(xlabel="occlusion O (bin centre)", ylabel=f"{name_b} - {name_a} (deg)",
+             title="mean paired difference, 95 % bootstrap interval")
+    right.bar(x, [100 * r.b_better for r in fine], width=0.08)
+    right.axhline(50, color="grey", lw=1)
+    for xi, r in zip(x, fine):
+        right.annotate(f"n={r.n}", (xi, 2), ha="center", fontsize=7, rotation=90)
+    right.set(xlabel="occlusion O (bin centre)", ylabel=f"cases {name_b} is better (%)",
+              ylim=(0, 100), title=f"where {name_b} beats {name_a}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("a", type=Path, help="samples.csv of method A")
@@ -64,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--method-a", help="the method of A's file (default: its first)")
     p.add_argument("--method-b", help="the method of B's file (default: its first)")
     p.add_argument("--json", type=Path, help="also write the rows here")
+    p.add_argument("--plot", type=Path, help="also draw the fine bins here (PNG)")
     args = p.parse_args(argv)
     try:
         name_a, a = read_errors(args.a, args.method_a, "A")
@@ -71,8 +102,9 @@ def main(argv: list[str] | None = None) -> int:
         if a.keys() != b.keys():
             raise InputError(f"{args.a} and {args.b}: not the same cases "
                              f"({len(a.keys() ^ b.keys())} cases in one only)")
-        if args.json and not args.json.parent.is_dir():
-            raise InputError(f"--json {args.json}: its folder does not exist")
+        for flag, out in (("--json", args.json), ("--plot", args.plot)):
+            if out and not out.parent.is_dir():
+                raise InputError(f"{flag} {out}: its folder does not exist")
     except InputError as exc:
         print(f"paired_compare: {exc}", file=sys.stderr)
         return 2
@@ -94,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
              "b": {"method": name_b, "samples": str(args.b)},
              "bins": [{k: _json_value(v) for k, v in asdict(r).items()}
                       | {"verdict": r.verdict} for r in rows]}, indent=1) + "\n")
+    if args.plot:
+        plot(rows, name_a, name_b, args.plot)
     return 0
 
 

@@ -172,9 +172,11 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
                                     "dg,f0,0.0,0.1,2.0\n")
     out = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
                           str(tmp_path / "a.csv"), str(tmp_path / "b.csv"),
-                          "--json", str(tmp_path / "out.json")],
+                          "--json", str(tmp_path / "out.json"), "--plot",
+                          str(tmp_path / "out.png")],
                          capture_output=True, text=True, check=True, cwd=ROOT)
     assert "| low | 2 | 0 / 0 | 1.50 | 2.50 | +1.00 [+1.00, +1.00] | 0 % |" in out.stdout
+    assert (tmp_path / "out.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
     assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "too few cases"
     assert bins["0.9-1.0"]["n"] == 0 and bins["0.9-1.0"]["diff"] is None  # NaN is not JSON
