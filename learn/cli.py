@@ -27,6 +27,7 @@ from learn.train import (
     Arch,
     Device,
     DeviceError,
+    DGCNNVariant,
     LossKind,
     Pool,
     Recipe,
@@ -82,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="the per-point products in float32 (default) or bfloat16 (learn/precision.py)")
     add("--pool", choices=get_args(Pool), default=d.pool,
         help="DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn's PyTorch)")
+    add("--dgcnn", choices=get_args(DGCNNVariant), default=d.dgcnn,
+        help="DG's layers: WangYueFt/dgcnn's PyTorch model (64-64-128-256, LeakyReLU; the "
+             "default) or its TensorFlow one (64-64-64-128, ReLU; no input transform net)")
     add("--k", type=int, default=d.k, help="DG's neighbours")
     add("--width", type=float, default=d.width, help="channel multiplier (1 = the paper's)")
     add("--loss", choices=get_args(LossKind), default=d.loss)

@@ -134,8 +134,9 @@ static void edge_backward_channels(const void *p, int64_t start, int64_t end) {
     }
 }
 
-/* grad_b, grad_scale and grad_shift (float64) must come zeroed; slope > 0, so out > 0 exactly
-   where the pre-activation is (at 0 the gradient takes the slope, as torch's leaky_relu). */
+/* grad_b, grad_scale and grad_shift (float64) must come zeroed; slope >= 0, so out > 0 exactly
+   where the pre-activation is (at 0 the gradient takes the slope, as torch's leaky_relu; slope
+   0 is ReLU, whose output is 0 wherever the pre-activation is not positive). */
 void edge_layer_backward(const float *grad, const float *out, const float *t,
                          const int64_t *arg, const float *scale, int64_t rows,
                          int64_t channels, float slope, float *grad_base, float *grad_b,

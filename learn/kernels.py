@@ -220,8 +220,8 @@ def edge_layer(base: torch.Tensor, b: torch.Tensor, index: torch.Tensor, scale: 
     and the activation (learn/models.py). Differentiable in base, b, scale and shift; the C
     kernels form no (R, C) intermediate but the output (and, for the backward, the arg-max
     rows and base + top)."""
-    if slope <= 0:
-        raise ValueError(f"edge_layer: the LeakyReLU slope must be > 0, got {slope}")
+    if slope < 0:  # a negative slope is not monotone: the max would not commute with it
+        raise ValueError(f"edge_layer: the LeakyReLU slope must be >= 0, got {slope}")
     if base.ndim != 2 or b.ndim != 2 or index.ndim != 2 or b.shape[1] != base.shape[1] \
             or index.shape[0] != base.shape[0] or index.shape[1] < 1 \
             or scale.shape != base.shape[1:] or shift.shape != base.shape[1:]:

@@ -263,6 +263,13 @@ class MaxAvgPooledPointLinear(PointLinear):
 
 POOLS = {"max": (PooledPointLinear, 1), "max+avg": (MaxAvgPooledPointLinear, 2)}
 
+#: WangYueFt/dgcnn's two classification models, by their EdgeConv widths and the negative slope
+#: of every activation before the head: ``pytorch`` (pytorch/model.py: 64-64-128-256, LeakyReLU
+#: 0.2; ours by default) and ``tensorflow`` (models/dgcnn.py: 64-64-64-128, ReLU; without its
+#: input transform net, which is not built here). Both concatenate the EdgeConv outputs
+#: (512 or 320 channels) into the 1024-channel layer.
+DGCNN_VARIANTS = {"pytorch": ((64, 64, 128, 256), 0.2), "tensorflow": ((64, 64, 64, 128), 0.0)}
+
 
 def regression_head(cin: int, out: int, width: float) -> nn.Sequential:
     """512-256-out MLP with batch norm (the paper's head)."""
@@ -385,19 +392,20 @@ class EdgeConv(nn.Module):
 
     Its linear part W [x_i, x_j - x_i] = (W1 - W2) x_i + W2 x_j = a_i + b_j is applied per point
     before the gather: the same layer at a fraction of the work. Then batch norm over the
-    edges, LeakyReLU(0.2), max over the neighbours. Channels-last: (B, N, C) -> (B, N, C').
-    The fused form (module docstring) takes the max over neighbours first.
+    edges, LeakyReLU (``slope``, 0.2; 0 is ReLU), max over the neighbours. Channels-last:
+    (B, N, C) -> (B, N, C'). The fused form (module docstring) takes the max over neighbours
+    first.
     """
 
     fused = True
     dtype = torch.float32  # of the fused form's products (learn/precision.py)
 
-    def __init__(self, cin: int, cout: int, k: int):
+    def __init__(self, cin: int, cout: int, k: int, slope: float = 0.2):
         super().__init__()
         self.k = k
         self.centre = nn.Linear(cin, cout, bias=False)  # W1 - W2
-        self.neighbour = PointLinear(cin, cout, nn.LeakyReLU(0.2))  # W2, then BN + act
-        self.act = nn.LeakyReLU(0.2)
+        self.neighbour = PointLinear(cin, cout, nn.LeakyReLU(slope))  # W2, then BN + act
+        self.act = nn.LeakyReLU(slope)  # slope 0: ReLU
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         B, N, _ = x.shape
@@ -421,19 +429,25 @@ class EdgeConv(nn.Module):
 
 class DGCNN(RotationNet):
     """Dynamic graph CNN: EdgeConv 64-64-128-256 (graph recomputed in feature space at each
-    layer), concatenated to 512, 1024 per-point layer, max pool (or ``pool="max+avg"``: max
-    and mean concatenated, 2048), 512-256-3 head."""
+    layer), concatenated to 512, 1024 per-point layer, LeakyReLU 0.2, max pool (or
+    ``pool="max+avg"``: max and mean concatenated, 2048), 512-256-3 head; ``variant``
+    ``tensorflow``: EdgeConv 64-64-64-128 to 320, ReLU (``DGCNN_VARIANTS``)."""
 
     def __init__(self, in_channels: int = 3, output: str = "axis_angle", width: float = 1.0,
-                 k: int = 10, pool: str = "max"):
+                 k: int = 10, pool: str = "max", variant: str = "pytorch"):
         super().__init__(output)
         if pool not in POOLS:
             raise ValueError(f"--pool: expected one of {', '.join(POOLS)}, got {pool!r}")
-        sizes = [in_channels] + [_c(c, width) for c in (64, 64, 128, 256)]
-        self.edges = nn.ModuleList([EdgeConv(a, b, k) for a, b in zip(sizes[:-1], sizes[1:])])
+        if variant not in DGCNN_VARIANTS:
+            raise ValueError(f"--dgcnn: expected one of {', '.join(DGCNN_VARIANTS)}, "
+                             f"got {variant!r}")
+        widths, slope = DGCNN_VARIANTS[variant]
+        sizes = [in_channels] + [_c(c, width) for c in widths]
+        self.edges = nn.ModuleList([EdgeConv(a, b, k, slope)
+                                    for a, b in zip(sizes[:-1], sizes[1:])])
         top = _c(1024, width)
         layer, factor = POOLS[pool]
-        self.fuse = layer(sum(sizes[1:]), top, nn.LeakyReLU(0.2))
+        self.fuse = layer(sum(sizes[1:]), top, nn.LeakyReLU(slope))
         self.head = regression_head(factor * top, OUTPUT_SIZE[output], width)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
@@ -445,16 +459,19 @@ class DGCNN(RotationNet):
 
 
 def build_model(arch: str, in_channels: int = 3, output: str = "axis_angle",
-                width: float = 1.0, k: int = 10, fused: bool = True, pool: str = "max"
-                ) -> RotationNet:
-    """PN or DG; ``pool`` (DG only): ``max`` (ours, the paper's) or ``max+avg``."""
+                width: float = 1.0, k: int = 10, fused: bool = True, pool: str = "max",
+                dgcnn: str = "pytorch") -> RotationNet:
+    """PN or DG; for DG only, ``pool``: ``max`` (ours, the paper's) or ``max+avg``, and
+    ``dgcnn``: which of WangYueFt/dgcnn's models its layers follow (``DGCNN_VARIANTS``)."""
     match arch:
         case "pn":
             if pool != "max":
                 raise ValueError(f"--pool {pool}: PN pools by max only")
+            if dgcnn != "pytorch":
+                raise ValueError(f"--dgcnn {dgcnn}: for DG only")
             model = PointNet(in_channels, output, width)
         case "dg":
-            model = DGCNN(in_channels, output, width, k, pool)
+            model = DGCNN(in_channels, output, width, k, pool, dgcnn)
         case _:
             raise ValueError(f"--arch: expected pn or dg, got {arch!r}")
     return model.set_fused(fused)

@@ -37,7 +37,7 @@ class Predictor:
         ckpt = load_model_file(path)
         c = ckpt["config"]
         model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"],
-                            pool=c.get("pool", "max"))
+                            pool=c.get("pool", "max"), dgcnn=c.get("dgcnn", "pytorch"))
         model.load_state_dict(ckpt["model"])
         model.set_precision(precision).eval()
         return cls(model, ObjectIdentity(**ckpt["object"]), c, str(path))

@@ -41,12 +41,14 @@ from sim.core.errors import ConfigError
 #: Fields that may differ between a run and its resumption (left out of the config hash).
 RESUMABLE = ("epochs", "workers", "resume", "device", "out")
 #: Settings added after runs were made, with the value those runs had (out of their hash).
-LATER_DEFAULTS = {"more_data": [], "pool": "max", "precision": "fp32"}
+LATER_DEFAULTS = {"more_data": [], "pool": "max", "precision": "fp32", "dgcnn": "pytorch"}
 
 Arch = Literal["pn", "dg"]
 RotationOutput = Literal["axis_angle", "6d"]
 LossKind = Literal["geodesic", "symmetric"]
 Pool = Literal["max", "max+avg"]
+#: which of WangYueFt/dgcnn's models DG's layers follow (learn/models.py, DGCNN_VARIANTS)
+DGCNNVariant = Literal["pytorch", "tensorflow"]
 Translation = Literal["gt", "centroid"]
 Schedule = Literal["constant", "cosine"]
 Recipe = Literal["stable", "paper"]
@@ -106,6 +108,7 @@ class TrainConfig:
     points: int = 256
     k: int = 10
     pool: Pool = "max"  # DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn)
+    dgcnn: DGCNNVariant = "pytorch"  # DG's widths and activation (WangYueFt/dgcnn's two models)
     precision: Precision = "fp32"  # of the per-point products (learn/precision.py)
     width: float = 1.0
     rotation_output: RotationOutput = RECIPES["stable"]["rotation_output"]
@@ -128,6 +131,8 @@ class TrainConfig:
         object.__setattr__(self, "more_data", tuple(self.more_data))
         if self.pool != "max" and self.arch != "dg":
             raise ConfigError(f"--pool {self.pool}: for --arch dg only (PN pools by max)")
+        if self.dgcnn != "pytorch" and self.arch != "dg":
+            raise ConfigError(f"--dgcnn {self.dgcnn}: for --arch dg only")
         if self.more_data and self.data is None:
             raise ConfigError("--more-data: goes with --data (sim-generate datasets only)")
         for flag, value, literal in (("--arch", self.arch, Arch),
@@ -136,6 +141,7 @@ class TrainConfig:
                                      ("--rotation-output", self.rotation_output, RotationOutput),
                                      ("--loss", self.loss, LossKind),
                                      ("--pool", self.pool, Pool),
+                                     ("--dgcnn", self.dgcnn, DGCNNVariant),
                                      ("--precision", self.precision, Precision),
                                      ("--translation", self.translation, Translation),
                                      ("--device", self.device, Device)):
@@ -333,7 +339,8 @@ class Run:
         torch.manual_seed(config.seed)
         self.device = resolve_device(config.device, self.world)
         self.model = build_model(config.arch, 3, config.rotation_output, config.width,
-                                 config.k, pool=config.pool).to(self.device)
+                                 config.k, pool=config.pool, dgcnn=config.dgcnn
+                                 ).to(self.device)
         self.model.set_precision(config.precision)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
         self.loss = RotationLoss(config.loss, self.identity.symmetry)

@@ -36,13 +36,14 @@ def dense_edge_layer(a, b, index, scale, shift, slope):
     return torch.nn.functional.leaky_relu((a + top) * scale + shift, slope)
 
 
-def test_edge_layer_equals_the_dense_definition_with_gradients(backend):
+@pytest.mark.parametrize("slope", [0.2, 0.0])  # 0: ReLU (the TensorFlow DGCNN's)
+def test_edge_layer_equals_the_dense_definition_with_gradients(backend, slope):
     a, b, index, scale, shift = graph_inputs(0)
     weights = torch.randn(a.shape)
     grads = []
     for form in (kernels.edge_layer, dense_edge_layer):
         leaves = [t.clone().requires_grad_(True) for t in (a, b, scale, shift)]
-        y = form(leaves[0], leaves[1], index, leaves[2], leaves[3], 0.2)
+        y = form(leaves[0], leaves[1], index, leaves[2], leaves[3], slope)
         (y * weights).sum().backward()
         grads.append((y.detach(), [t.grad for t in leaves]))
     (y_kernel, g_kernel), (y_dense, g_dense) = grads
@@ -50,8 +51,8 @@ def test_edge_layer_equals_the_dense_definition_with_gradients(backend):
     for name, got, want in zip(("base", "b", "scale", "shift"), g_kernel, g_dense):
         torch.testing.assert_close(got, want, atol=1e-4, rtol=1e-5, msg=name)
     with torch.no_grad():  # eval mode: no arg-max rows kept, same values
-        torch.testing.assert_close(kernels.edge_layer(a, b, index, scale, shift, 0.2), y_dense,
-                                   atol=1e-6, rtol=1e-6)
+        torch.testing.assert_close(kernels.edge_layer(a, b, index, scale, shift, slope),
+                                   y_dense, atol=1e-6, rtol=1e-6)
 
 
 def test_edge_layer_sends_the_gradient_to_the_first_of_equal_maxima():
@@ -86,8 +87,8 @@ def test_at_a_zero_pre_activation_the_gradient_takes_the_slope(backend):
 
 def test_edge_layer_refuses_bad_slopes_shapes_and_rows():
     a, b, index, scale, shift = graph_inputs(1)
-    with pytest.raises(ValueError, match="slope"):
-        kernels.edge_layer(a, b, index, scale, shift, 0.0)
+    with pytest.raises(ValueError, match="slope must be >= 0"):
+        kernels.edge_layer(a, b, index, scale, shift, -0.1)
     with pytest.raises(ValueError, match=r"expected base \(R, C\)"):
         kernels.edge_layer(a, b[:, :-1], index, scale, shift, 0.2)
     with pytest.raises(ValueError, match=r"rows must be in \[0, 120\), got 0..120"):

@@ -12,11 +12,16 @@ import torch
 
 from learn.models import build_model
 
+#: the networks the forms are compared on: PN, DG, and DG after WangYueFt/dgcnn's TensorFlow
+#: model (ReLU, whose zero slope the C kernels take too)
+NETWORKS = ["pn", "dg", "dg:tensorflow"]
 
-def twins(arch: str, seed: int = 0):
+
+def twins(network: str, seed: int = 0):
     """(fused, direct): one network in both forms, batch-norm weights of both signs."""
+    arch, _, variant = network.partition(":")
     torch.manual_seed(seed)
-    fused = build_model(arch, width=0.25, k=6)
+    fused = build_model(arch, width=0.25, k=6, **({"dgcnn": variant} if variant else {}))
     with torch.no_grad():
         for module in fused.modules():
             if isinstance(module, torch.nn.BatchNorm1d):
@@ -31,7 +36,7 @@ def points(seed: int, batch: int = 6, n: int = 48) -> torch.Tensor:
     return torch.randn(batch, n, 3, generator=g) * 0.05
 
 
-@pytest.mark.parametrize("arch", ["pn", "dg"])
+@pytest.mark.parametrize("arch", NETWORKS)
 def test_fused_equals_direct_in_training(arch, backend):
     fused, direct = twins(arch)
     for step in range(3):  # several steps: running statistics accumulate alike
@@ -51,7 +56,7 @@ def test_fused_equals_direct_in_training(arch, backend):
         torch.testing.assert_close(a.float(), b.float(), atol=1e-5, rtol=1e-5, msg=name)
 
 
-@pytest.mark.parametrize("arch", ["pn", "dg"])
+@pytest.mark.parametrize("arch", NETWORKS)
 def test_fused_equals_direct_in_eval(arch, backend):
     fused, direct = twins(arch, seed=1)
     for model in (fused, direct):  # running statistics that are not the initial ones
@@ -107,3 +112,25 @@ def test_max_avg_pooling_concatenates_the_max_and_the_mean_of_the_points():
     torch.testing.assert_close(seen["x"], expected, rtol=1e-5, atol=1e-5)
     with pytest.raises(ValueError, match="--pool"):
         build_model("pn", pool="max+avg")
+
+
+def test_the_tensorflow_dgcnn_has_its_widths_and_relu():
+    """``dgcnn="tensorflow"`` (WangYueFt/dgcnn's models/dgcnn.py): EdgeConv 64-64-64-128 (320
+    concatenated) and ReLU, so every EdgeConv output (a max of ReLUs) is >= 0; the PyTorch
+    layout's LeakyReLU(0.2) gives negative ones."""
+    torch.manual_seed(0)
+    tf, pt = build_model("dg", dgcnn="tensorflow").eval(), build_model("dg").eval()
+    assert [e.centre.out_features for e in tf.edges] == [64, 64, 64, 128]
+    assert [e.centre.out_features for e in pt.edges] == [64, 64, 128, 256]
+    assert (tf.fuse.linear.in_features, pt.fuse.linear.in_features) == (320, 512)
+    x = points(2)
+    with torch.no_grad():
+        for model, negative in ((tf, False), (pt, True)):
+            h = x
+            for layer in model.edges:
+                h = layer(h)
+                assert bool((h < 0).any()) == negative
+    with pytest.raises(ValueError, match="--dgcnn"):
+        build_model("pn", dgcnn="tensorflow")
+    with pytest.raises(ValueError, match="--dgcnn: expected one of pytorch, tensorflow"):
+        build_model("dg", dgcnn="keras")

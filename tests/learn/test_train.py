@@ -276,3 +276,28 @@ def test_pool_is_for_dg_and_changes_the_hash_only_when_given():
         TrainConfig(object="drill", out="o", data="d", arch="pn", pool="max+avg")
     with pytest.raises(ConfigError, match="--pool"):
         TrainConfig(object="drill", out="o", data="d", arch="dg", pool="mean")
+
+
+def test_dgcnn_is_for_dg_and_changes_the_hash_only_when_given():
+    from learn.train import TrainConfig
+
+    base = TrainConfig(object="drill", out="o", data="d", arch="dg")
+    assert TrainConfig(object="drill", out="o", data="d", arch="dg", dgcnn="pytorch").hash() \
+        == base.hash()
+    assert TrainConfig(object="drill", out="o", data="d", arch="dg",
+                       dgcnn="tensorflow").hash() != base.hash()
+    with pytest.raises(ConfigError, match="--dgcnn tensorflow: for --arch dg only"):
+        TrainConfig(object="drill", out="o", data="d", arch="pn", dgcnn="tensorflow")
+    with pytest.raises(ConfigError, match="--dgcnn"):
+        TrainConfig(object="drill", out="o", data="d", arch="dg", dgcnn="keras")
+
+
+def test_a_tensorflow_dgcnn_run_is_rebuilt_as_one_by_the_predictor(drill80, tmp_path):
+    out = tmp_path / "tf"
+    assert train_main(["--data", str(drill80), "--object", "drill", "--arch", "dg",
+                       "--dgcnn", "tensorflow", "--batch-size", "16", "--points", "64",
+                       "--width", "0.25", "--epochs", "1", "--workers", "0", "--out",
+                       str(out)]) == 0
+    predictor = Predictor.load(out / "best.pt")
+    assert [e.centre.out_features for e in predictor.model.edges] == [16, 16, 16, 32]
+    assert predictor.config["dgcnn"] == "tensorflow"
