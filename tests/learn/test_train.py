@@ -264,32 +264,21 @@ def test_more_data_mixes_datasets_in_one_frame_and_keeps_old_hashes(drill80, ref
     assert "--more-data: goes with --data" in capsys.readouterr().err
 
 
-def test_pool_is_for_dg_and_changes_the_hash_only_when_given():
+@pytest.mark.parametrize("field, default, other, bad", [
+    ("pool", "max", "max+avg", "mean"), ("dgcnn", "pytorch", "tensorflow", "keras")])
+def test_a_dg_option_is_for_dg_and_changes_the_hash_only_when_given(field, default, other, bad):
     from learn.train import TrainConfig
 
-    base = TrainConfig(object="drill", out="o", data="d", arch="dg")
-    assert TrainConfig(object="drill", out="o", data="d", arch="dg", pool="max").hash() == \
-        base.hash()
-    assert TrainConfig(object="drill", out="o", data="d", arch="dg",
-                       pool="max+avg").hash() != base.hash()
-    with pytest.raises(ConfigError, match="--pool max\\+avg: for --arch dg only"):
-        TrainConfig(object="drill", out="o", data="d", arch="pn", pool="max+avg")
-    with pytest.raises(ConfigError, match="--pool"):
-        TrainConfig(object="drill", out="o", data="d", arch="dg", pool="mean")
+    def config(arch="dg", **kw):
+        return TrainConfig(object="drill", out="o", data="d", arch=arch, **kw)
 
-
-def test_dgcnn_is_for_dg_and_changes_the_hash_only_when_given():
-    from learn.train import TrainConfig
-
-    base = TrainConfig(object="drill", out="o", data="d", arch="dg")
-    assert TrainConfig(object="drill", out="o", data="d", arch="dg", dgcnn="pytorch").hash() \
-        == base.hash()
-    assert TrainConfig(object="drill", out="o", data="d", arch="dg",
-                       dgcnn="tensorflow").hash() != base.hash()
-    with pytest.raises(ConfigError, match="--dgcnn tensorflow: for --arch dg only"):
-        TrainConfig(object="drill", out="o", data="d", arch="pn", dgcnn="tensorflow")
-    with pytest.raises(ConfigError, match="--dgcnn"):
-        TrainConfig(object="drill", out="o", data="d", arch="dg", dgcnn="keras")
+    assert config(**{field: default}).hash() == config().hash()
+    assert config(**{field: other}).hash() != config().hash()
+    flag = f"--{field} {other}".replace("+", "\\+")
+    with pytest.raises(ConfigError, match=f"{flag}: for --arch dg only"):
+        config("pn", **{field: other})
+    with pytest.raises(ConfigError, match=f"--{field}"):
+        config(**{field: bad})
 
 
 def test_a_tensorflow_dgcnn_run_is_rebuilt_as_one_by_the_predictor(drill80, tmp_path):
