@@ -7,7 +7,10 @@ same up to the half turn (the least of the errors to R and to R F, F the turn in
 frame: the symmetry-aware error of the group {I, F}) and the share of cases nearer R F.
 
     .venv/bin/python scripts/half_turn.py --checkpoint weights/pn_banana.pt \
-        --data data/banana_scan_test --object banana --axis y [--json out.json]
+        --data data/banana_scan_test --object banana --axis y \
+        --registration data/scans/banana/011_banana/registration.json [--json out.json]
+
+``--registration`` scores a built-in's model on scenes of a registered scan, as eval-run does.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 from eval.binning import PAPER_BINS, in_bin
 from eval.evaluate import check_compatible
 from eval.metrics import rotation_error_deg
+from eval.registration import in_registered_frame, read_registration
 from eval.sources import shard_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
@@ -76,14 +80,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--object", required=True)
     p.add_argument("--axis", choices=sorted(HALF_TURNS), default="y",
                    help="the object-frame axis of the half turn")
+    p.add_argument("--registration", metavar="JSON",
+                   help="registration.json of sim-assets register (as eval-run's)")
     p.add_argument("--json", type=Path, help="also write the rows here")
     args = p.parse_args(argv)
     try:
         if args.json and not args.json.parent.is_dir():
             raise DataError(f"--json {args.json}: its folder does not exist")
         test = shard_test_set(args.data, args.object)
+        registration = read_registration(args.registration) if args.registration else None
+        if registration is not None:
+            test = in_registered_frame(test, registration, "gt")
         predictor = Predictor.load(args.checkpoint)
-        check_compatible(predictor, test)
+        check_compatible(predictor, test, registration)
     except (CheckpointError, DataError, AssetError, OSError) as exc:
         print(f"half_turn: {exc}", file=sys.stderr)
         return 2
