@@ -24,13 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from eval.binning import PAPER_BINS, in_bin
-from eval.evaluate import check_compatible
+from eval.evaluate import evaluate
 from eval.metrics import rotation_error_deg
 from eval.registration import in_registered_frame, read_registration
 from eval.sources import shard_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
-from learn.predict import Predictor
 from sim.assets.asset import AssetError
 from sim.assets.symmetry import ROT_X_180, ROT_Y_180, ROT_Z_180
 
@@ -91,15 +90,15 @@ def main(argv: list[str] | None = None) -> int:
         registration = read_registration(args.registration) if args.registration else None
         if registration is not None:
             test = in_registered_frame(test, registration, "gt")
-        predictor = Predictor.load(args.checkpoint)
-        check_compatible(predictor, test, registration)
+        # eval-run's scoring: its model check, point sampling and the case order of test.cases
+        scores = evaluate([args.checkpoint], test, registration=registration)[:len(test.cases)]
     except (CheckpointError, DataError, AssetError, OSError) as exc:
         print(f"half_turn: {exc}", file=sys.stderr)
         return 2
-    cases = [c for c in test.cases if c.has_input]
-    R_pred = predictor.predict([c.points - c.translation for c in cases])
-    rows = half_turn_bins(R_pred, np.stack([c.pose[:3, :3] for c in cases]),
-                          np.array([c.occlusion for c in cases]), HALF_TURNS[args.axis])
+    made = [(s, c) for s, c in zip(scores, test.cases) if s.output]
+    rows = half_turn_bins(np.array([s.R_pred for s, _ in made]),
+                          np.stack([c.pose[:3, :3] for _, c in made]),
+                          np.array([c.occlusion for _, c in made]), HALF_TURNS[args.axis])
     print(f"{args.checkpoint} on {args.data}: rotation error (deg), as labelled and up to a "
           f"half turn about the object's {args.axis} axis\n")
     print("| O bin | n | mean | median | mean up to the turn | median up to the turn "

@@ -66,8 +66,7 @@ def plot(rows: list[PairedDifference], name_a: str, name_b: str, path: Path) -> 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fine = [r for r in rows if r.label not in dict.fromkeys(label for label, _, _ in PAPER_BINS)
-            and r.n > 0]
+    fine = [r for r in rows if r.label in {label for label, _, _ in FINE_BINS} and r.n > 0]
     x = np.array([(r.lo + r.hi) / 2 for r in fine])
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
     diff = np.array([r.diff for r in fine])
@@ -111,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     ids = sorted(a)
     occlusion = np.array([a[i][0] for i in ids])
     rows = paired_bins(np.array([a[i][1] for i in ids]), np.array([b[i][1] for i in ids]),
-                       occlusion, PAPER_BINS + FINE_BINS)
+                       occlusion, [*PAPER_BINS, ("all", 0.0, 1.0), *FINE_BINS])
     print(f"A = {name_a} ({args.a}), B = {name_b} ({args.b}); rotation error, degrees\n")
     print("| O bin | n | misses A / B | A mean | B mean | B - A (95% CI) | B better on | sign p "
           "| mean verdict |")

@@ -212,7 +212,7 @@ def test_half_turn_finds_the_cases_whose_ends_are_swapped():
     assert low.median == pytest.approx(5.0)
 
 
-def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80):
+def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80, tmp_path):
     out = subprocess.run([sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
                           str(tiny_runs["pn"]), "--data", str(drill80), "--object", "drill",
                           "--axis", "z"], capture_output=True, text=True, check=True, cwd=ROOT)
@@ -222,6 +222,17 @@ def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80):
     for _, _, mean, median, mean_turn, median_turn, share in rows:
         assert float(mean_turn) <= float(mean) and float(median_turn) <= float(median)
         assert 0 <= float(share.strip(" %")) <= 100
+    # its errors as labelled are eval-run's, bin by bin
+    from eval.cli import main as eval_main
+
+    report = tmp_path / "report"
+    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80), "--object",
+                      "drill", "--out", str(report)]) == 0
+    (method,) = json.loads((report / "metrics.json").read_text())["methods"].values()
+    bins = {b["label"]: b for b in method["rot_err_deg"]["paper_bins"]}
+    for label, n, mean, *_ in rows:
+        assert int(n) == bins[label.strip()]["n"]
+        assert abs(float(mean) - bins[label.strip()]["mean"]) <= 0.05
     bad = subprocess.run([sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
                           str(tiny_runs["pn"]), "--data", str(drill80), "--object", "banana"],
                          capture_output=True, text=True, cwd=ROOT)
