@@ -4,9 +4,7 @@ error_vs_occlusion.png and Figure-4 style overlays."""
 
 from __future__ import annotations
 
-import csv
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import matplotlib
@@ -19,14 +17,13 @@ from eval.markdown import report_markdown  # noqa: E402
 from eval.metrics import accuracy_curve, vocap_auc  # noqa: E402
 from eval.overlay import overlay_figure  # noqa: E402
 from eval.results import EvalResult, Score, evaluation_result  # noqa: E402
+from eval.samples import write_samples  # noqa: E402
 from eval.sources import TestSet  # noqa: E402
 
 THRESHOLDS = np.arange(0, 181)  # degrees
 #: one colour per kind of method in every plot, whatever the order the methods come in: a
 #: method named after a PN or DG run folder (``pn``, ``pn80k``, ``dg_drill``), PoseCNN's rows
 FIXED_COLOURS = {"pn": "C0", "dg": "C1", "PoseCNN": "C2", "PoseCNN+ICP": "C3"}
-CSV_FIELDS = ["method", "frame_id", "group", "occluder", "object", "occlusion", "output",
-              "rot_err_deg", "rot_err_sym_deg", "add_m", "adds_m", "t_err_m"]
 
 
 def method_colours(methods: list[str]) -> dict[str, str]:
@@ -55,10 +52,7 @@ def write_report(out: Path, test: TestSet, scores: list[Score]) -> dict:
         result, [(c.group, c.occluder) for c in test.cases], overlays))
     metrics = result.to_json()
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    with open(out / "samples.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, CSV_FIELDS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(asdict(s) for s in scores)
+    write_samples(out / "samples.csv", scores)
     key = result.error_keys[-1]
     plot_accuracy(result, key, out / "accuracy_curve.png")
     plot_error_vs_occlusion(result, key, out / "error_vs_occlusion.png")

@@ -6,10 +6,12 @@ percentile and the shares over 30, 90 and 150 degrees (docs/learning.md, "Table 
 
 from __future__ import annotations
 
-import csv
 import sys
+from pathlib import Path
 
 import numpy as np
+
+from eval.samples import SamplesError, read_samples
 
 
 def main(argv: list[str]) -> int:
@@ -17,12 +19,12 @@ def main(argv: list[str]) -> int:
         print("usage: error_tail.py SAMPLES_CSV", file=sys.stderr)
         return 2
     try:
-        rows = list(csv.DictReader(open(argv[0])))
-        err = np.array([float(r["rot_err_deg"]) for r in rows])
-        occ = np.clip([float(r["occlusion"]) for r in rows], 0, 1)
-    except (OSError, KeyError, ValueError) as exc:
-        print(f"error_tail: {argv[0]}: expected eval-run's samples.csv ({exc})", file=sys.stderr)
+        scores = read_samples(Path(argv[0]))
+    except SamplesError as exc:
+        print(f"error_tail: {exc}", file=sys.stderr)
         return 2
+    err = np.array([s.rot_err_deg for s in scores])
+    occ = np.clip([s.occlusion for s in scores], 0, 1)
     e = err[(occ < 0.2) & np.isfinite(err)]
     print(f"low O: n {len(e)}, median {np.median(e):.1f}, 90 % {np.percentile(e, 90):.1f}, "
           + ", ".join(f"over {t}: {100 * np.mean(e > t):.1f} %" for t in (30, 90, 150)))

@@ -14,7 +14,6 @@ frame id at every level, in another group; both files must hold the same cases.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -25,6 +24,7 @@ import numpy as np
 
 from eval.binning import FINE_BINS, PAPER_BINS
 from eval.paired import PairedDifference, paired_bins
+from eval.samples import SamplesError, read_samples
 
 
 class InputError(ValueError):
@@ -38,20 +38,14 @@ def read_errors(path: Path, method: str | None, flag: str
                 ) -> tuple[str, dict[Case, tuple[float, float]]]:
     """(method, {(frame_id, group): (occlusion, rot_err_deg)}) of one samples.csv."""
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-        method = method or rows[0]["method"]
-        mine = [r for r in rows if r["method"] == method]
-        cases = {(r["frame_id"], r.get("group", "")): (float(r["occlusion"]),
-                                                       float(r["rot_err_deg"])) for r in mine}
-    except (OSError, KeyError, ValueError, IndexError) as exc:
-        raise InputError(f"{flag} {path}: expected eval-run's samples.csv ({exc!r})") from exc
-    if not cases:
-        raise InputError(f"{flag} {path}: no rows of method {method!r}")
-    if len(cases) != len(mine):
-        raise InputError(f"{flag} {path}: method {method!r} has {len(mine) - len(cases)} "
-                         "repeated (frame_id, group) cases")
-    return method, cases
+        scores = read_samples(path, method)
+    except SamplesError as exc:
+        raise InputError(f"{flag} {exc}") from exc
+    cases = {(s.frame_id, s.group): (s.occlusion, s.rot_err_deg) for s in scores}
+    if len(cases) != len(scores):
+        raise InputError(f"{flag} {path}: method {scores[0].method!r} has "
+                         f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
+    return scores[0].method, cases
 
 
 def _json_value(v):

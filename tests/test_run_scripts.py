@@ -10,6 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from eval.results import Score
+from eval.samples import write_samples
+
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = "import time; x = bytearray(80 * 2**20); x[::4096] = b'1' * len(x[::4096]); time.sleep(3)"
 
@@ -150,11 +153,17 @@ def test_study_precision_verdict_against_the_seed_spread():
     assert verdict(runs([10.0, 10.5], [12.0, 12.0]))[0].endswith("above float32's")
 
 
+def samples_csv(path: Path, rows: list[tuple[str, str, str, float, float]]) -> Path:
+    """A samples.csv of (method, frame_id, group, occlusion, rot_err_deg) rows."""
+    write_samples(path, [Score(m, f, g, "", "035_power_drill", o, True, e, e)
+                         for m, f, g, o, e in rows])
+    return path
+
+
 def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
-    csv_path = tmp_path / "samples.csv"
     rows = [(0.05, 1.0), (0.1, 2.0), (0.15, 40.0), (0.19, 170.0), (0.5, 99.0), (-0.1, 3.0)]
-    csv_path.write_text("method,occlusion,rot_err_deg\n"
-                        + "".join(f"pn,{o},{e}\n" for o, e in rows))
+    csv_path = samples_csv(tmp_path / "samples.csv",
+                           [("pn", f"f{i}", "", o, e) for i, (o, e) in enumerate(rows)])
     out = subprocess.run([sys.executable, str(ROOT / "scripts/error_tail.py"), str(csv_path)],
                          capture_output=True, text=True, check=True)
     # five cases below O = 0.2 (the negative O clipped to 0): 1, 2, 3, 40, 170
@@ -163,13 +172,13 @@ def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
 
 
 def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
-    header = "method,frame_id,group,occlusion,rot_err_deg\n"
     # f0 twice, in two groups (a sim-sweep set repeats frame ids at every level)
-    (tmp_path / "a.csv").write_text(header + "pn,f0,0.0,0.1,1.0\npn,f0,0.2,0.1,2.0\n"
-                                    "pn,f2,0.0,0.5,10.0\nyolo,f0,0.0,0.1,99\n")
+    samples_csv(tmp_path / "a.csv", [("pn", "f0", "0.0", 0.1, 1.0), ("pn", "f0", "0.2", 0.1, 2.0),
+                                     ("pn", "f2", "0.0", 0.5, 10.0),
+                                     ("yolo", "f0", "0.0", 0.1, 99.0)])
     # B's rows in another order: pairing is by case, not by position
-    (tmp_path / "b.csv").write_text(header + "dg,f2,0.0,0.5,4.0\ndg,f0,0.2,0.1,3.0\n"
-                                    "dg,f0,0.0,0.1,2.0\n")
+    samples_csv(tmp_path / "b.csv", [("dg", "f2", "0.0", 0.5, 4.0), ("dg", "f0", "0.2", 0.1, 3.0),
+                                     ("dg", "f0", "0.0", 0.1, 2.0)])
     out = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
                           str(tmp_path / "a.csv"), str(tmp_path / "b.csv"),
                           "--json", str(tmp_path / "out.json"), "--plot",
@@ -180,9 +189,11 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
     bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
     assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "too few cases"
     assert bins["0.9-1.0"]["n"] == 0 and bins["0.9-1.0"]["diff"] is None  # NaN is not JSON
-    (tmp_path / "c.csv").write_text(header + "dg,f0,0.0,0.1,2.0\n")
-    (tmp_path / "d.csv").write_text(header + "dg,f0,0.0,0.1,2.0\ndg,f0,0.0,0.1,3.0\n")
-    for other, message in (("c.csv", "not the same cases"), ("d.csv", "1 repeated")):
+    samples_csv(tmp_path / "c.csv", [("dg", "f0", "0.0", 0.1, 2.0)])
+    samples_csv(tmp_path / "d.csv", [("dg", "f0", "0.0", 0.1, 2.0), ("dg", "f0", "0.0", 0.1, 3.0)])
+    (tmp_path / "e.csv").write_text("method,occlusion,rot_err_deg\ndg,0.1,2.0\n")
+    for other, message in (("c.csv", "not the same cases"), ("d.csv", "1 repeated"),
+                           ("e.csv", "B " + str(tmp_path / "e.csv") + ": expected eval-run's")):
         bad = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
                               str(tmp_path / "a.csv"), str(tmp_path / other)],
                              capture_output=True, text=True, cwd=ROOT)
