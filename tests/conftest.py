@@ -58,6 +58,22 @@ def drill80(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def scan_scenes(tmp_path_factory) -> tuple[Path, Path]:
+    """(registration.json, a tiny dataset whose drill is the real scan in the built-in frame)."""
+    from sim.assets import builtin_asset, load_catalog
+    from sim.assets.registration import REGISTRATION_FILE, register, write_registered
+
+    root = tmp_path_factory.mktemp("scan")
+    scan, builtin = load_catalog(YCB_SAMPLE).get("drill"), builtin_asset("035_power_drill")
+    reg = register(scan.mesh, builtin.mesh, samples=500)
+    folder = write_registered(YCB_SAMPLE / "035_power_drill", root / "models", reg,
+                              builtin.points_hash(), scan.points_hash())
+    data = root / "ds"
+    assert generate(data, "--assets", str(root / "models")) == 0
+    return folder / REGISTRATION_FILE, data
+
+
+@pytest.fixture(scope="session")
 def ycbv_fixture(tmp_path_factory):
     """(root, truth) of the YCB-Video fixture (tests/ycbv_fixture.py)."""
     from tests.ycbv_fixture import write_fixture

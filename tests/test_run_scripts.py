@@ -255,6 +255,30 @@ def test_half_turn_runs_on_a_model_and_a_test_set(tiny_runs, drill80, tmp_path):
     assert other.returncode == 2 and "trained for 011_banana" in other.stderr
 
 
+def test_half_turn_scores_a_registered_scan_as_eval_run_does(tiny_runs, scan_scenes, tmp_path):
+    reg, data = scan_scenes
+    args = [sys.executable, str(ROOT / "scripts/half_turn.py"), "--checkpoint",
+            str(tiny_runs["pn"]), "--data", str(data), "--object", "drill"]
+    bad = subprocess.run(args, capture_output=True, text=True, cwd=ROOT)
+    # one line of error (the sample scan has no texture image: a warning before it)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().splitlines()[-1].startswith("half_turn: ")
+    assert "object frame" in bad.stderr
+    out = subprocess.run([*args, "--registration", str(reg), "--json", str(tmp_path / "t.json")],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    from eval.cli import main as eval_main
+
+    assert eval_main([*args[2:], "--registration", str(reg), "--out", str(tmp_path / "r")]) == 0
+    (method,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["methods"].values()
+    bins = {b["label"]: b for b in method["rot_err_deg"]["paper_bins"]}
+    turned = {b["label"]: b for b in json.loads((tmp_path / "t.json").read_text())["bins"]}
+    assert "| low |" in out.stdout and set(turned) == {"low", "moderate"}
+    for label, b in turned.items():
+        assert b["n"] == bins[label]["n"]
+        if b["n"]:
+            assert b["mean"] == pytest.approx(bins[label]["mean"], abs=1e-6)
+
+
 def test_segment_sizes_counts_what_the_shards_hold(drill80):
     import h5py
 

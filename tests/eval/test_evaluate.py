@@ -4,25 +4,7 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from eval.cli import main as eval_main
-from sim.assets import builtin_asset, load_catalog
-from sim.assets.registration import REGISTRATION_FILE, register, write_registered
-from tests.conftest import generate
-
-
-@pytest.fixture(scope="module")
-def scan_scenes(ycb_sample, tmp_path_factory):
-    """(registration.json, a tiny dataset whose drill is the real scan in the built-in frame)."""
-    root = tmp_path_factory.mktemp("scan")
-    scan, builtin = load_catalog(ycb_sample).get("drill"), builtin_asset("035_power_drill")
-    reg = register(scan.mesh, builtin.mesh, samples=500)
-    folder = write_registered(ycb_sample / "035_power_drill", root / "models", reg,
-                              builtin.points_hash(), scan.points_hash())
-    data = root / "ds"
-    assert generate(data, "--assets", str(root / "models")) == 0
-    return folder / REGISTRATION_FILE, data
 
 
 def test_a_registered_scan_is_scored_only_with_its_registration(tiny_runs, scan_scenes,
