@@ -36,22 +36,26 @@ def write_samples(path: Path, scores: Sequence[Score]) -> None:
 def read_samples(path: Path, method: str | None = None) -> list[Score]:
     """The rows of ``method`` in ``path`` (default: the method of the file's first row), in
     file order, as Scores whose ``R_pred`` and ``t_pred`` are None. Raises SamplesError for a
-    file that is missing, lacks a column of SAMPLES_FIELDS, holds a value that does not parse
-    or holds no row of ``method``."""
+    file that is missing or not a UTF-8 CSV, lacks a column of SAMPLES_FIELDS, holds a value
+    that does not parse (its line named) or holds no row of ``method``."""
     try:
         with open(path, newline="") as fh:
             reader = csv.DictReader(fh)
             missing = [f for f in SAMPLES_FIELDS if f not in (reader.fieldnames or [])]
             if missing:
-                raise SamplesError(f"{path}: expected eval-run's samples.csv, which has the "
-                                   f"columns {', '.join(SAMPLES_FIELDS)} (missing: "
-                                   f"{', '.join(missing)})")
-            rows = list(reader)
+                raise SamplesError(f"{path}: expected eval-run's samples.csv; missing "
+                                   f"columns: {', '.join(missing)}")
+            rows = [(reader.line_num, row) for row in reader]
     except OSError as exc:
         raise SamplesError(f"{path}: cannot read it ({exc.strerror or exc})") from exc
-    method = method if method is not None else (rows[0]["method"] if rows else None)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise SamplesError(f"{path}: expected eval-run's samples.csv, a UTF-8 CSV ({exc})"
+                           ) from exc
+    if not rows:
+        raise SamplesError(f"{path}: holds no rows")
+    method = method if method is not None else rows[0][1]["method"]
     scores = []
-    for line, row in enumerate(rows, start=2):
+    for line, row in rows:
         if row["method"] != method:
             continue
         try:

@@ -1,11 +1,16 @@
-"""The shape of a method's errors at low O (< 0.2) in eval-run's samples.csv: median, 90th
+"""The shape of one method's errors at low O (< 0.2) in eval-run's samples.csv: median, 90th
 percentile and the shares over 30, 90 and 150 degrees (docs/learning.md, "Table 1 in full").
 
-    .venv/bin/python scripts/error_tail.py reports/table1/pn_drill_real-scan/samples.csv
+    .venv/bin/python scripts/error_tail.py reports/table1/pn_drill_real-scan/samples.csv \
+        [--method NAME]
+
+The method is the file's first unless ``--method`` names another (a report of several
+checkpoints, or with PoseCNN's rows, holds several).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -14,22 +19,28 @@ import numpy as np
 from eval.samples import SamplesError, read_samples
 
 
-def main(argv: list[str]) -> int:
-    if len(argv) != 1:
-        print("usage: error_tail.py SAMPLES_CSV", file=sys.stderr)
-        return 2
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("samples", type=Path, help="eval-run's samples.csv")
+    p.add_argument("--method", help="the method to read (default: the file's first)")
+    args = p.parse_args(argv)
     try:
-        scores = read_samples(Path(argv[0]))
+        scores = read_samples(args.samples, args.method)
     except SamplesError as exc:
         print(f"error_tail: {exc}", file=sys.stderr)
         return 2
     err = np.array([s.rot_err_deg for s in scores])
     occ = np.clip([s.occlusion for s in scores], 0, 1)
     e = err[(occ < 0.2) & np.isfinite(err)]
-    print(f"low O: n {len(e)}, median {np.median(e):.1f}, 90 % {np.percentile(e, 90):.1f}, "
+    if not len(e):
+        print(f"error_tail: {args.samples}: method {scores[0].method!r} has no case with a "
+              "pose at O < 0.2", file=sys.stderr)
+        return 2
+    print(f"{scores[0].method}, low O: n {len(e)}, median {np.median(e):.1f}, "
+          f"90 % {np.percentile(e, 90):.1f}, "
           + ", ".join(f"over {t}: {100 * np.mean(e > t):.1f} %" for t in (30, 90, 150)))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())

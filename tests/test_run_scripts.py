@@ -163,12 +163,20 @@ def samples_csv(path: Path, rows: list[tuple[str, str, str, float, float]]) -> P
 def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
     rows = [(0.05, 1.0), (0.1, 2.0), (0.15, 40.0), (0.19, 170.0), (0.5, 99.0), (-0.1, 3.0)]
     csv_path = samples_csv(tmp_path / "samples.csv",
-                           [("pn", f"f{i}", "", o, e) for i, (o, e) in enumerate(rows)])
-    out = subprocess.run([sys.executable, str(ROOT / "scripts/error_tail.py"), str(csv_path)],
-                         capture_output=True, text=True, check=True)
-    # five cases below O = 0.2 (the negative O clipped to 0): 1, 2, 3, 40, 170
-    assert out.stdout.startswith("low O: n 5, median 3.0, 90 % 118.0, over 30: 40.0 %, "
+                           [("pn", f"f{i}", "", o, e) for i, (o, e) in enumerate(rows)]
+                           + [("dg", "f0", "", 0.05, 7.0)])
+    script = [sys.executable, str(ROOT / "scripts/error_tail.py"), str(csv_path)]
+    out = subprocess.run(script, capture_output=True, text=True, check=True)
+    # five pn cases below O = 0.2 (the negative O clipped to 0): 1, 2, 3, 40, 170
+    assert out.stdout.startswith("pn, low O: n 5, median 3.0, 90 % 118.0, over 30: 40.0 %, "
                                  "over 90: 20.0 %, over 150: 20.0 %")
+    out = subprocess.run([*script, "--method", "dg"], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("dg, low O: n 1, median 7.0,")
+    (tmp_path / "not.csv").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")
+    for bad in ([*script, "--method", "yolo"], script[:2] + [str(tmp_path / "not.csv")]):
+        done = subprocess.run(bad, capture_output=True, text=True)
+        assert done.returncode == 2 and done.stderr.startswith("error_tail: ")
+        assert len(done.stderr.strip().splitlines()) == 1 and bad[2] in done.stderr
 
 
 def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
@@ -273,10 +281,10 @@ def test_half_turn_scores_a_registered_scan_as_eval_run_does(tiny_runs, scan_sce
     bins = {b["label"]: b for b in method["rot_err_deg"]["paper_bins"]}
     turned = {b["label"]: b for b in json.loads((tmp_path / "t.json").read_text())["bins"]}
     assert "| low |" in out.stdout and set(turned) == {"low", "moderate"}
+    assert all(b["n"] > 0 for b in turned.values())  # both bins compared
     for label, b in turned.items():
         assert b["n"] == bins[label]["n"]
-        if b["n"]:
-            assert b["mean"] == pytest.approx(bins[label]["mean"], abs=1e-6)
+        assert b["mean"] == pytest.approx(bins[label]["mean"], abs=1e-6)
 
 
 def test_segment_sizes_counts_what_the_shards_hold(drill80):

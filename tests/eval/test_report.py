@@ -151,7 +151,7 @@ def ycbv_runs(ycbv_fixture, tmp_path_factory):
     return runs
 
 
-def read_samples(out) -> list[dict]:
+def samples_rows(out) -> list[dict]:
     with open(out / "samples.csv") as fh:
         return list(csv.DictReader(fh))
 
@@ -167,7 +167,7 @@ def test_eval_run_on_the_ycbv_fixture(ycbv_fixture, ycbv_runs, tmp_path, monkeyp
     assert eval_main(["--checkpoint", str(ycbv_runs / "drill" / "best.pt"), "--ycbv", str(root),
                       "--posecnn-results", str(root / "results_PoseCNN_RSS2018"), *inputs,
                       "--object", "drill", "--out", str(out)]) == 0
-    rows = read_samples(out)
+    rows = samples_rows(out)
     assert {r["method"] for r in rows} == {"drill", "PoseCNN", "PoseCNN+ICP"}
     assert len(rows) == 3 * 3  # every method on every case
     by = {(r["method"], r["frame_id"]): r for r in rows}
@@ -303,7 +303,7 @@ def test_eval_run_on_synthetic_data_compares_checkpoints(drill80, synthetic_runs
     out = tmp_path / "report"
     assert eval_main([*synthetic_runs, "--data", str(drill80), "--object", "drill",
                       "--translation", "centroid", "--out", str(out)]) == 0
-    rows = read_samples(out)
+    rows = samples_rows(out)
     metrics = json.loads((out / "metrics.json").read_text())
     cases = metrics["cases"]
     assert len(rows) == 2 * cases and {r["method"] for r in rows} == {"pn", "dg"}
@@ -313,7 +313,7 @@ def test_eval_run_on_synthetic_data_compares_checkpoints(drill80, synthetic_runs
     # seeded: a second run gives the same errors
     assert eval_main([*synthetic_runs, "--data", str(drill80), "--object", "drill",
                       "--translation", "centroid", "--out", str(tmp_path / "again")]) == 0
-    assert read_samples(tmp_path / "again") == rows
+    assert samples_rows(tmp_path / "again") == rows
 
 
 def shrink_segment(shard, row: int, keep: int) -> None:
@@ -348,7 +348,7 @@ def test_small_and_empty_segments_are_cases(reference, synthetic_runs, tmp_path)
                       "--out", str(out)]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["cases"] == expected and metrics["skipped"] == {}
-    rows = {(r["method"], r["frame_id"]): r for r in read_samples(out)}
+    rows = {(r["method"], r["frame_id"]): r for r in samples_rows(out)}
     assert rows["pn", frames[0]]["output"] == "True"  # 5 points: scored
     assert rows["pn", frames[1]]["output"] == "False"  # no points: a miss
     for m in metrics["methods"].values():
@@ -393,5 +393,5 @@ def test_eval_reports_sweeps_by_level_and_occluder(reference, synthetic_runs, tm
     assert sum(cell_n(c)[0] for name in ("pn (none)", "pn (resting)", "pn (floating)")
                for c in achieved[name]) == cases
     assert (f"O=0.40: {per_level - 2} none, 1 resting, 1 floating" in report)
-    samples = [r for r in read_samples(out) if r["method"] == "pn" and r["group"] == "O=0.40"]
+    samples = [r for r in samples_rows(out) if r["method"] == "pn" and r["group"] == "O=0.40"]
     assert {r["frame_id"]: r["occluder"] for r in samples}["shard-00000.h5:1"] == "floating"
