@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# Issue 21's studies beside Table 1, in the WORK folder of scripts/table1.sh (its data/ and
+# runs/ are reused), end to end and resumable: rerun it and every dataset, run and report
+# continues or is skipped. Hours of CPU: run it in the background, e.g.
+#   setsid nohup bash scripts/table1_studies.sh /work/table1 > studies.log 2>&1 &
+# 1. The occlusion mismatch: PN drill with requested occlusion (resting occluders) mixed into
+#    the natural clutter, and the plain PN drill, each scored on a sweep and on the test set.
+# 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them.
+# 3. DG against PN: DG's variants screened at SCREEN_EPOCHS epochs on the drill, beside DG and
+#    PN at the same budget (scripts/paired_compare.py compares any two reports case by case).
+# 4. DG's upper bound on the drill scan.
+# Reports go into WORK/reports/{occmix,scan,screen5}; docs/learning.md reads them.
+set -uo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+WORK=${1:-table1_out}
+FRAMES=${FRAMES:-20000}
+EPOCHS=${EPOCHS:-15}
+SCREEN_EPOCHS=${SCREEN_EPOCHS:-5}
+BIN=${BIN:-$REPO/.venv/bin}  # the tools (another checkout's .venv/bin may be given)
+cd "$WORK" || { echo "table1_studies: $WORK: no such folder (run scripts/table1.sh first)"; exit 2; }
+
+data() {  # data OUT FLAGS...: a dataset, resumed when its folder exists
+  local out=$1; shift
+  grep -qs '"status": "complete"' "$out/manifest.json" && return 0
+  $BIN/sim-generate "$@" --workers 2 --out "$out" || echo "FAILED $out"
+}
+train() {  # train ARCH OBJECT DATA OUT EPOCHS FLAGS...
+  local arch=$1 obj=$2 d=$3 out=$4 epochs=$5; shift 5
+  [ -f "$out/DONE" ] && return 0
+  local resume=(); [ -f "$out/last.pt" ] && resume=(--resume)
+  echo "=== $(date -u +%FT%TZ) start $out"
+  $BIN/learn-train --data "$d" --object "$obj" --arch "$arch" --epochs "$epochs" --out "$out" \
+    "${resume[@]}" "$@" && touch "$out/DONE" || echo "FAILED $out"
+}
+report() {  # report CHECKPOINT DATA OBJECT OUT FLAGS...: eval-run, once
+  local ckpt=$1 d=$2 obj=$3 out=$4; shift 4
+  [ -f "$out/metrics.json" ] && return 0
+  $BIN/eval-run --checkpoint "$ckpt" --data "$d" --object "$obj" --out "$out" "$@" \
+    || echo "FAILED report $out"
+}
+screen() {  # screen ARCH SUFFIX FLAGS...: a short drill run and its report
+  local arch=$1 name=runs/screen5/${1}_drill$2; shift 2
+  train "$arch" drill data/drill_train "$name" "$SCREEN_EPOCHS" "$@"
+  report "$name/last.pt" data/drill_test drill "reports/${name#runs/}"
+}
+
+# 1. the occlusion mismatch
+data data/drill_occ --objects drill --frames $((FRAMES / 2)) --seed 2 \
+  --occlusion-dist uniform:0.1:0.8
+[ -f data/drill_sweep/sweep.json ] || $BIN/sim-sweep --objects drill --levels 0,0.2,0.4,0.6 \
+  --frames-per-level 500 --seed 3 --workers 2 --out data/drill_sweep
+train pn drill data/drill_train runs/pn_drill_occmix "$EPOCHS" --more-data data/drill_occ
+for run in pn_drill pn_drill_occmix; do
+  report "runs/$run/last.pt" data/drill_sweep drill "reports/occmix/${run}_sweep"
+  report "runs/$run/last.pt" data/drill_test drill "reports/occmix/${run}_test"
+done
+# 2. the upper bounds: trained on the scan, tested on the scan
+for obj in drill banana; do
+  data "data/${obj}_scan_train" --assets "data/scans/$obj" --objects "$obj" \
+    --frames "$FRAMES" --seed 0
+  train pn "$obj" "data/${obj}_scan_train" "runs/pn_${obj}_scan" "$EPOCHS"
+  report "runs/pn_${obj}_scan/last.pt" "data/${obj}_scan_test" "$obj" \
+    "reports/scan/pn_${obj}_scan"
+done
+# 3. DG's variants: WangYueFt/dgcnn's PyTorch max+avg pooling; the recipe's peak lr halved (it
+#    was tuned on PN); no gradient clipping; its TensorFlow layers; its k = 20 (the paper: 10)
+mkdir -p runs/screen5
+screen pn ""
+screen dg ""
+screen dg _maxavg --pool max+avg
+screen dg _lr1e-3 --lr 0.001
+screen dg _noclip --clip-grad 0
+screen dg _tf --dgcnn tensorflow
+screen dg _k20 --k 20
+# 4. DG's upper bound on the drill scan
+train dg drill data/drill_scan_train runs/dg_drill_scan "$EPOCHS"
+report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_drill_scan
+echo "table1_studies: ALL DONE"
