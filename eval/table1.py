@@ -60,7 +60,7 @@ class Table1Row:
     epochs: int
     train_frames: int
     command: str
-    moderate_under_half: float = math.nan  # the mean over 0.2 <= O < 0.5
+    moderate_under_half: float = math.nan  # the judged error's mean over 0.2 <= O < 0.5
     n_moderate_under_half: int = 0
     loss: str = "geodesic"       # the training loss: "geodesic" (the paper's) or "symmetric"
     low_sym: float = math.nan    # symmetry-aware means, for an object with a declared symmetry
@@ -119,8 +119,7 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
                               ("low", "moderate")) if sym else (math.nan, math.nan))
     config = checkpoint["config"]
     judged_errors = sym if sym and config["loss"] == "symmetric" else errors
-    under_half = pooled(PaperCell.of(judged_errors["fine_bins"], label)
-                        for label in ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
+    under_half = pooled(judged_errors["fine_bins"], ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     return Table1Row(method=config["arch"], object=column_of(metrics["object"]["name"]),
                      test=test, low=low.mean, moderate=moderate.mean, n_low=low.n,
                      n_moderate=moderate.n, moderate_under_half=under_half.mean,
@@ -129,11 +128,17 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
                      low_sym=low_sym, moderate_sym=moderate_sym)
 
 
-def pooled(cells) -> PaperCell:
-    """The mean and count of several bins together (their n-weighted mean)."""
-    cells = [c for c in cells if c.n > 0]
-    n = sum(c.n for c in cells)
-    return PaperCell(n, sum(c.n * c.mean for c in cells) / n if n else math.nan)
+def pooled(fine_bins: list[dict], labels: tuple[str, ...]) -> PaperCell:
+    """The bins ``labels`` of metrics.json's ``fine_bins`` together: n counts every case, the
+    mean is over the cases with a pose (each bin's mean weighted by its n less its misses,
+    ``no_output``), as eval-run's own means are."""
+    chosen = [b for b in fine_bins if b["label"] in labels]
+    if len(chosen) != len(labels):
+        raise KeyError(f"fine bins {', '.join(labels)}: not all in metrics.json")
+    posed = [(b["n"] - b.get("no_output", 0), b["mean"]) for b in chosen]
+    with_pose = sum(k for k, _ in posed)
+    return PaperCell(sum(int(b["n"]) for b in chosen),
+                     sum(k * m for k, m in posed if k) / with_pose if with_pose else math.nan)
 
 
 def read_table(path: Path) -> list[Table1Row]:
@@ -200,7 +205,7 @@ def markdown(rows: list[Table1Row]) -> str:
     """The table: each row with the paper's figure for its object and method beside it."""
     lines = ["| object | method | loss | test | ours: low / moderate (deg) "
              "| symmetry-aware: low / moderate | n low / moderate "
-             "| paper +gt: low / moderate | goal | moderate, O < 0.5 only (n) | epochs "
+             "| paper +gt: low / moderate | goal | judged moderate, O < 0.5 only (n) | epochs "
              "| train frames |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

@@ -55,6 +55,14 @@ def test_a_row_takes_the_paper_bins_by_label_and_the_training_from_the_checkpoin
     assert math.isnan(r.low_sym) and math.isnan(r.moderate_sym)  # the drill declares none
 
 
+def test_the_moderate_mean_under_half_leaves_the_misses_out_of_the_mean():
+    # 0.2-0.3: 30 cases of which 10 without a pose, mean 2 over the other 20; 0.3-0.4: 10, mean 6
+    m = metrics()
+    m["methods"]["dg_drill"]["rot_err_deg"]["fine_bins"][0]["no_output"] = 10
+    r = row_from_report(m, "dg_drill", CHECKPOINT, 20000, "synthetic", "cmd")
+    assert r.n_moderate_under_half == 40 and r.moderate_under_half == pytest.approx(100 / 30)
+
+
 def test_a_symmetric_object_has_aware_means_and_the_symmetric_loss_is_judged_on_them():
     # the paper's DG+gt clamp row is 34.1 / 68.2 (docs/design.md)
     plain = row(name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
