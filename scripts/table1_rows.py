@@ -1,4 +1,4 @@
-"""Table 1's rows from the finished runs of runs/table1_train.sh (issue 21), and the released
+"""Table 1's rows from the finished runs of scripts/table1.sh (issue 21), and the released
 weights behind them (issue 24).
 
 For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file
@@ -7,8 +7,9 @@ the object's held-out test set (``DATA/OBJ_test``), and for an object with regis
 scenes (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as
 scripts/table1.sh makes them) the "real-scan" row. The rows
 (with the float32 figures, the file's path and sha256) go into --table; the table beside the
-paper's goes into --doc between its table1 markers, and the float32 / float16 comparison into
-weights/README.md between its precision markers. Rerunning redoes every finished run (cheap:
+paper's goes into --doc between its table1 markers and as a figure into --figure
+(scripts/plot_table1.py), and the float32 / float16 comparison into weights/README.md between
+its precision markers. Rerunning redoes every finished run (cheap:
 evaluation only, and an existing report or weights file newer than its model is reused).
 
     .venv/bin/python scripts/table1_rows.py --runs WORK/runs --data WORK/data
@@ -23,6 +24,7 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from plot_table1 import plot
 from study_learning import write_section
 
 from eval.cli import main as eval_main
@@ -133,13 +135,15 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--runs", type=Path, required=True, help="the runs of runs/table1_train.sh")
+    p.add_argument("--runs", type=Path, required=True, help="the runs of scripts/table1.sh")
     p.add_argument("--data", type=Path, required=True, help="their data (OBJ_train, OBJ_test)")
     p.add_argument("--reports", type=Path, default=Path("reports/table1"))
     p.add_argument("--table", type=Path, default=ROOT / "docs/results/table1.json")
     p.add_argument("--doc", type=Path, default=ROOT / "docs/learning.md")
     p.add_argument("--weights", type=Path, default=WEIGHTS_DIR, help="where the files go")
     p.add_argument("--weights-doc", type=Path, default=WEIGHTS_DIR / "README.md")
+    p.add_argument("--figure", type=Path, default=ROOT / "docs/img/table1.png",
+                   help="the table as a figure (scripts/plot_table1.py)")
     args = p.parse_args()
     rows, lines = read_table(args.table), []
     for spec in ROWS:
@@ -160,7 +164,8 @@ def main() -> int:
                       "| float16 file: low / moderate | difference |\n|---|---|---|---|---|---|\n"
                       + "\n".join(lines) + "\n<!-- precision:end -->",
                       "<!-- precision:begin -->", "<!-- precision:end -->")
-    print(f"table1_rows: {len(rows)} rows in {args.table}")
+    plot(rows, args.figure)
+    print(f"table1_rows: {len(rows)} rows in {args.table}, figure {args.figure}")
     return 0
 
 
