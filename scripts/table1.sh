@@ -19,18 +19,7 @@ BIN=$REPO/.venv/bin
 declare -A SCAN=([drill]=035_power_drill [banana]=011_banana)
 mkdir -p "$WORK" && cd "$WORK" || exit 2
 
-data() {  # data OUT FLAGS...: a dataset, resumed when its folder exists
-  local out=$1; shift
-  grep -qs '"status": "complete"' "$out/manifest.json" && return 0
-  $BIN/sim-generate "$@" --workers 2 --out "$out" || echo "FAILED $out"
-}
-train() {  # train ARCH OBJECT OUT FLAGS...
-  local arch=$1 obj=$2 out=$3; shift 3
-  [ -f "$out/DONE" ] && return 0
-  local resume=(); [ -f "$out/last.pt" ] && resume=(--resume)
-  $BIN/learn-train --data "data/${obj}_train" --object "$obj" --arch "$arch" \
-    --epochs "$EPOCHS" --out "$out" "${resume[@]}" "$@" && touch "$out/DONE" || echo "FAILED $out"
-}
+source "$REPO/scripts/run_steps.sh"
 
 for obj in $OBJECTS; do
   data "data/${obj}_train" --objects "$obj" --frames "$FRAMES" --seed 0
@@ -42,9 +31,11 @@ for obj in $OBJECTS; do
     data "data/${obj}_scan_test" --assets "data/scans/$obj" --objects "$obj" \
       --frames "$TEST_FRAMES" --seed 1
   fi
-  for arch in pn dg; do train "$arch" "$obj" "runs/${arch}_$obj"; done
+  for arch in pn dg; do train "$arch" "$obj" "data/${obj}_train" "runs/${arch}_$obj" "$EPOCHS"; done
   if [ "$obj" = clamp ]; then
-    for arch in pn dg; do train "$arch" clamp "runs/${arch}_clamp_sym" --loss symmetric; done
+    for arch in pn dg; do
+      train "$arch" clamp data/clamp_train "runs/${arch}_clamp_sym" "$EPOCHS" --loss symmetric
+    done
   fi
 done
 $BIN/python "$REPO/scripts/table1_rows.py" --runs runs --data data --reports reports

@@ -19,25 +19,7 @@ SCREEN_EPOCHS=${SCREEN_EPOCHS:-5}
 BIN=${BIN:-$REPO/.venv/bin}  # the tools (another checkout's .venv/bin may be given)
 cd "$WORK" || { echo "table1_studies: $WORK: no such folder (run scripts/table1.sh first)"; exit 2; }
 
-data() {  # data OUT FLAGS...: a dataset, resumed when its folder exists
-  local out=$1; shift
-  grep -qs '"status": "complete"' "$out/manifest.json" && return 0
-  $BIN/sim-generate "$@" --workers 2 --out "$out" || echo "FAILED $out"
-}
-train() {  # train ARCH OBJECT DATA OUT EPOCHS FLAGS...
-  local arch=$1 obj=$2 d=$3 out=$4 epochs=$5; shift 5
-  [ -f "$out/DONE" ] && return 0
-  local resume=(); [ -f "$out/last.pt" ] && resume=(--resume)
-  echo "=== $(date -u +%FT%TZ) start $out"
-  $BIN/learn-train --data "$d" --object "$obj" --arch "$arch" --epochs "$epochs" --out "$out" \
-    "${resume[@]}" "$@" && touch "$out/DONE" || echo "FAILED $out"
-}
-report() {  # report CHECKPOINT DATA OBJECT OUT FLAGS...: eval-run, once
-  local ckpt=$1 d=$2 obj=$3 out=$4; shift 4
-  [ -f "$out/metrics.json" ] && return 0
-  $BIN/eval-run --checkpoint "$ckpt" --data "$d" --object "$obj" --out "$out" "$@" \
-    || echo "FAILED report $out"
-}
+source "$REPO/scripts/run_steps.sh"
 screen() {  # screen ARCH SUFFIX FLAGS...: a short drill run and its report
   local arch=$1 name=runs/screen5/${1}_drill$2; shift 2
   train "$arch" drill data/drill_train "$name" "$SCREEN_EPOCHS" "$@"
