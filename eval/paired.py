@@ -21,7 +21,7 @@ for heavy tails at small n (the top bins of O, n of 50-100): read it as nominal 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy import stats
@@ -64,6 +64,11 @@ class PairedDifference:
         if self.ci_lo > 0:
             return "B worse"
         return "not resolved"
+
+    def to_json(self) -> dict:
+        """The fields and the verdict, NaN as None (JSON has no NaN)."""
+        return {k: None if isinstance(v, float) and math.isnan(v) else v
+                for k, v in asdict(self).items()} | {"verdict": self.verdict}
 
 
 def paired_difference(err_a: np.ndarray, err_b: np.ndarray, label: str = "all",

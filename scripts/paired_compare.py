@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +44,6 @@ def read_errors(path: Path, method: str | None, flag: str
         raise InputError(f"{flag} {path}: method {scores[0].method!r} has "
                          f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
     return scores[0].method, cases
-
-
-def _json_value(v):
-    return None if isinstance(v, float) and math.isnan(v) else v
 
 
 def plot(rows: list[PairedDifference], name_a: str, name_b: str, path: Path) -> None:
@@ -117,8 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps(
             {"a": {"method": name_a, "samples": str(args.a)},
              "b": {"method": name_b, "samples": str(args.b)},
-             "bins": [{k: _json_value(v) for k, v in asdict(r).items()}
-                      | {"verdict": r.verdict} for r in rows]}, indent=1) + "\n")
+             "bins": [r.to_json() for r in rows]}, indent=1) + "\n")
     if args.plot:
         plot(rows, name_a, name_b, args.plot)
     return 0

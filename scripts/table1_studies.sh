@@ -7,7 +7,8 @@
 #    the natural clutter, and the plain PN drill, each scored on a sweep and on the test set.
 # 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them.
 # 3. DG against PN: DG's variants screened at SCREEN_EPOCHS epochs on the drill, beside DG and
-#    PN at the same budget (scripts/paired_compare.py compares any two reports case by case).
+#    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
+#    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
 # Reports go into WORK/reports/{occmix,scan,screen5}; docs/learning.md reads them.
 set -uo pipefail

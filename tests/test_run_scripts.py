@@ -210,6 +210,38 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
         assert "Traceback" not in bad.stderr
 
 
+def test_screen_table_reads_each_run_against_the_reference_case_by_case(tmp_path):
+    cases = [("f0", 0.1), ("f1", 0.3), ("f2", 0.7)]  # low, 0.2-0.5, moderate above 0.5
+    for run, errors in (("dg", (2.0, 10.0, 20.0)), ("dg_k20", (1.0, 6.0, 30.0)),
+                        ("pn", (2.0, 10.0, 20.0))):
+        (tmp_path / run).mkdir()
+        samples_csv(tmp_path / run / "samples.csv",
+                    [(run, f, "", o, e) for (f, o), e in zip(cases, errors)])
+    script = [sys.executable, str(ROOT / "scripts/screen_table.py"),
+              str(tmp_path / "dg/samples.csv"), str(tmp_path / "dg_k20/samples.csv"),
+              str(tmp_path / "pn/samples.csv")]
+    out = subprocess.run([*script, "--json", str(tmp_path / "s.json"), "--plot",
+                          str(tmp_path / "s.png")], capture_output=True, text=True, check=True)
+    # dg_k20 - dg: low -1; moderate (-4 + 10) / 2 = +3, better on one of two; 0.2-0.5: -4
+    assert "the reference, dg, has means 2.00, 15.00, 10.00." in out.stdout
+    assert ("| dg_k20 | 1.00 | 18.00 | 6.00 | -1.00 [-1.00, -1.00], 100 % | +3.00 [-4.00, "
+            "+10.00], 50 % | -4.00 [-4.00, -4.00], 100 % |") in out.stdout
+    assert "| pn | 2.00 | 15.00 | 10.00 | +0.00 [+0.00, +0.00], 0 % |" in out.stdout
+    runs = json.loads((tmp_path / "s.json").read_text())["runs"]
+    assert [r["run"] for r in runs] == ["dg_k20", "pn"]
+    assert [b["n"] for b in runs[0]["bins"]] == [1, 2, 1]
+    assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    (tmp_path / "short").mkdir()
+    samples_csv(tmp_path / "short/samples.csv", [("x", "f0", "", 0.1, 1.0)])
+    for bad, message in (([*script[:3], str(tmp_path / "short/samples.csv")],
+                          "not the same cases (2 cases in one only)"),
+                         ([*script, "--plot", str(tmp_path / "no/s.png")],
+                          "--plot " + str(tmp_path / "no/s.png") + ": its folder does not exist")):
+        done = subprocess.run(bad, capture_output=True, text=True)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert done.stderr.startswith("screen_table: ") and "Traceback" not in done.stderr
+
+
 def test_plot_table1_draws_each_row_by_its_judged_error_beside_the_paper(tmp_path):
     import math
 
