@@ -2,7 +2,7 @@
 
     eval-run --checkpoint runs/pn/best.pt --checkpoint runs/dg/best.pt \\
              --data data/drill_test --object drill --out reports/drill
-    eval-run --pretrained pn:drill --data data/drill_test --object drill --out reports/shipped
+    eval-run --pretrained pn:drill --data data/drill_test    # report in reports/drill_test
     eval-run --checkpoint runs/pn/best.pt --ycbv YCB_Video_Dataset \\
              --posecnn-results YCB_Video_Dataset/results_PoseCNN_RSS2018 \\
              --segmentation posecnn --translation posecnn --object drill --out reports/ycbv
@@ -11,7 +11,9 @@
     eval-run --pretrained pn:drill --data data/drill_scan_test \\
              --registration data/scans/035_power_drill/registration.json --object drill ...
 
---data takes a sim-generate dataset or a sim-sweep folder (one row per level). Every method is
+--data takes a sim-generate dataset or a sim-sweep folder (one row per level). --object defaults
+to the object the models were trained on, --out to reports/NAME, NAME the test set's folder
+(or YCB-Video or BOP root). Every method is
 scored on every case; a method without a pose for a case (PoseCNN's missed detection, a segment
 without points) scores a miss (infinite error), counted per method under "no output". Cases are
 binned on O clipped to [0, 1]; AUCs are the YCB-Video toolbox's VOCap. Writes report.md,
@@ -35,7 +37,7 @@ from learn.data import DataError
 from learn.kernels import check_backend as check_kernel_backend
 from learn.memory import keep_freed_memory
 from learn.precision import Precision
-from learn.weights import pretrained_path
+from learn.weights import load_model_file, pretrained_path
 from sim.assets import AssetError
 from sim.core.errors import ConfigError, fail
 from sim.dataset.shards import ShardError
@@ -66,12 +68,29 @@ def build_parser() -> argparse.ArgumentParser:
     add("--registration", metavar="JSON",
         help="registration.json of sim-assets register: score models of the built-in on test "
              "scenes of the registered scan")
-    add("--object", required=True)
-    add("--out", required=True, metavar="REPORT")
+    add("--object", help="the test object (default: the one the models were trained on)")
+    add("--out", metavar="REPORT",
+        help="the report's folder (default: reports/NAME, NAME the test set's folder)")
     add("--seed", type=int, default=0, help="seed of the test-time point sampling")
     add("--precision", choices=get_args(Precision), default="fp32",
         help="the networks' per-point products in float32 (default) or bfloat16")
     return p
+
+
+def trained_object(checkpoints: list[str | Path]) -> str:
+    """The object all the models were trained on (--object's default); DataError when there
+    are none or they differ."""
+    names = sorted({load_model_file(p)["object"]["name"] for p in checkpoints})
+    if len(names) != 1:
+        raise DataError("--object: required " + (
+            f"when the models were trained on different objects ({', '.join(names)})" if names
+            else "without a --checkpoint or --pretrained"))
+    return names[0]
+
+
+def default_out(source: str) -> Path:
+    """--out's default: reports/NAME, NAME the test set's folder."""
+    return Path("reports") / Path(source).resolve().name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,23 +102,25 @@ def main(argv: list[str] | None = None) -> int:
         if not checkpoints and not args.posecnn_results:
             raise DataError("give at least one --checkpoint or --pretrained (or "
                             "--posecnn-results for the PoseCNN rows alone)")
+        obj = args.object or trained_object(checkpoints)
+        out = Path(args.out) if args.out else default_out(args.data or args.bop or args.ycbv)
         if args.data:
-            test = synthetic_test_set(args.data, args.object, args.translation)
+            test = synthetic_test_set(args.data, obj, args.translation)
         elif args.bop:
-            test = bop_test_set(args.bop, args.split, args.object, args.targets,
+            test = bop_test_set(args.bop, args.split, obj, args.targets,
                                 args.translation, args.bop_occlusion)
         else:
-            test = ycbv_test_set(args.ycbv, args.object, args.list, args.segmentation,
+            test = ycbv_test_set(args.ycbv, obj, args.list, args.segmentation,
                                  args.translation, args.posecnn_results)
         registration = read_registration(args.registration) if args.registration else None
         if registration is not None:
             test = in_registered_frame(test, registration, args.translation)
         scores = evaluate(checkpoints, test, args.seed, registration, args.precision)
-        write_report(Path(args.out), test, scores)
+        write_report(out, test, scores)
     except (DataError, CheckpointError, AssetError, ShardError, YCBVError, BOPError,
             ConfigError, KeyError) as exc:
         return fail("eval-run", exc)
-    print(f"eval-run: {len(test.cases)} cases; report in {Path(args.out) / 'report.md'}")
+    print(f"eval-run: {len(test.cases)} cases; report in {out / 'report.md'}")
     return 0
 
 

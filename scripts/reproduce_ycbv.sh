@@ -3,7 +3,8 @@
 #   (a) the paper's: train on YCB-Video's training frames plus data_syn, test on the keyframes
 #       with ground-truth and with PoseCNN segmentation and translation;
 #   (b) ours: train on synthetic data generated with YCB-Video's own models, same tests.
-#   (c) with PRETRAINED=1, only the shipped weights (weights/README.md), nothing trained: each
+#   (c) with PRETRAINED=1, only the shipped weights (weights/README.md; the clamp's with either
+#       loss), nothing trained: each
 #       YCB-Video model registered to its built-in (sim-assets register), then the same tests
 #       with --registration moving YCB-Video's poses into the built-in frame.
 # Usage: bash scripts/reproduce_ycbv.sh YCB_ROOT [OUT] ; sizes via FRAMES, EPOCHS, OBJECTS, ARCHS.
@@ -23,8 +24,11 @@ declare -A YCB_NAME=([banana]=011_banana [drill]=035_power_drill [clamp]=052_ext
                      [pitcher]=019_pitcher_base)
 if [ "${PRETRAINED:-0}" = 1 ]; then
   for object in $OBJECTS; do
-    models=(); for arch in $ARCHS; do
-      [ -f "weights/${arch}_$object.pt" ] && models+=(--pretrained "$arch:$object"); done
+    models=(); for arch in $ARCHS; do  # the clamp's symmetric-loss models too
+      for sym in "" -sym; do
+        [ -f "weights/${arch}_$object${sym/-/_}.pt" ] && models+=(--pretrained "$arch:$object$sym")
+      done
+    done
     [ ${#models[@]} -gt 0 ] || { echo "reproduce: no shipped weights for $object"; continue; }
     reg="$OUT/registered/$object/${YCB_NAME[$object]}/registration.json"
     [ -f "$reg" ] || $BIN/sim-assets --assets "$ROOT/models" register "$object" \

@@ -82,14 +82,15 @@ def test_a_damaged_or_truncated_file_is_refused_by_name(exported, tmp_path):
     # one byte in the middle of the largest tensor's storage (torch zips tensors uncompressed)
     raw = torch.load(path, weights_only=True)
     big = max(raw["model"].values(), key=lambda t: t.numel()).numpy().tobytes()
-    at = bytes(data).find(big[:64]) + len(big) // 2
-    assert at > 64
-    data[at] ^= 0x55
+    start = bytes(data).find(big[:64])
+    assert start > 0
+    data[start + len(big) // 2] ^= 0x55
     damaged = tmp_path / "damaged.pt"
     damaged.write_bytes(bytes(data))
     truncated = tmp_path / "truncated.pt"
     truncated.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    for bad, why in ((damaged, "damaged"), (truncated, "truncated or damaged")):
+    for bad, why in ((damaged, r"damaged \(its tensors' sha256 differs"),
+                     (truncated, "truncated or damaged")):
         with pytest.raises(CheckpointError, match=f"{bad.name}: .*{why}"):
             load_model_file(bad)
 

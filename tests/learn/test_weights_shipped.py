@@ -1,5 +1,7 @@
-"""The files of weights/: each row of docs/results/table1.json that names one has its sha256,
-stays under 5 MB, and scores under 20 degrees at low occlusion on scenes the test generates
+"""The files of weights/: every synthetic row of docs/results/table1.json names one, by its
+sha256; each stays under 5 MB, holds float16 weights of the row's object without optimiser
+state, and run as ``eval-run --pretrained ARCH:OBJECT --data DIR`` (the object and the report's
+folder by default) scores under 20 degrees at low occlusion on scenes the test generates
 (random rotations score 126.5). For an object with a declared symmetry (the clamp) the score is
 the symmetry-aware error; a model whose own synthetic row is above 20 degrees there (the clamp
 trained with the paper's plain loss, which cannot tell the two poses of the half turn apart:
@@ -8,20 +10,35 @@ docs/learning.md) must score under its row's figure plus 10 degrees instead."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
+import torch
 
 from eval.cli import main as eval_main
 from eval.table1 import read_table
-from learn.weights import MAX_BYTES, WEIGHTS_DIR, file_sha256, load_model_file
+from learn.checkpoint import read_torch_file
+from learn.weights import (
+    FORMAT,
+    MAX_BYTES,
+    WEIGHTS_DIR,
+    file_sha256,
+    is_statistic,
+    load_model_file,
+)
+from sim.assets import load_catalog
 from tests.helpers import ROOT
 
-ROWS = [r for r in read_table(ROOT / "docs/results/table1.json") if r.weights]
+TABLE = read_table(ROOT / "docs/results/table1.json")
+ROWS = [r for r in TABLE if r.weights]
 FILES = sorted({r.weights for r in ROWS})
 
 
-def test_the_table_ships_weights_and_every_file_is_in_it():
+def test_every_synthetic_row_ships_its_file_and_every_file_is_in_the_table():
     assert ROWS, "no row of docs/results/table1.json names a weights file"
+    unshipped = [(r.method, r.object, r.loss) for r in TABLE
+                 if r.test == "synthetic" and not r.weights]
+    assert not unshipped, f"synthetic rows without weights: {unshipped}"
     assert {str(p.relative_to(ROOT)) for p in WEIGHTS_DIR.glob("*.pt")} == set(FILES)
 
 
@@ -30,10 +47,16 @@ def test_each_row_names_its_file_by_sha256(row):
     path = ROOT / row.weights
     assert path.stat().st_size <= MAX_BYTES
     assert file_sha256(path) == row.sha256
+    raw = read_torch_file(path)
+    assert raw["format"] == FORMAT and not {"optimizer", "scheduler"} & raw.keys()
+    learned = {k: v.dtype for k, v in raw["model"].items()
+               if v.is_floating_point() and not is_statistic(k)}
+    assert learned and set(learned.values()) == {torch.float16}
     payload = load_model_file(path)
     assert payload["arch"] == row.method and payload["epochs"] == row.epochs
-    assert payload["config"]["loss"] == row.loss
+    assert payload["config"]["loss"] == row.loss and payload["config"]["points"] == 256
     assert payload["training_data"]["frames"] == row.train_frames
+    assert payload["object"]["name"] == load_catalog().resolve(row.object)
 
 
 @pytest.fixture(scope="module")
@@ -55,18 +78,15 @@ def low_occlusion_scenes(tmp_path_factory):
 
 @pytest.mark.parametrize("path", FILES)
 def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_scenes,
-                                                            tmp_path):
-    obj = load_model_file(ROOT / path)["object"]["name"]
-    short = {"035_power_drill": "drill", "011_banana": "banana",
-             "052_extra_large_clamp": "clamp", "019_pitcher_base": "pitcher"}[obj]
-    out = tmp_path / "report"
-    assert eval_main(["--checkpoint", str(ROOT / path), "--data",
-                      str(low_occlusion_scenes(short)), "--object", short, "--out",
-                      str(out)]) == 0
-    metrics = json.loads((out / "metrics.json").read_text())
+                                                            tmp_path, monkeypatch):
+    (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
+    stem = Path(path).stem  # pn_clamp_sym -> pn:clamp-sym
+    name = stem.replace("_", ":", 1).replace("_sym", "-sym")
+    monkeypatch.chdir(tmp_path)
+    assert eval_main(["--pretrained", name, "--data", str(low_occlusion_scenes(row.object))]) == 0
+    metrics = json.loads((tmp_path / "reports/ds/metrics.json").read_text())
     (method,) = metrics["methods"].values()
     error = "rot_err_sym_deg" if "rot_err_sym_deg" in method else "rot_err_deg"
     low = next(b for b in method[error]["paper_bins"] if b["label"] == "low")
-    (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
     own = row.low_sym if error == "rot_err_sym_deg" else row.low
     assert low["n"] >= 10 and low["mean"] < (own + 10.0 if own > 20.0 else 20.0)
