@@ -27,3 +27,20 @@ def test_a_registered_scan_is_scored_only_with_its_registration(tiny_runs, scan_
     assert eval_main([*args, "--registration", str(tmp_path), "--out", str(tmp_path / "d")]) == 2
     assert "expected the registration.json" in capsys.readouterr().err
     assert not any((tmp_path / d).exists() for d in "acd")
+
+
+def test_object_and_report_folder_default_to_the_models_and_the_test_set(
+        tiny_runs, drill80, tmp_path, monkeypatch, capsys):
+    """Without --object the test object is the one the models were trained on (they must
+    agree); without --out the report goes into reports/NAME, NAME the test set's folder."""
+    from tests.helpers import ROOT
+
+    monkeypatch.chdir(tmp_path)
+    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80)]) == 0
+    metrics = json.loads((tmp_path / "reports" / drill80.name / "metrics.json").read_text())
+    assert metrics["object"]["name"] == "035_power_drill"
+    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--checkpoint",
+                      str(ROOT / "weights/pn_banana.pt"), "--data", str(drill80)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("eval-run: error: --object: required when the models were trained on "
+                   "different objects (011_banana, 035_power_drill)")
