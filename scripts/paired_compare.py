@@ -4,7 +4,8 @@ better and the sign test's p. Prints a Markdown table; ``--json`` writes the row
 both figures by fine bin of O.
 
     .venv/bin/python scripts/paired_compare.py reports/pn/samples.csv reports/dg/samples.csv \
-        [--method-a NAME] [--method-b NAME] [--json out.json] [--plot out.png]
+        [--method-a NAME] [--method-b NAME] [--error rot_err_sym_deg] [--json out.json] \
+        [--plot out.png]
 
 Each CSV is eval-run's samples.csv; a method is picked by name when the file holds several
 (default: the file's first). Cases are paired by (frame_id, group): a sim-sweep set repeats a
@@ -22,6 +23,7 @@ import numpy as np
 
 from eval.binning import FINE_BINS, PAPER_BINS
 from eval.paired import PairedDifference, paired_bins
+from eval.results import ROTATION_ERRORS
 from eval.samples import SamplesError, read_samples
 
 
@@ -32,14 +34,15 @@ class InputError(ValueError):
 Case = tuple[str, str]  # (frame_id, group)
 
 
-def read_errors(path: Path, method: str | None, flag: str
+def read_errors(path: Path, method: str | None, flag: str, error: str = "rot_err_deg"
                 ) -> tuple[str, dict[Case, tuple[float, float]]]:
-    """(method, {(frame_id, group): (occlusion, rot_err_deg)}) of one samples.csv."""
+    """(method, {(frame_id, group): (occlusion, the error named ``error``, degrees)}) of one
+    samples.csv."""
     try:
         scores = read_samples(path, method)
     except SamplesError as exc:
         raise InputError(f"{flag} {exc}") from exc
-    cases = {(s.frame_id, s.group): (s.occlusion, s.rot_err_deg) for s in scores}
+    cases = {(s.frame_id, s.group): (s.occlusion, s.error(error)) for s in scores}
     if len(cases) != len(scores):
         raise InputError(f"{flag} {path}: method {scores[0].method!r} has "
                          f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
@@ -80,12 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("b", type=Path, help="samples.csv of method B")
     p.add_argument("--method-a", help="the method of A's file (default: its first)")
     p.add_argument("--method-b", help="the method of B's file (default: its first)")
+    p.add_argument("--error", choices=ROTATION_ERRORS, default="rot_err_deg",
+                   help="the plain rotation error (default) or the symmetry-aware one")
     p.add_argument("--json", type=Path, help="also write the rows here")
     p.add_argument("--plot", type=Path, help="also draw the fine bins here (PNG)")
     args = p.parse_args(argv)
     try:
-        name_a, a = read_errors(args.a, args.method_a, "A")
-        name_b, b = read_errors(args.b, args.method_b, "B")
+        name_a, a = read_errors(args.a, args.method_a, "A", args.error)
+        name_b, b = read_errors(args.b, args.method_b, "B", args.error)
         if a.keys() != b.keys():
             raise InputError(f"{args.a} and {args.b}: not the same cases "
                              f"({len(a.keys() ^ b.keys())} cases in one only)")
@@ -99,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     occlusion = np.array([a[i][0] for i in ids])
     rows = paired_bins(np.array([a[i][1] for i in ids]), np.array([b[i][1] for i in ids]),
                        occlusion, [*PAPER_BINS, ("all", 0.0, 1.0), *FINE_BINS])
-    print(f"A = {name_a} ({args.a}), B = {name_b} ({args.b}); rotation error, degrees\n")
+    print(f"A = {name_a} ({args.a}), B = {name_b} ({args.b}); {args.error}, degrees\n")
     print("| O bin | n | misses A / B | A mean | B mean | B - A (95% CI) | B better on | sign p "
           "| mean verdict |")
     print("|---|---|---|---|---|---|---|---|---|")

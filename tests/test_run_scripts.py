@@ -154,10 +154,11 @@ def test_study_precision_verdict_against_the_seed_spread():
     assert verdict(runs([10.0, 10.5], [12.0, 12.0]))[0].endswith("above float32's")
 
 
-def samples_csv(path: Path, rows: list[tuple[str, str, str, float, float]]) -> Path:
-    """A samples.csv of (method, frame_id, group, occlusion, rot_err_deg) rows."""
-    write_samples(path, [Score(m, f, g, "", "035_power_drill", o, True, e, e)
-                         for m, f, g, o, e in rows])
+def samples_csv(path: Path, rows: list[tuple]) -> Path:
+    """A samples.csv of (method, frame_id, group, occlusion, rot_err_deg[, rot_err_sym_deg])
+    rows (the symmetry-aware error the plain one where not given)."""
+    write_samples(path, [Score(m, f, g, "", "035_power_drill", o, True, e, sym[0] if sym else e)
+                         for m, f, g, o, e, *sym in rows])
     return path
 
 
@@ -198,6 +199,15 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
     bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
     assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "too few cases"
     assert bins["0.9-1.0"]["n"] == 0 and bins["0.9-1.0"]["diff"] is None  # NaN is not JSON
+    # the symmetry-aware error: A's case f2 (plain 170) is 1 degree off the half turn
+    samples_csv(tmp_path / "a_sym.csv", [("pn", "f0", "0.0", 0.1, 1.0),
+                                         ("pn", "f0", "0.2", 0.1, 2.0),
+                                         ("pn", "f2", "0.0", 0.5, 170.0, 1.0)])
+    sym = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
+                          str(tmp_path / "a_sym.csv"), str(tmp_path / "b.csv"), "--error",
+                          "rot_err_sym_deg"], capture_output=True, text=True, check=True)
+    assert "rot_err_sym_deg, degrees" in sym.stdout
+    assert "| moderate | 1 | 0 / 0 | 1.00 | 4.00 | +3.00 [+3.00, +3.00] | 0 % |" in sym.stdout
     samples_csv(tmp_path / "c.csv", [("dg", "f0", "0.0", 0.1, 2.0)])
     samples_csv(tmp_path / "d.csv", [("dg", "f0", "0.0", 0.1, 2.0), ("dg", "f0", "0.0", 0.1, 3.0)])
     (tmp_path / "e.csv").write_text("method,occlusion,rot_err_deg\ndg,0.1,2.0\n")
