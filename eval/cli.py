@@ -23,6 +23,7 @@ metrics.json, samples.csv and PNG plots into --out (docs/reproduce.md: what is c
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import get_args
@@ -89,8 +90,14 @@ def trained_object(checkpoints: list[str | Path]) -> str:
 
 
 def default_out(source: str) -> Path:
-    """--out's default: reports/NAME, NAME the test set's folder."""
-    return Path("reports") / Path(source).resolve().name
+    """--out's default: reports/NAME, NAME the test set's folder (its absolute path's last
+    part, links not followed). DataError when that folder already holds a report, which an
+    explicit --out replaces."""
+    out = Path("reports") / (Path(os.path.abspath(source)).name or "report")
+    if (out / "metrics.json").exists():
+        raise DataError(f"--out: {out} already holds a report; give --out {out} to replace "
+                        "it, or another folder")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

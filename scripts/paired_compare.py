@@ -49,6 +49,21 @@ def read_errors(path: Path, method: str | None, flag: str, error: str = "rot_err
     return scores[0].method, cases
 
 
+def check_same_cases(a: dict[Case, tuple[float, float]], b: dict[Case, tuple[float, float]],
+                     path_a: Path, path_b: Path) -> None:
+    """InputError unless the two files hold the same cases."""
+    if a.keys() != b.keys():
+        raise InputError(f"{path_a} and {path_b}: not the same cases "
+                         f"({len(a.keys() ^ b.keys())} cases in one only)")
+
+
+def check_output_folders(outputs: dict[str, Path | None]) -> None:
+    """InputError naming the first flag whose file would go into a missing folder."""
+    for flag, out in outputs.items():
+        if out and not out.parent.is_dir():
+            raise InputError(f"{flag} {out}: its folder does not exist")
+
+
 def plot(rows: list[PairedDifference], name_a: str, name_b: str, path: Path) -> None:
     """Two panels by fine bin of O: B - A with its 95% interval, and the share of cases where
     B is better (50 %: as often better as worse)."""
@@ -91,12 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         name_a, a = read_errors(args.a, args.method_a, "A", args.error)
         name_b, b = read_errors(args.b, args.method_b, "B", args.error)
-        if a.keys() != b.keys():
-            raise InputError(f"{args.a} and {args.b}: not the same cases "
-                             f"({len(a.keys() ^ b.keys())} cases in one only)")
-        for flag, out in (("--json", args.json), ("--plot", args.plot)):
-            if out and not out.parent.is_dir():
-                raise InputError(f"{flag} {out}: its folder does not exist")
+        check_same_cases(a, b, args.a, args.b)
+        check_output_folders({"--json": args.json, "--plot": args.plot})
     except InputError as exc:
         print(f"paired_compare: {exc}", file=sys.stderr)
         return 2

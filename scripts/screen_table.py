@@ -7,82 +7,113 @@ rows, ``--plot`` draws the differences with their intervals, one panel per bin.
 
     .venv/bin/python scripts/screen_table.py WORK/reports/screen5/dg_drill/samples.csv \
         WORK/reports/screen5/dg_drill_*/samples.csv WORK/reports/screen5/pn_drill/samples.csv \
-        [--json screen.json] [--plot screen.png]
+        [--error rot_err_sym_deg] [--json screen.json] [--plot screen.png]
 
 Each file is eval-run's samples.csv, its run named by its folder; each file's first method
-is read. Every file must hold the reference's cases.
+is read. Every file must hold the reference's cases; a case either side missed (no pose) is
+left out of that run's pairs and counted in its misses.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from paired_compare import InputError, read_errors
+from paired_compare import InputError, check_output_folders, check_same_cases, read_errors
 
-from eval.binning import PAPER_BINS
+from eval.binning import PAPER_BINS, in_bin
 from eval.paired import PairedDifference, paired_bins
+from eval.results import ROTATION_ERRORS
 
 #: The bins a variant is read on: the paper's two, and the moderate part its figure speaks for.
 SCREEN_BINS = [*PAPER_BINS, ("0.2-0.5", 0.2, 0.5)]
 
 
 @dataclass(frozen=True)
+class ReferenceBin:
+    """The reference alone in one bin: its cases, its misses among them, and its mean error
+    (deg) over the cases with a pose."""
+
+    label: str
+    n: int
+    misses: int
+    mean: float
+
+
+@dataclass(frozen=True)
 class ScreenRow:
-    """One run: its name (its samples.csv's folder), method, and per bin of SCREEN_BINS its
-    paired statistics against the reference (mean_a: the reference's, mean_b: the run's)."""
+    """One run: its name (its samples.csv's folder), method, misses over all cases, and per
+    bin of SCREEN_BINS its paired statistics against the reference over the cases both have
+    a pose for (mean_a: the reference's, mean_b: the run's)."""
 
     run: str
     method: str
+    misses: int
     bins: list[PairedDifference]
 
 
-def screen(reference: Path, runs: list[Path]) -> tuple[str, list[ScreenRow]]:
-    """(the reference's run name, a row per run) over the reference's cases."""
-    _, ref = read_errors(reference, None, "REFERENCE")
+@dataclass(frozen=True)
+class Screen:
+    reference: str
+    reference_bins: list[ReferenceBin]
+    rows: list[ScreenRow]
+
+
+def screen(reference: Path, runs: list[Path], error: str = "rot_err_deg") -> Screen:
+    """The reference's bins and a row per run, over the reference's cases, on ``error``."""
+    _, ref = read_errors(reference, None, "REFERENCE", error)
     ids = sorted(ref)
     occlusion = np.array([ref[i][0] for i in ids])
     err_ref = np.array([ref[i][1] for i in ids])
+    ref_bins = []
+    for label, lo, hi in SCREEN_BINS:
+        e = err_ref[in_bin(occlusion, lo, hi)]
+        posed = e[np.isfinite(e)]
+        ref_bins.append(ReferenceBin(label, len(e), len(e) - len(posed),
+                                     float(posed.mean()) if len(posed) else math.nan))
     rows = []
     for path in runs:
-        method, cases = read_errors(path, None, "RUN")
-        if cases.keys() != ref.keys():
-            raise InputError(f"{path} and {reference}: not the same cases "
-                             f"({len(cases.keys() ^ ref.keys())} cases in one only)")
+        method, cases = read_errors(path, None, "RUN", error)
+        check_same_cases(ref, cases, reference, path)
         err = np.array([cases[i][1] for i in ids])
-        rows.append(ScreenRow(path.parent.name, method,
+        rows.append(ScreenRow(path.parent.name, method, int(np.count_nonzero(~np.isfinite(err))),
                               paired_bins(err_ref, err, occlusion, SCREEN_BINS)))
-    return reference.parent.name, rows
+    return Screen(reference.parent.name, ref_bins, rows)
 
 
-def markdown(reference: str, rows: list[ScreenRow]) -> str:
+def markdown(result: Screen, error: str) -> str:
+    """The reference's line, then a table row per run: its misses, its means and its paired
+    differences from the reference per bin (both over the cases both have a pose for)."""
     labels = [label for label, _, _ in SCREEN_BINS]
-    head = ("| run | " + " | ".join(f"{b} mean" for b in labels) + " | "
-            + " | ".join(f"{b}: run - {reference} (95 % CI), better on" for b in labels) + " |")
-    lines = [head, "|---" * (1 + 2 * len(labels)) + "|"]
-    for row in rows:
+    ref = ", ".join(f"{b.label} {b.mean:.2f} (n {b.n}, {b.misses} misses)"
+                    for b in result.reference_bins)
+    lines = [f"{error} (deg). The reference, {result.reference}: {ref}. Each run's means and "
+             "differences are over the cases both have a pose for.", "",
+             "| run | misses | " + " | ".join(f"{b} mean" for b in labels) + " | "
+             + " | ".join(f"{b}: run - {result.reference} (95 % CI), better on"
+                          for b in labels) + " |",
+             "|---" * (2 + 2 * len(labels)) + "|"]
+    for row in result.rows:
         means = " | ".join(f"{b.mean_b:.2f}" for b in row.bins)
         diffs = " | ".join(f"{b.diff:+.2f} [{b.ci_lo:+.2f}, {b.ci_hi:+.2f}], "
                            f"{100 * b.b_better:.0f} %" for b in row.bins)
-        lines.append(f"| {row.run} | {means} | {diffs} |")
-    ns = ", ".join(f"{b.label} {b.n}" for b in rows[0].bins) if rows else ""
-    return (f"Rotation error (deg) on the same cases (n: {ns}); the reference, "
-            f"{reference}, has means "
-            + ", ".join(f"{b.mean_a:.2f}" for b in rows[0].bins) + ".\n\n" + "\n".join(lines)
-            if rows else "\n".join(lines))
+        lines.append(f"| {row.run} | {row.misses} | {means} | {diffs} |")
+    return "\n".join(lines)
 
 
-def plot(reference: str, rows: list[ScreenRow], path: Path) -> None:
+def plot(result: Screen, path: Path) -> None:
     """One panel per bin: each run's difference from the reference with its interval."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = result.rows
     fig, axes = plt.subplots(1, len(SCREEN_BINS), figsize=(4 * len(SCREEN_BINS),
                                                             1.2 + 0.4 * len(rows)), sharey=True)
     y = np.arange(len(rows))
@@ -92,8 +123,8 @@ def plot(reference: str, rows: list[ScreenRow], path: Path) -> None:
         ax.errorbar(diff, y, xerr=[diff - [b.ci_lo for b in bins], [b.ci_hi for b in bins] - diff],
                     fmt="o", capsize=3)
         ax.axvline(0, color="grey", lw=1)
-        ax.set(title=f"O bin {SCREEN_BINS[k][0]} (n = {bins[0].n})",
-               xlabel=f"run - {reference} (deg)")
+        ax.set(title=f"O bin {SCREEN_BINS[k][0]} (n = {result.reference_bins[k].n})",
+               xlabel=f"run - {result.reference} (deg)")
     axes[0].set_yticks(y, [row.run for row in rows])
     axes[0].invert_yaxis()
     fig.tight_layout()
@@ -105,26 +136,29 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("reference", type=Path, help="samples.csv of the reference run")
     p.add_argument("runs", type=Path, nargs="+", help="samples.csv of each run to compare")
+    p.add_argument("--error", choices=ROTATION_ERRORS, default="rot_err_deg",
+                   help="the plain rotation error (default) or the symmetry-aware one")
     p.add_argument("--json", type=Path, help="also write the rows here")
     p.add_argument("--plot", type=Path, help="also draw the differences here (PNG)")
     args = p.parse_args(argv)
     try:
-        for flag, out in (("--json", args.json), ("--plot", args.plot)):
-            if out and not out.parent.is_dir():
-                raise InputError(f"{flag} {out}: its folder does not exist")
-        reference, rows = screen(args.reference, args.runs)
+        check_output_folders({"--json": args.json, "--plot": args.plot})
+        result = screen(args.reference, args.runs, args.error)
     except InputError as exc:
         print(f"screen_table: {exc}", file=sys.stderr)
         return 2
-    print(markdown(reference, rows))
+    print(markdown(result, args.error))
     if args.json:
         args.json.write_text(json.dumps(
-            {"reference": {"run": reference, "samples": str(args.reference)},
-             "runs": [{"run": r.run, "method": r.method,
-                       "bins": [b.to_json() for b in r.bins]} for r in rows]},
+            {"error": args.error,
+             "reference": {"run": result.reference, "samples": str(args.reference),
+                           "bins": [{**b.__dict__, "mean": None if math.isnan(b.mean)
+                                     else b.mean} for b in result.reference_bins]},
+             "runs": [{"run": r.run, "method": r.method, "misses": r.misses,
+                       "bins": [b.to_json() for b in r.bins]} for r in result.rows]},
             indent=1) + "\n")
     if args.plot:
-        plot(reference, rows, args.plot)
+        plot(result, args.plot)
     return 0
 
 

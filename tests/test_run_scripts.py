@@ -221,26 +221,37 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
 
 
 def test_screen_table_reads_each_run_against_the_reference_case_by_case(tmp_path):
+    import math
+
     cases = [("f0", 0.1), ("f1", 0.3), ("f2", 0.7)]  # low, 0.2-0.5, moderate above 0.5
-    for run, errors in (("dg", (2.0, 10.0, 20.0)), ("dg_k20", (1.0, 6.0, 30.0)),
-                        ("pn", (2.0, 10.0, 20.0))):
+    for run, errors in (("dg", (2.0, 10.0, 20.0)), ("dg_k20", (1.0, 6.0, (30.0, 5.0))),
+                        ("pn", (2.0, 10.0, 20.0)), ("miss", (1.0, math.inf, 30.0))):
         (tmp_path / run).mkdir()
         samples_csv(tmp_path / run / "samples.csv",
-                    [(run, f, "", o, e) for (f, o), e in zip(cases, errors)])
+                    [(run, f, "", o, *(e if isinstance(e, tuple) else (e,)))
+                     for (f, o), e in zip(cases, errors)])
     script = [sys.executable, str(ROOT / "scripts/screen_table.py"),
-              str(tmp_path / "dg/samples.csv"), str(tmp_path / "dg_k20/samples.csv"),
-              str(tmp_path / "pn/samples.csv")]
+              *(str(tmp_path / r / "samples.csv") for r in ("dg", "dg_k20", "pn", "miss"))]
     out = subprocess.run([*script, "--json", str(tmp_path / "s.json"), "--plot",
                           str(tmp_path / "s.png")], capture_output=True, text=True, check=True)
+    assert ("The reference, dg: low 2.00 (n 1, 0 misses), moderate 15.00 (n 2, 0 misses), "
+            "0.2-0.5 10.00 (n 1, 0 misses).") in out.stdout
     # dg_k20 - dg: low -1; moderate (-4 + 10) / 2 = +3, better on one of two; 0.2-0.5: -4
-    assert "the reference, dg, has means 2.00, 15.00, 10.00." in out.stdout
-    assert ("| dg_k20 | 1.00 | 18.00 | 6.00 | -1.00 [-1.00, -1.00], 100 % | +3.00 [-4.00, "
+    assert ("| dg_k20 | 0 | 1.00 | 18.00 | 6.00 | -1.00 [-1.00, -1.00], 100 % | +3.00 [-4.00, "
             "+10.00], 50 % | -4.00 [-4.00, -4.00], 100 % |") in out.stdout
-    assert "| pn | 2.00 | 15.00 | 10.00 | +0.00 [+0.00, +0.00], 0 % |" in out.stdout
-    runs = json.loads((tmp_path / "s.json").read_text())["runs"]
-    assert [r["run"] for r in runs] == ["dg_k20", "pn"]
-    assert [b["n"] for b in runs[0]["bins"]] == [1, 2, 1]
+    assert "| pn | 0 | 2.00 | 15.00 | 10.00 | +0.00 [+0.00, +0.00], 0 % |" in out.stdout
+    # the missed case f1 leaves the pairs: moderate is f2 alone, 0.2-0.5 is empty
+    assert "| miss | 1 | 1.00 | 30.00 | nan | -1.00 [-1.00, -1.00], 100 % | +10.00" in out.stdout
+    result = json.loads((tmp_path / "s.json").read_text())
+    assert [r["run"] for r in result["runs"]] == ["dg_k20", "pn", "miss"]
+    assert [b["n"] for b in result["runs"][2]["bins"]] == [1, 1, 0]
+    assert result["runs"][2]["bins"][2]["diff"] is None  # NaN is not JSON
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    sym = subprocess.run([*script[:4], "--error", "rot_err_sym_deg"], capture_output=True,
+                         text=True, check=True)
+    # dg_k20's f2 is 5 degrees off up to the symmetry: moderate (6 + 5) / 2, (-4 - 15) / 2
+    assert sym.stdout.startswith("rot_err_sym_deg (deg).")
+    assert "| dg_k20 | 0 | 1.00 | 5.50 | 6.00 | -1.00 [-1.00, -1.00], 100 % | -9.50" in sym.stdout
     (tmp_path / "short").mkdir()
     samples_csv(tmp_path / "short/samples.csv", [("x", "f0", "", 0.1, 1.0)])
     for bad, message in (([*script[:3], str(tmp_path / "short/samples.csv")],

@@ -1,10 +1,12 @@
-"""Scoring across geometries: a model of the built-in on scenes of a registered scan."""
+"""eval-run end to end: scoring a model of the built-in on scenes of a registered scan, and the
+--object and --out defaults."""
 
 from __future__ import annotations
 
 import json
 
 from eval.cli import main as eval_main
+from tests.helpers import ROOT
 
 
 def test_a_registered_scan_is_scored_only_with_its_registration(tiny_runs, scan_scenes,
@@ -32,13 +34,21 @@ def test_a_registered_scan_is_scored_only_with_its_registration(tiny_runs, scan_
 def test_object_and_report_folder_default_to_the_models_and_the_test_set(
         tiny_runs, drill80, tmp_path, monkeypatch, capsys):
     """Without --object the test object is the one the models were trained on (they must
-    agree); without --out the report goes into reports/NAME, NAME the test set's folder."""
-    from tests.helpers import ROOT
-
+    agree); without --out the report goes into reports/NAME, NAME the test set's folder, and
+    a second run there is refused rather than replacing the first report."""
     monkeypatch.chdir(tmp_path)
-    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80)]) == 0
-    metrics = json.loads((tmp_path / "reports" / drill80.name / "metrics.json").read_text())
+    run = ["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80)]
+    assert eval_main(run) == 0
+    report = tmp_path / "reports" / drill80.name / "metrics.json"
+    metrics = json.loads(report.read_text())
     assert metrics["object"]["name"] == "035_power_drill"
+    before = report.stat().st_mtime_ns
+    capsys.readouterr()
+    assert eval_main(run) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"eval-run: error: --out: reports/{drill80.name} already holds a report; "
+                   f"give --out reports/{drill80.name} to replace it, or another folder")
+    assert report.stat().st_mtime_ns == before
     assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--checkpoint",
                       str(ROOT / "weights/pn_banana.pt"), "--data", str(drill80)]) == 2
     err = capsys.readouterr().err.strip()
