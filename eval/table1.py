@@ -17,7 +17,9 @@ part of our moderate bin its figures speak for (the goal stays the whole bin's).
 ``moderate_sym`` are the symmetry-aware means (eval-run's ``rot_err_sym_deg``: the least error
 over the object's symmetry group) for an object that declares one (the clamp's half turn), NaN
 otherwise; a model trained with ``--loss symmetric`` answers any pose of the group, so its goal
-is judged on them, and every other row's on the plain error, the paper's. ``epochs`` is
+is judged on them, and every other row's on the plain error, the paper's. ``fp16_low`` /
+``fp16_moderate`` are the judged means of the row's shipped float16 weights file (``weights``)
+on the same test set, NaN before there is one. ``epochs`` is
 the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
 replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
@@ -43,7 +45,8 @@ class Table1Error(ValueError):
     """A report, checkpoint or table that cannot make a Table 1 row."""
 
 
-FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym")
+FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym",
+                "fp16_low", "fp16_moderate")
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,8 @@ class Table1Row:
     moderate_sym: float = math.nan
     weights: str | None = None   # the shipped file's path in the repository (weights/README.md)
     sha256: str | None = None    # of that file
+    fp16_low: float = math.nan   # the judged means of that file on the same test set
+    fp16_moderate: float = math.nan
 
     @property
     def key(self) -> tuple[str, str, str, str]:
@@ -82,7 +87,7 @@ class Table1Row:
     def from_json(cls, d: dict) -> Table1Row:
         known = {f.name for f in fields(cls)}
         optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half",
-                    "low_sym", "moderate_sym"}
+                    "low_sym", "moderate_sym", "fp16_low", "fp16_moderate"}
         missing = sorted(known - set(d) - optional)
         if missing:
             raise Table1Error(f"a table row lacks {', '.join(missing)}")

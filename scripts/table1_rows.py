@@ -5,12 +5,13 @@ For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights 
 (``python -m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on
 the object's held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test
 scenes (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as
-scripts/table1.sh makes them) the "real-scan" row. The rows
-(with the float32 figures, the file's path and sha256) go into --table; the table beside the
-paper's goes into --doc between its table1 markers and as a figure into --figure
-(scripts/plot_table1.py), and the float32 / float16 comparison into weights/README.md between
-its precision markers. Rerunning redoes every finished run (cheap:
-evaluation only, and an existing report or weights file newer than its model is reused).
+scripts/table1.sh makes them) the "real-scan" row. The rows (the float32 figures, the file's
+path, sha256 and float16 figures) replace those of their key in --table, and the rows of runs
+not here are kept; from the whole table, the table beside the paper's goes into --doc between
+its table1 markers and as a figure into --figure (scripts/plot_table1.py), and the float32 /
+float16 comparison into --weights-doc between its precision markers. Rerunning redoes every
+finished run (cheap: evaluation only, and an existing report or weights file newer than its
+model is reused).
 
     .venv/bin/python scripts/table1_rows.py --runs WORK/runs --data WORK/data
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shlex
 import sys
 from dataclasses import dataclass, replace
@@ -95,9 +97,9 @@ def label_of(metrics: dict) -> str:
 
 
 def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weights_dir: Path
-            ) -> tuple[list[Table1Row], list[str]]:
-    """The spec's rows (synthetic, and real-scan where there are scan scenes) and its lines of
-    the float32 / float16 comparison."""
+            ) -> list[Table1Row]:
+    """The spec's rows (synthetic, and real-scan where there are scan scenes), each with its
+    weights file and that file's own figures on the same test set."""
     weights, last = weights_dir / f"{spec.stem}.pt", runs / spec.stem / "last.pt"
     if not newer(weights, last):
         export_weights(last, data / f"{spec.object}_train", weights)
@@ -110,7 +112,7 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
     if (data / f"{spec.object}_scan_test" / "manifest.json").is_file() and scan_reg.is_file():
         tests.append(("real-scan", data / f"{spec.object}_scan_test",
                       ["--registration", str(scan_reg)]))
-    rows, lines = [], []
+    rows = []
     for test, test_dir, extra in tests:
         out = reports / f"{spec.stem}_{test}"
         full = evaluate(runs / spec.stem / "last.pt", test_dir, spec.object, out, *extra)
@@ -121,15 +123,27 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
                    + (f" --registration data/scans/{spec.object}/{SCANS[spec.object]}/"
                       "registration.json" if extra else "")
                    + f" --out {out}")
-        row = replace(row_from_report(full, label_of(full), ckpt, frames, test, command),
-                      weights=rel, sha256=sha)
-        h = row_from_report(half, label_of(half), ckpt, frames, test, command)
-        rows.append(row)
-        (f_low, f_mod), (h_low, h_mod) = judged(row), judged(h)
-        lines.append(f"| {rel} | {test} | {weights.stat().st_size / 1e6:.2f} "
-                     f"| {f_low:.3f} / {f_mod:.3f} | {h_low:.3f} / {h_mod:.3f} "
-                     f"| {h_low - f_low:+.3f} / {h_mod - f_mod:+.3f} |")
-    return rows, lines
+        fp16_low, fp16_moderate = judged(row_from_report(half, label_of(half), ckpt, frames,
+                                                         test, command))
+        rows.append(replace(row_from_report(full, label_of(full), ckpt, frames, test, command),
+                            weights=rel, sha256=sha, fp16_low=fp16_low,
+                            fp16_moderate=fp16_moderate))
+    return rows
+
+
+def precision_table(rows: list[Table1Row]) -> str:
+    """weights/README.md's float32 / float16 comparison: every row with a scored weights file
+    (its size read from the file)."""
+    lines = ["| file | test | MB | float32: low / moderate (deg) | float16 file: low / moderate "
+             "| difference |", "|---|---|---|---|---|---|"]
+    for row in rows:
+        if row.weights is None or math.isnan(row.fp16_low):
+            continue
+        (f_low, f_mod), (h_low, h_mod) = judged(row), (row.fp16_low, row.fp16_moderate)
+        size = (ROOT / row.weights).stat().st_size / 1e6
+        lines.append(f"| {row.weights} | {row.test} | {size:.2f} | {f_low:.3f} / {f_mod:.3f} "
+                     f"| {h_low:.3f} / {h_mod:.3f} | {h_low - f_low:+.3f} / {h_mod - f_mod:+.3f} |")
+    return "\n".join(lines)
 
 
 def main() -> int:
@@ -145,25 +159,20 @@ def main() -> int:
     p.add_argument("--figure", type=Path, default=ROOT / "docs/img/table1.png",
                    help="the table as a figure (scripts/plot_table1.py)")
     args = p.parse_args()
-    rows, lines = read_table(args.table), []
+    rows = read_table(args.table)
     for spec in ROWS:
         ckpt = finished(args.runs / spec.stem)
         if ckpt is None:
             print(f"table1_rows: {spec.stem}: not finished, skipped", file=sys.stderr)
             continue
-        new, compared = rows_of(spec, ckpt, args.runs, args.data, args.reports, args.weights)
-        for row in new:
+        for row in rows_of(spec, ckpt, args.runs, args.data, args.reports, args.weights):
             rows = upsert(rows, row)
-        lines += compared
     write_table(args.table, rows)
     write_section(args.doc, "<!-- table1:begin -->\n" + markdown(rows) + "\n<!-- table1:end -->",
                   "<!-- table1:begin -->", "<!-- table1:end -->")
-    if lines:
-        write_section(args.weights_doc, "<!-- precision:begin -->\n"
-                      "| file | test | MB | float32: low / moderate (deg) "
-                      "| float16 file: low / moderate | difference |\n|---|---|---|---|---|---|\n"
-                      + "\n".join(lines) + "\n<!-- precision:end -->",
-                      "<!-- precision:begin -->", "<!-- precision:end -->")
+    write_section(args.weights_doc, "<!-- precision:begin -->\n" + precision_table(rows)
+                  + "\n<!-- precision:end -->", "<!-- precision:begin -->",
+                  "<!-- precision:end -->")
     plot(rows, args.figure)
     print(f"table1_rows: {len(rows)} rows in {args.table}, figure {args.figure}")
     return 0

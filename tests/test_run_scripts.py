@@ -105,10 +105,13 @@ def test_study_scenes_refuses_sets_of_different_sizes(tmp_path, drill80, referen
 def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny_runs):
     """A finished tiny PN run as runs/pn_drill, drill80 as its training and test data: one
     synthetic row with the weights file's sha256, the float16 file scored beside it, and the
-    tables between their markers; the unfinished runs are skipped."""
+    tables between their markers; the unfinished runs are skipped, and a row already in the
+    table (the shipped PN banana's) is kept in both tables."""
     import hashlib
     import json
     import shutil
+
+    from eval.table1 import read_table, write_table
 
     runs, data = tmp_path / "runs", tmp_path / "data"
     (runs / "pn_drill").mkdir(parents=True)
@@ -119,6 +122,9 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     doc, wdoc = tmp_path / "learning.md", tmp_path / "weights.md"
     doc.write_text("# L\n\n<!-- table1:begin -->\nold\n<!-- table1:end -->\n\nrest\n")
     wdoc.write_text("# W\n<!-- precision:begin -->\n<!-- precision:end -->\n")
+    (banana,) = [r for r in read_table(ROOT / "docs/results/table1.json")
+                 if r.weights == "weights/pn_banana.pt" and r.test == "synthetic"]
+    write_table(tmp_path / "t.json", [banana])
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts/table1_rows.py"), "--runs", str(runs), "--data",
          str(data), "--reports", str(tmp_path / "reports"), "--table", str(tmp_path / "t.json"),
@@ -127,7 +133,8 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "dg_drill: not finished, skipped" in out.stderr
-    (row,) = json.loads((tmp_path / "t.json").read_text())["rows"]
+    kept, row = json.loads((tmp_path / "t.json").read_text())["rows"]
+    assert kept == banana.to_json()
     weights = Path(row["weights"])
     assert row["sha256"] == hashlib.sha256(weights.read_bytes()).hexdigest()
     assert (row["method"], row["object"], row["test"], row["epochs"]) == ("pn", "drill",
@@ -138,6 +145,10 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     line = next(x for x in wdoc.read_text().splitlines() if x.startswith(f"| {weights} |"))
     diff = [abs(float(v)) for v in line.split("|")[-2].split("/")]
     assert max(diff) < 0.5  # float16 weights move these figures by less than half a degree
+    assert (f"| weights/pn_banana.pt | synthetic | 1.68 | {banana.low:.3f} / "
+            f"{banana.moderate:.3f} | {banana.fp16_low:.3f} / {banana.fp16_moderate:.3f} |"
+            in wdoc.read_text())
+    assert "| banana | PN | geodesic | synthetic |" in text
 
 
 def test_study_precision_verdict_against_the_seed_spread():
