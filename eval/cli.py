@@ -13,7 +13,8 @@
 
 --data takes a sim-generate dataset or a sim-sweep folder (one row per level). --object defaults
 to the object the models were trained on, --out to reports/NAME, NAME the test set's folder
-(or YCB-Video or BOP root). Every method is
+(or YCB-Video or BOP root; refused when it already holds a report, which an explicit --out
+replaces). Every method is
 scored on every case; a method without a pose for a case (PoseCNN's missed detection, a segment
 without points) scores a miss (infinite error), counted per method under "no output". Cases are
 binned on O clipped to [0, 1]; AUCs are the YCB-Video toolbox's VOCap. Writes report.md,
@@ -71,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
              "scenes of the registered scan")
     add("--object", help="the test object (default: the one the models were trained on)")
     add("--out", metavar="REPORT",
-        help="the report's folder (default: reports/NAME, NAME the test set's folder)")
+        help="the report's folder, replaced when it holds one (default: reports/NAME, NAME "
+             "the test set's folder, never over an earlier report)")
     add("--seed", type=int, default=0, help="seed of the test-time point sampling")
     add("--precision", choices=get_args(Precision), default="fp32",
         help="the networks' per-point products in float32 (default) or bfloat16")

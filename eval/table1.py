@@ -19,7 +19,10 @@ over the object's symmetry group) for an object that declares one (the clamp's h
 otherwise; a model trained with ``--loss symmetric`` answers any pose of the group, so its goal
 is judged on them, and every other row's on the plain error, the paper's. ``fp16_low`` /
 ``fp16_moderate`` are the judged means of the row's shipped float16 weights file (``weights``)
-on the same test set, NaN before there is one. ``epochs`` is
+on the same test set, NaN before there is one. ``test_digest`` names the test set's contents
+(``dataset_digest``: its shards' sha256), None for rows from before it was recorded: the same
+sim-generate command gives other data on another machine (docs/generating.md), so rows are
+compared only on one digest (``mixed_test_sets``). ``epochs`` is
 the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
 replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
@@ -29,6 +32,7 @@ each row's goal: at or under the paper's row for its object and method.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import sys
@@ -72,6 +76,7 @@ class Table1Row:
     sha256: str | None = None    # of that file
     fp16_low: float = math.nan   # the judged means of that file on the same test set
     fp16_moderate: float = math.nan
+    test_digest: str | None = None  # dataset_digest of the test set scored
 
     @property
     def key(self) -> tuple[str, str, str, str]:
@@ -87,7 +92,7 @@ class Table1Row:
     def from_json(cls, d: dict) -> Table1Row:
         known = {f.name for f in fields(cls)}
         optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half",
-                    "low_sym", "moderate_sym", "fp16_low", "fp16_moderate"}
+                    "low_sym", "moderate_sym", "fp16_low", "fp16_moderate", "test_digest"}
         missing = sorted(known - set(d) - optional)
         if missing:
             raise Table1Error(f"a table row lacks {', '.join(missing)}")
@@ -144,6 +149,30 @@ def pooled(fine_bins: list[dict], labels: tuple[str, ...]) -> PaperCell:
     with_pose = sum(k for k, _ in posed)
     return PaperCell(sum(int(b["n"]) for b in chosen),
                      sum(k * m for k, m in posed if k) / with_pose if with_pose else math.nan)
+
+
+def dataset_digest(manifest: dict) -> str:
+    """A sim-generate dataset's contents in 16 hex digits: the sha256 over its shards' names and
+    sha256 (manifest.json's ``shards``), which differ when the same command ran on another
+    machine."""
+    text = "\n".join(f"{s['name']} {s['sha256']}" for s in manifest["shards"])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def mixed_test_sets(rows: list[Table1Row]) -> list[str]:
+    """One line for each (object, test) whose rows were scored on different test sets: their
+    digests differ, or a row without a digest has other bin counts than one with."""
+    lines = []
+    for obj, test in sorted({(r.object, r.test) for r in rows}):
+        group = [r for r in rows if (r.object, r.test) == (obj, test)]
+        sets = {(r.test_digest, r.n_low, r.n_moderate) for r in group}
+        digests = {d for d, _, _ in sets if d is not None}
+        counts = {(lo, mo) for _, lo, mo in sets}
+        if len(digests) > 1 or len(counts) > 1:
+            lines.append(f"{obj} {test}: rows scored on different test sets (" + ", ".join(
+                f"{r.method} {r.loss}: n {r.n_low} / {r.n_moderate}, "
+                f"{r.test_digest or 'no digest'}" for r in group) + ")")
+    return lines
 
 
 def read_table(path: Path) -> list[Table1Row]:

@@ -10,8 +10,9 @@ rows, ``--plot`` draws the differences with their intervals, one panel per bin.
         [--error rot_err_sym_deg] [--json screen.json] [--plot screen.png]
 
 Each file is eval-run's samples.csv, its run named by its folder; each file's first method
-is read. Every file must hold the reference's cases; a case either side missed (no pose) is
-left out of that run's pairs and counted in its misses.
+is read. Every file must hold exactly the reference's cases. A case that a run missed (no
+pose) is counted in that run's misses, one the reference missed in the reference's line, and
+either leaves the run's pairs.
 """
 
 from __future__ import annotations

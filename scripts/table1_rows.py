@@ -6,8 +6,9 @@ For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights 
 the object's held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test
 scenes (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as
 scripts/table1.sh makes them) the "real-scan" row. The rows (the float32 figures, the file's
-path, sha256 and float16 figures) replace those of their key in --table, and the rows of runs
-not here are kept; from the whole table, the table beside the paper's goes into --doc between
+path, sha256 and float16 figures, the test set's digest) replace those of their key in --table,
+and the rows of runs not here are kept (a warning names an object whose rows were scored on
+different test sets); from the whole table, the table beside the paper's goes into --doc between
 its table1 markers and as a figure into --figure (scripts/plot_table1.py), and the float32 /
 float16 comparison into --weights-doc between its precision markers. Rerunning redoes every
 finished run (cheap: evaluation only, and an existing report or weights file newer than its
@@ -32,8 +33,10 @@ from study_learning import write_section
 from eval.cli import main as eval_main
 from eval.table1 import (
     Table1Row,
+    dataset_digest,
     judged,
     markdown,
+    mixed_test_sets,
     read_table,
     row_from_report,
     upsert,
@@ -125,22 +128,28 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
                    + f" --out {out}")
         fp16_low, fp16_moderate = judged(row_from_report(half, label_of(half), ckpt, frames,
                                                          test, command))
+        digest = dataset_digest(json.loads((test_dir / "manifest.json").read_text()))
         rows.append(replace(row_from_report(full, label_of(full), ckpt, frames, test, command),
                             weights=rel, sha256=sha, fp16_low=fp16_low,
-                            fp16_moderate=fp16_moderate))
+                            fp16_moderate=fp16_moderate, test_digest=digest))
     return rows
 
 
 def precision_table(rows: list[Table1Row]) -> str:
     """weights/README.md's float32 / float16 comparison: every row with a scored weights file
-    (its size read from the file)."""
+    (its size read from the file; a path relative to the repository). SystemExit naming a
+    row's file when it is missing."""
     lines = ["| file | test | MB | float32: low / moderate (deg) | float16 file: low / moderate "
              "| difference |", "|---|---|---|---|---|---|"]
     for row in rows:
-        if row.weights is None or math.isnan(row.fp16_low):
-            continue
         (f_low, f_mod), (h_low, h_mod) = judged(row), (row.fp16_low, row.fp16_moderate)
-        size = (ROOT / row.weights).stat().st_size / 1e6
+        if row.weights is None or any(math.isnan(v) for v in (f_low, f_mod, h_low, h_mod)):
+            continue
+        path = ROOT / row.weights
+        if not path.is_file():
+            raise SystemExit(f"table1_rows: {row.object} {row.method} {row.test}: its weights "
+                             f"file {row.weights} is missing (nothing written)")
+        size = path.stat().st_size / 1e6
         lines.append(f"| {row.weights} | {row.test} | {size:.2f} | {f_low:.3f} / {f_mod:.3f} "
                      f"| {h_low:.3f} / {h_mod:.3f} | {h_low - f_low:+.3f} / {h_mod - f_mod:+.3f} |")
     return "\n".join(lines)
@@ -167,10 +176,13 @@ def main() -> int:
             continue
         for row in rows_of(spec, ckpt, args.runs, args.data, args.reports, args.weights):
             rows = upsert(rows, row)
+    precision = precision_table(rows)
+    for line in mixed_test_sets(rows):
+        print(f"table1_rows: warning: {line}", file=sys.stderr)
     write_table(args.table, rows)
     write_section(args.doc, "<!-- table1:begin -->\n" + markdown(rows) + "\n<!-- table1:end -->",
                   "<!-- table1:begin -->", "<!-- table1:end -->")
-    write_section(args.weights_doc, "<!-- precision:begin -->\n" + precision_table(rows)
+    write_section(args.weights_doc, "<!-- precision:begin -->\n" + precision
                   + "\n<!-- precision:end -->", "<!-- precision:begin -->",
                   "<!-- precision:end -->")
     plot(rows, args.figure)

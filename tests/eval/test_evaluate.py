@@ -49,6 +49,8 @@ def test_object_and_report_folder_default_to_the_models_and_the_test_set(
     assert err == (f"eval-run: error: --out: reports/{drill80.name} already holds a report; "
                    f"give --out reports/{drill80.name} to replace it, or another folder")
     assert report.stat().st_mtime_ns == before
+    assert eval_main([*run, "--out", f"reports/{drill80.name}"]) == 0  # asked for: replaced
+    assert report.stat().st_mtime_ns != before
     assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--checkpoint",
                       str(ROOT / "weights/pn_banana.pt"), "--data", str(drill80)]) == 2
     err = capsys.readouterr().err.strip()

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -11,9 +13,11 @@ from eval.cli import main as eval_main
 from eval.table1 import (
     Table1Error,
     Table1Row,
+    dataset_digest,
     goal,
     main,
     markdown,
+    mixed_test_sets,
     read_table,
     row_from_report,
     upsert,
@@ -109,6 +113,46 @@ def test_upsert_replaces_by_key_and_orders_like_the_paper(tmp_path):
     doc = json.loads(path.read_text())
     assert doc["rows"][2]["moderate"] is None and doc["rows"][1]["low"] == 1.5
     assert read_table(path)[:2] == rows and math.isnan(read_table(path)[2].moderate)
+
+
+def test_float16_figures_and_the_test_digest_go_through_the_file_and_default_to_empty(tmp_path):
+    shipped = replace(row(), weights="weights/dg_drill.pt", sha256="ab" * 32,
+                      fp16_low=2.2504, fp16_moderate=math.nan, test_digest="0123456789abcdef")
+    path = tmp_path / "table1.json"
+    write_table(path, [shipped])
+    (stored,) = json.loads(path.read_text())["rows"]
+    assert (stored["fp16_low"], stored["fp16_moderate"]) == (2.25, None)  # 3 decimals, NaN null
+    (back,) = read_table(path)
+    assert back.fp16_low == 2.25 and math.isnan(back.fp16_moderate)
+    assert back.test_digest == "0123456789abcdef" and back.weights == "weights/dg_drill.pt"
+    for name in ("fp16_low", "fp16_moderate", "test_digest", "weights"):
+        del stored[name]  # a row written before these fields existed
+    path.write_text(json.dumps({"schema": "rotsim.table1/1", "rows": [stored]}))
+    (old,) = read_table(path)
+    assert math.isnan(old.fp16_low) and math.isnan(old.fp16_moderate)
+    assert old.test_digest is None and old.weights is None
+
+
+def test_the_dataset_digest_is_the_sha256_of_the_shard_list():
+    shards = [{"name": "shard-00000.h5", "sha256": "aa"}, {"name": "shard-00001.h5",
+                                                          "sha256": "bb"}]
+    by_hand = hashlib.sha256(b"shard-00000.h5 aa\nshard-00001.h5 bb").hexdigest()[:16]
+    assert dataset_digest({"shards": shards}) == by_hand
+    assert dataset_digest({"shards": shards[::-1]}) != by_hand
+
+
+def test_rows_of_one_object_on_different_test_sets_are_named():
+    pn = replace(row(), method="pn", test_digest="a" * 16)
+    dg = replace(row(), test_digest="a" * 16)
+    assert mixed_test_sets([pn, dg, replace(row(name="011_banana"), test_digest="b" * 16)]) == []
+    assert mixed_test_sets([pn, replace(dg, test_digest="c" * 16)]) == [
+        "drill synthetic: rows scored on different test sets (pn geodesic: n 900 / 140, "
+        "aaaaaaaaaaaaaaaa, dg geodesic: n 900 / 140, cccccccccccccccc)"]
+    undigested = replace(pn, test_digest=None)
+    assert mixed_test_sets([undigested, dg]) == []  # same counts: no sign of another set
+    (line,) = mixed_test_sets([replace(undigested, n_low=901, n_moderate=139), dg])
+    assert "pn geodesic: n 901 / 139, no digest" in line
+    assert mixed_test_sets([pn, replace(dg, test="real-scan", test_digest="d" * 16)]) == []
 
 
 def test_markdown_puts_the_paper_figures_beside_ours():

@@ -16,7 +16,7 @@ import pytest
 import torch
 
 from eval.cli import main as eval_main
-from eval.table1 import read_table
+from eval.table1 import judged, read_table
 from learn.checkpoint import read_torch_file
 from learn.weights import (
     FORMAT,
@@ -32,6 +32,23 @@ from tests.helpers import ROOT
 TABLE = read_table(ROOT / "docs/results/table1.json")
 ROWS = [r for r in TABLE if r.weights]
 FILES = sorted({r.weights for r in ROWS})
+
+
+def test_the_readme_comparison_is_the_tables_own_and_moves_no_figure_by_half_a_degree():
+    """weights/README.md's float32 / float16 section is what scripts/table1_rows.py draws from
+    the table, and the float16 file of every row is within 0.5 degrees of its checkpoint."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from table1_rows import precision_table
+
+    readme = (WEIGHTS_DIR / "README.md").read_text()
+    section = readme.split("<!-- precision:begin -->\n")[1].split("\n<!-- precision:end -->")[0]
+    assert section == precision_table(TABLE)
+    assert len(section.splitlines()) == 2 + len(ROWS)
+    for r in ROWS:
+        low, moderate = judged(r)
+        assert abs(r.fp16_low - low) < 0.5 and abs(r.fp16_moderate - moderate) < 0.5, r.weights
 
 
 def test_every_synthetic_row_ships_its_file_and_every_file_is_in_the_table():
