@@ -21,7 +21,7 @@ import argparse
 import json
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +60,10 @@ class ScreenRow:
 
 @dataclass(frozen=True)
 class Screen:
+    """A screen: the error read (``rot_err_deg`` or ``rot_err_sym_deg``), the reference's name
+    and bins, and a row per run."""
+
+    error: str
     reference: str
     reference_bins: list[ReferenceBin]
     rows: list[ScreenRow]
@@ -84,25 +88,26 @@ def screen(reference: Path, runs: list[Path], error: str = "rot_err_deg") -> Scr
         err = np.array([cases[i][1] for i in ids])
         rows.append(ScreenRow(path.parent.name, method, int(np.count_nonzero(~np.isfinite(err))),
                               paired_bins(err_ref, err, occlusion, SCREEN_BINS)))
-    return Screen(reference.parent.name, ref_bins, rows)
+    return Screen(error, reference.parent.name, ref_bins, rows)
 
 
-def markdown(result: Screen, error: str) -> str:
+def markdown(result: Screen) -> str:
     """The reference's line, then a table row per run: its misses, its means and its paired
-    differences from the reference per bin (both over the cases both have a pose for)."""
+    differences from the reference per bin (both over the n cases both have a pose for)."""
     labels = [label for label, _, _ in SCREEN_BINS]
     ref = ", ".join(f"{b.label} {b.mean:.2f} (n {b.n}, {b.misses} misses)"
                     for b in result.reference_bins)
-    lines = [f"{error} (deg). The reference, {result.reference}: {ref}. Each run's means and "
-             "differences are over the cases both have a pose for.", "",
+    lines = [f"{result.error} (deg). The reference, {result.reference}: {ref}. Each run's means "
+             "and differences are over the n cases both have a pose for.", "",
              "| run | misses | " + " | ".join(f"{b} mean" for b in labels) + " | "
-             + " | ".join(f"{b}: run - {result.reference} (95 % CI), better on"
+             + " | ".join(f"{b}: run - {result.reference} (95 % CI), better on, n"
                           for b in labels) + " |",
              "|---" * (2 + 2 * len(labels)) + "|"]
     for row in result.rows:
-        means = " | ".join(f"{b.mean_b:.2f}" for b in row.bins)
+        means = " | ".join(f"{b.mean_b:.2f}" if b.n else "-" for b in row.bins)
         diffs = " | ".join(f"{b.diff:+.2f} [{b.ci_lo:+.2f}, {b.ci_hi:+.2f}], "
-                           f"{100 * b.b_better:.0f} %" for b in row.bins)
+                           f"{100 * b.b_better:.0f} %, {b.n}" if b.n else "no pairs"
+                           for b in row.bins)
         lines.append(f"| {row.run} | {row.misses} | {means} | {diffs} |")
     return "\n".join(lines)
 
@@ -148,12 +153,12 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"screen_table: {exc}", file=sys.stderr)
         return 2
-    print(markdown(result, args.error))
+    print(markdown(result))
     if args.json:
         args.json.write_text(json.dumps(
-            {"error": args.error,
+            {"error": result.error,
              "reference": {"run": result.reference, "samples": str(args.reference),
-                           "bins": [{**b.__dict__, "mean": None if math.isnan(b.mean)
+                           "bins": [{**asdict(b), "mean": None if math.isnan(b.mean)
                                      else b.mean} for b in result.reference_bins]},
              "runs": [{"run": r.run, "method": r.method, "misses": r.misses,
                        "bins": [b.to_json() for b in r.bins]} for r in result.rows]},
