@@ -165,9 +165,8 @@ def mixed_test_sets(rows: list[Table1Row]) -> list[str]:
     lines = []
     for obj, test in sorted({(r.object, r.test) for r in rows}):
         group = [r for r in rows if (r.object, r.test) == (obj, test)]
-        sets = {(r.test_digest, r.n_low, r.n_moderate) for r in group}
-        digests = {d for d, _, _ in sets if d is not None}
-        counts = {(lo, mo) for _, lo, mo in sets}
+        digests = {r.test_digest for r in group} - {None}
+        counts = {(r.n_low, r.n_moderate) for r in group}
         if len(digests) > 1 or len(counts) > 1:
             lines.append(f"{obj} {test}: rows scored on different test sets (" + ", ".join(
                 f"{r.method} {r.loss}: n {r.n_low} / {r.n_moderate}, "

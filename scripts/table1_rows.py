@@ -148,7 +148,7 @@ def precision_table(rows: list[Table1Row]) -> str:
         path = ROOT / row.weights
         if not path.is_file():
             raise SystemExit(f"table1_rows: {row.object} {row.method} {row.test}: its weights "
-                             f"file {row.weights} is missing (nothing written)")
+                             f"file {row.weights} is missing (no table written)")
         size = path.stat().st_size / 1e6
         lines.append(f"| {row.weights} | {row.test} | {size:.2f} | {f_low:.3f} / {f_mod:.3f} "
                      f"| {h_low:.3f} / {h_mod:.3f} | {h_low - f_low:+.3f} / {h_mod - f_mod:+.3f} |")

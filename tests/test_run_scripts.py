@@ -160,7 +160,7 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     assert out.returncode == 1 and "Traceback" not in out.stderr
     assert out.stderr.strip().splitlines()[-1] == (
         "table1_rows: banana pn synthetic: its weights file weights/gone.pt is missing "
-        "(nothing written)")
+        "(no table written)")
     assert {p: p.read_bytes() for p in before} == before
 
 
