@@ -25,8 +25,10 @@ sim-generate command gives other data on another machine (docs/generating.md), s
 compared only on one digest (``mixed_test_sets``). ``epochs`` is
 the number the checkpoint was trained for, ``train_frames`` the
 frame count of its training set's manifest. Adding a row with the key of an existing one
-replaces it. ``markdown`` renders the table beside the paper's +gt rows (PAPER_TABLE1), with
-each row's goal: at or under the paper's row for its object and method.
+replaces it, whole: its ``weights``, ``sha256`` and float16 fields go too, since the new
+model is not the shipped file (``scripts/table1_rows.py`` writes its own). ``markdown``
+renders the table beside the paper's +gt rows (PAPER_TABLE1), with each row's goal: at or
+under the paper's row for its object and method.
 """
 
 from __future__ import annotations
@@ -284,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m eval.table1", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command_name", required=True)
-    add = sub.add_parser("add", help="add (or replace) the row of one report")
+    add = sub.add_parser("add", help="add the row of one report (or replace its key's row, "
+                                     "weights fields included)")
     add.add_argument("--table", required=True, help="the table (docs/results/table1.json)")
     add.add_argument("--report", required=True, help="an eval-run --out folder")
     add.add_argument("--checkpoint", required=True, help="the checkpoint the report scored")

@@ -10,32 +10,39 @@
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
 #    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
-# Reports go into WORK/reports/{occmix,scan,screen5}; docs/learning.md reads them.
+# Reports go into WORK/reports/{occmix,scan,screen5} (screen5_lN with SCREEN_LIMIT=N);
+# docs/learning.md reads them.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 WORK=${1:-table1_out}
 FRAMES=${FRAMES:-20000}
 EPOCHS=${EPOCHS:-15}
+OCC_FRAMES=${OCC_FRAMES:-$((FRAMES * 3 / 10))}  # requested-occlusion frames mixed in
 SCREEN_EPOCHS=${SCREEN_EPOCHS:-5}
+SCREEN_LIMIT=${SCREEN_LIMIT:-}  # a number: the screen trains on that many first segments only
+SCREEN=screen$SCREEN_EPOCHS${SCREEN_LIMIT:+_l$SCREEN_LIMIT}
 BIN=${BIN:-$REPO/.venv/bin}  # the tools (another checkout's .venv/bin may be given)
 cd "$WORK" || { echo "table1_studies: $WORK: no such folder (run scripts/table1.sh first)"; exit 2; }
 
 source "$REPO/scripts/run_steps.sh"
 screen() {  # screen ARCH SUFFIX FLAGS...: a short drill run and its report
-  local arch=$1 name=runs/screen5/${1}_drill$2; shift 2
-  train "$arch" drill data/drill_train "$name" "$SCREEN_EPOCHS" "$@"
+  local arch=$1 name=runs/$SCREEN/${1}_drill$2; shift 2
+  train "$arch" drill data/drill_train "$name" "$SCREEN_EPOCHS" \
+    ${SCREEN_LIMIT:+--limit "$SCREEN_LIMIT"} "$@"
   report "$name/last.pt" data/drill_test drill "reports/${name#runs/}"
 }
 
 # 1. the occlusion mismatch
-data data/drill_occ --objects drill --frames $((FRAMES / 2)) --seed 2 \
+data data/drill_occ --objects drill --frames "$OCC_FRAMES" --seed 2 \
   --occlusion-dist uniform:0.1:0.8
 [ -f data/drill_sweep/sweep.json ] || $BIN/sim-sweep --objects drill --levels 0,0.2,0.4,0.6 \
   --frames-per-level 500 --seed 3 --workers 2 --out data/drill_sweep
 train pn drill data/drill_train runs/pn_drill_occmix "$EPOCHS" --more-data data/drill_occ
-for run in pn_drill pn_drill_occmix; do
-  report "runs/$run/last.pt" data/drill_sweep drill "reports/occmix/${run}_sweep"
-  report "runs/$run/last.pt" data/drill_test drill "reports/occmix/${run}_test"
+pn_plain=runs/pn_drill/last.pt  # scripts/table1.sh's, or else the shipped file made from it
+[ -f "$pn_plain" ] || pn_plain=$REPO/weights/pn_drill.pt
+for s in sweep test; do
+  report "$pn_plain" "data/drill_$s" drill "reports/occmix/pn_drill_$s"
+  report runs/pn_drill_occmix/last.pt "data/drill_$s" drill "reports/occmix/pn_drill_occmix_$s"
 done
 # 2. the upper bounds: trained on the scan, tested on the scan
 for obj in drill banana; do
@@ -45,16 +52,16 @@ for obj in drill banana; do
   report "runs/pn_${obj}_scan/last.pt" "data/${obj}_scan_test" "$obj" \
     "reports/scan/pn_${obj}_scan"
 done
-# 3. DG's variants: WangYueFt/dgcnn's PyTorch max+avg pooling; the recipe's peak lr halved (it
-#    was tuned on PN); no gradient clipping; its TensorFlow layers; its k = 20 (the paper: 10)
-mkdir -p runs/screen5
+# 3. DG's variants: WangYueFt/dgcnn's TensorFlow layers; its k = 20 (the paper: 10); its
+#    PyTorch max+avg pooling; the recipe's peak lr halved (it was tuned on PN); no clipping
+mkdir -p "runs/$SCREEN"
 screen pn ""
 screen dg ""
+screen dg _tf --dgcnn tensorflow
+screen dg _k20 --k 20
 screen dg _maxavg --pool max+avg
 screen dg _lr1e-3 --lr 0.001
 screen dg _noclip --clip-grad 0
-screen dg _tf --dgcnn tensorflow
-screen dg _k20 --k 20
 # 4. DG's upper bound on the drill scan
 train dg drill data/drill_scan_train runs/dg_drill_scan "$EPOCHS"
 report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_drill_scan
