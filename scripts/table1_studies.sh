@@ -18,6 +18,7 @@ WORK=${1:-table1_out}
 FRAMES=${FRAMES:-20000}
 EPOCHS=${EPOCHS:-15}
 OCC_FRAMES=${OCC_FRAMES:-$((FRAMES * 3 / 10))}  # requested-occlusion frames mixed in
+SCAN_FRAMES=${SCAN_FRAMES:-$FRAMES}  # training frames of each scan's upper bound
 SCREEN_EPOCHS=${SCREEN_EPOCHS:-5}
 SCREEN_LIMIT=${SCREEN_LIMIT:-}  # a number: the screen trains on that many first segments only
 SCREEN=screen$SCREEN_EPOCHS${SCREEN_LIMIT:+_l$SCREEN_LIMIT}
@@ -47,7 +48,7 @@ done
 # 2. the upper bounds: trained on the scan, tested on the scan
 for obj in drill banana; do
   data "data/${obj}_scan_train" --assets "data/scans/$obj" --objects "$obj" \
-    --frames "$FRAMES" --seed 0
+    --frames "$SCAN_FRAMES" --seed 0
   train pn "$obj" "data/${obj}_scan_train" "runs/pn_${obj}_scan" "$EPOCHS"
   report "runs/pn_${obj}_scan/last.pt" "data/${obj}_scan_test" "$obj" \
     "reports/scan/pn_${obj}_scan"
