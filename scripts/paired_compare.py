@@ -120,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
           "| mean verdict |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        if not r.n:  # an empty bin (a sweep's O stops at its top level)
+            print(f"| {r.label} | 0 | {r.misses_a} / {r.misses_b} | no pairs | | | | | |")
+            continue
         print(f"| {r.label} | {r.n} | {r.misses_a} / {r.misses_b} | {r.mean_a:.2f} "
               f"| {r.mean_b:.2f} | {r.diff:+.2f} [{r.ci_lo:+.2f}, {r.ci_hi:+.2f}] "
               f"| {100 * r.b_better:.0f} % | {r.sign_p:.2g} | {r.verdict} |")

@@ -223,6 +223,7 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
     bins = {r["label"]: r for r in json.loads((tmp_path / "out.json").read_text())["bins"]}
     assert bins["moderate"]["diff"] == -6.0 and bins["moderate"]["verdict"] == "too few cases"
     assert bins["0.9-1.0"]["n"] == 0 and bins["0.9-1.0"]["diff"] is None  # NaN is not JSON
+    assert "| 0.9-1.0 | 0 | 0 / 0 | no pairs |" in out.stdout and "nan" not in out.stdout
     # the symmetry-aware error: A's case f2 (plain 170) is 1 degree off the half turn
     samples_csv(tmp_path / "a_sym.csv", [("pn", "f0", "0.0", 0.1, 1.0),
                                          ("pn", "f0", "0.2", 0.1, 2.0),
