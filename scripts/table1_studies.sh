@@ -4,7 +4,8 @@
 # continues or is skipped. Hours of CPU: run it in the background, e.g.
 #   setsid nohup bash scripts/table1_studies.sh /work/table1 > studies.log 2>&1 &
 # 1. The occlusion mismatch: PN drill with requested occlusion (resting occluders) mixed into
-#    the natural clutter, and the plain PN drill, each scored on a sweep and on the test set.
+#    the natural clutter, the plain PN drill, and a control with as many more natural frames,
+#    each scored on a sweep and on the test set (scripts/occlusion_gap.py reads them).
 # 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them.
 # 3. DG against PN: DG's variants screened at SCREEN_EPOCHS epochs on the drill, beside DG and
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
@@ -41,9 +42,14 @@ data data/drill_occ --objects drill --frames "$OCC_FRAMES" --seed 2 \
 train pn drill data/drill_train runs/pn_drill_occmix "$EPOCHS" --more-data data/drill_occ
 pn_plain=runs/pn_drill/last.pt  # scripts/table1.sh's, or else the shipped file made from it
 [ -f "$pn_plain" ] || pn_plain=$REPO/weights/pn_drill.pt
+# the control: as many natural frames as the mix adds, so that more data and occlusion part
+data data/drill_more --objects drill --frames "$OCC_FRAMES" --seed 4
+train pn drill data/drill_train runs/pn_drill_more "$EPOCHS" --more-data data/drill_more
 for s in sweep test; do
   report "$pn_plain" "data/drill_$s" drill "reports/occmix/pn_drill_$s"
-  report runs/pn_drill_occmix/last.pt "data/drill_$s" drill "reports/occmix/pn_drill_occmix_$s"
+  for run in pn_drill_more pn_drill_occmix; do
+    report "runs/$run/last.pt" "data/drill_$s" drill "reports/occmix/${run}_$s"
+  done
 done
 # 2. the upper bounds: trained on the scan, tested on the scan
 for obj in drill banana; do
