@@ -11,7 +11,8 @@
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
 #    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
-# Reports go into WORK/reports/{occmix,scan,screen5} (screen5_lN with SCREEN_LIMIT=N);
+# 5. The screen's best DG variant trained as long as the table's rows, against DG and PN drill.
+# Reports go into WORK/reports/{occmix,scan,screen5,confirm} (screen5_lN with SCREEN_LIMIT=N);
 # docs/learning.md reads them.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -27,6 +28,11 @@ BIN=${BIN:-$REPO/.venv/bin}  # the tools (another checkout's .venv/bin may be gi
 cd "$WORK" || { echo "table1_studies: $WORK: no such folder (run scripts/table1.sh first)"; exit 2; }
 
 source "$REPO/scripts/run_steps.sh"
+table_checkpoint() {  # table_checkpoint ARCH OBJECT: scripts/table1.sh's run, or the shipped file
+  local ckpt=runs/${1}_$2/last.pt
+  [ -f "$ckpt" ] || ckpt=$REPO/weights/${1}_$2.pt
+  echo "$ckpt"
+}
 screen() {  # screen ARCH SUFFIX FLAGS...: a short drill run and its report
   local arch=$1 name=runs/$SCREEN/${1}_drill$2; shift 2
   train "$arch" drill data/drill_train "$name" "$SCREEN_EPOCHS" \
@@ -40,8 +46,7 @@ data data/drill_occ --objects drill --frames "$OCC_FRAMES" --seed 2 \
 [ -f data/drill_sweep/sweep.json ] || $BIN/sim-sweep --objects drill --levels 0,0.2,0.4,0.6 \
   --frames-per-level 500 --seed 3 --workers 2 --out data/drill_sweep
 train pn drill data/drill_train runs/pn_drill_occmix "$EPOCHS" --more-data data/drill_occ
-pn_plain=runs/pn_drill/last.pt  # scripts/table1.sh's, or else the shipped file made from it
-[ -f "$pn_plain" ] || pn_plain=$REPO/weights/pn_drill.pt
+pn_plain=$(table_checkpoint pn drill)
 # the control: as many natural frames as the mix adds, so that more data and occlusion part
 data data/drill_more --objects drill --frames "$OCC_FRAMES" --seed 4
 train pn drill data/drill_train runs/pn_drill_more "$EPOCHS" --more-data data/drill_more
@@ -69,7 +74,14 @@ screen dg _k20 --k 20
 screen dg _maxavg --pool max+avg
 screen dg _lr1e-3 --lr 0.001
 screen dg _noclip --clip-grad 0
+screen dg _tf_k20 --dgcnn tensorflow --k 20  # the two best of the screen together
 # 4. DG's upper bound on the drill scan
 train dg drill data/drill_scan_train runs/dg_drill_scan "$EPOCHS"
 report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_drill_scan
+# 5. the screen's best (the TensorFlow layers) at the table's budget, beside DG and PN drill
+train dg drill data/drill_train runs/dg_drill_tf "$EPOCHS" --dgcnn tensorflow
+report runs/dg_drill_tf/last.pt data/drill_test drill reports/confirm/dg_drill_tf
+for arch in pn dg; do
+  report "$(table_checkpoint "$arch" drill)" data/drill_test drill "reports/confirm/${arch}_drill"
+done
 echo "table1_studies: ALL DONE"
