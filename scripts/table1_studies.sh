@@ -6,7 +6,8 @@
 # 1. The occlusion mismatch: PN drill with requested occlusion (resting occluders) mixed into
 #    the natural clutter, the plain PN drill, and a control with as many more natural frames,
 #    each scored on a sweep and on the test set (scripts/occlusion_gap.py reads them).
-# 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them.
+# 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them,
+#    beside the built-in's model on the same scenes (registered).
 # 3. DG against PN: DG's variants screened at SCREEN_EPOCHS epochs on the drill, beside DG and
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
 #    scripts/screen_table.py each variant with DG).
@@ -63,6 +64,8 @@ for obj in drill banana; do
   train pn "$obj" "data/${obj}_scan_train" "runs/pn_${obj}_scan" "$EPOCHS"
   report "runs/pn_${obj}_scan/last.pt" "data/${obj}_scan_test" "$obj" \
     "reports/scan/pn_${obj}_scan"
+  report "$(table_checkpoint pn "$obj")" "data/${obj}_scan_test" "$obj" \
+    "reports/scan/pn_${obj}_builtin" --registration "data/scans/$obj"/*/registration.json
 done
 # 3. DG's variants: WangYueFt/dgcnn's TensorFlow layers; its k = 20 (the paper: 10); its
 #    PyTorch max+avg pooling; the recipe's peak lr halved (it was tuned on PN); no clipping
@@ -78,6 +81,8 @@ screen dg _tf_k20 --dgcnn tensorflow --k 20  # the two best of the screen togeth
 # 4. DG's upper bound on the drill scan
 train dg drill data/drill_scan_train runs/dg_drill_scan "$EPOCHS"
 report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_drill_scan
+report "$(table_checkpoint dg drill)" data/drill_scan_test drill reports/scan/dg_drill_builtin \
+  --registration data/scans/drill/*/registration.json
 # 5. the screen's best (the TensorFlow layers) at the table's budget, beside DG and PN drill
 train dg drill data/drill_train runs/dg_drill_tf "$EPOCHS" --dgcnn tensorflow
 report runs/dg_drill_tf/last.pt data/drill_test drill reports/confirm/dg_drill_tf

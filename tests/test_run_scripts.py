@@ -198,6 +198,12 @@ def test_error_tail_reads_the_low_occlusion_cases_of_samples_csv(tmp_path):
                                  "over 90: 20.0 %, over 150: 20.0 %")
     out = subprocess.run([*script, "--method", "dg"], capture_output=True, text=True, check=True)
     assert out.stdout.startswith("dg, low O: n 1, median 7.0,")
+    out = subprocess.run([*script, "--bin", "moderate"], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("pn, moderate O: n 1, median 99.0, 90 % 99.0, over 30: 100.0 %, "
+                                 "over 90: 100.0 %, over 150: 0.0 %")
+    done = subprocess.run([*script, "--method", "dg", "--bin", "moderate"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "no case with a pose at O >= 0.2" in done.stderr
     (tmp_path / "not.csv").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")
     for bad in ([*script, "--method", "yolo"], script[:2] + [str(tmp_path / "not.csv")]):
         done = subprocess.run(bad, capture_output=True, text=True)
