@@ -13,6 +13,8 @@
 #    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
 # 5. The screen's best DG variant trained as long as the table's rows, against DG and PN drill.
+# 6. The same variant on the table's other objects (the clamp with the symmetric loss), each
+#    against the table's DG and PN on the same test set.
 # Reports go into WORK/reports/{occmix,scan,screen5,confirm} (screen5_lN with SCREEN_LIMIT=N);
 # docs/learning.md reads them.
 set -uo pipefail
@@ -88,5 +90,17 @@ train dg drill data/drill_train runs/dg_drill_tf "$EPOCHS" --dgcnn tensorflow
 report runs/dg_drill_tf/last.pt data/drill_test drill reports/confirm/dg_drill_tf
 for arch in pn dg; do
   report "$(table_checkpoint "$arch" drill)" data/drill_test drill "reports/confirm/${arch}_drill"
+done
+# 6. the TensorFlow layers on the other objects, beside their DG and PN rows
+for obj in pitcher banana clamp; do
+  loss=(); sym=""; [ "$obj" = clamp ] && loss=(--loss symmetric) && sym=_sym
+  train dg "$obj" "data/${obj}_train" "runs/dg_${obj}${sym}_tf" "$EPOCHS" --dgcnn tensorflow \
+    "${loss[@]}"
+  report "runs/dg_${obj}${sym}_tf/last.pt" "data/${obj}_test" "$obj" \
+    "reports/confirm/dg_${obj}${sym}_tf"
+  for arch in pn dg; do
+    report "$(table_checkpoint "$arch" "$obj$sym")" "data/${obj}_test" "$obj" \
+      "reports/confirm/${arch}_$obj$sym"
+  done
 done
 echo "table1_studies: ALL DONE"
