@@ -12,7 +12,8 @@
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
 #    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
-# 5. The screen's best DG variant trained as long as the table's rows, against DG and PN drill.
+# 5. The screen's best DG variant trained as long as the table's rows (two seeds), against DG
+#    and PN drill.
 # 6. The same variant on the table's other objects (the clamp with the symmetric loss), each
 #    against the table's DG and PN on the same test set.
 # Reports go into WORK/reports/{occmix,scan,screen5,confirm} (screen5_lN with SCREEN_LIMIT=N);
@@ -86,8 +87,11 @@ report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_dri
 report "$(table_checkpoint dg drill)" data/drill_scan_test drill reports/scan/dg_drill_builtin \
   --registration data/scans/drill/*/registration.json
 # 5. the screen's best (the TensorFlow layers) at the table's budget, beside DG and PN drill
-train dg drill data/drill_train runs/dg_drill_tf "$EPOCHS" --dgcnn tensorflow
-report runs/dg_drill_tf/last.pt data/drill_test drill reports/confirm/dg_drill_tf
+for seed in 0 1; do  # a second seed: an architecture's effect or a run's luck
+  run=dg_drill_tf; [ "$seed" = 0 ] || run=dg_drill_tf_seed$seed
+  train dg drill data/drill_train "runs/$run" "$EPOCHS" --dgcnn tensorflow --seed "$seed"
+  report "runs/$run/last.pt" data/drill_test drill "reports/confirm/$run"
+done
 for arch in pn dg; do
   report "$(table_checkpoint "$arch" drill)" data/drill_test drill "reports/confirm/${arch}_drill"
 done
