@@ -86,25 +86,19 @@ train dg drill data/drill_scan_train runs/dg_drill_scan "$EPOCHS"
 report runs/dg_drill_scan/last.pt data/drill_scan_test drill reports/scan/dg_drill_scan
 report "$(table_checkpoint dg drill)" data/drill_scan_test drill reports/scan/dg_drill_builtin \
   --registration data/scans/drill/*/registration.json
-# 5. the screen's best (the TensorFlow layers) at the table's budget, beside DG and PN drill
-for seed in 0 1; do  # a second seed: an architecture's effect or a run's luck
-  run=dg_drill_tf; [ "$seed" = 0 ] || run=dg_drill_tf_seed$seed
-  train dg drill data/drill_train "runs/$run" "$EPOCHS" --dgcnn tensorflow --seed "$seed"
-  report "runs/$run/last.pt" data/drill_test drill "reports/confirm/$run"
-done
-for arch in pn dg; do
-  report "$(table_checkpoint "$arch" drill)" data/drill_test drill "reports/confirm/${arch}_drill"
-done
-# 6. the TensorFlow layers on the other objects, beside their DG and PN rows
-for obj in pitcher banana clamp; do
+# 5 and 6. the screen's best (the TensorFlow layers) at the table's budget on each object,
+#    beside the table's DG and PN on the same test set (the clamp with the symmetric loss)
+for obj in drill pitcher banana clamp; do
   loss=(); sym=""; [ "$obj" = clamp ] && loss=(--loss symmetric) && sym=_sym
-  train dg "$obj" "data/${obj}_train" "runs/dg_${obj}${sym}_tf" "$EPOCHS" --dgcnn tensorflow \
-    "${loss[@]}"
-  report "runs/dg_${obj}${sym}_tf/last.pt" "data/${obj}_test" "$obj" \
-    "reports/confirm/dg_${obj}${sym}_tf"
+  run=dg_$obj${sym}_tf
+  train dg "$obj" "data/${obj}_train" "runs/$run" "$EPOCHS" --dgcnn tensorflow "${loss[@]}"
+  report "runs/$run/last.pt" "data/${obj}_test" "$obj" "reports/confirm/$run"
   for arch in pn dg; do
     report "$(table_checkpoint "$arch" "$obj$sym")" "data/${obj}_test" "$obj" \
       "reports/confirm/${arch}_$obj$sym"
   done
 done
+# a second drill seed: the layers' effect or a run's luck
+train dg drill data/drill_train runs/dg_drill_tf_seed1 "$EPOCHS" --dgcnn tensorflow --seed 1
+report runs/dg_drill_tf_seed1/last.pt data/drill_test drill reports/confirm/dg_drill_tf_seed1
 echo "table1_studies: ALL DONE"
