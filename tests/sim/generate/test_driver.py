@@ -117,8 +117,9 @@ def test_sigkill_then_resume_gives_the_uninterrupted_dataset(reference, tmp_path
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "sim.cli.generate", *TINY, "--workers", "1", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while not (out / "shard-00000.json").exists() and time.time() < deadline:
+    deadline = time.time() + 120  # kill while shard 1 is half written: its temporary exists
+    while not ((out / "shard-00000.json").exists() and list(out.glob(".shard-00001.*.tmp"))) \
+            and time.time() < deadline:
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)  # the driver only: its workers must die with it
     proc.wait()
