@@ -24,10 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from eval.binning import PAPER_BINS, in_bin
-from eval.evaluate import evaluate
 from eval.metrics import rotation_error_deg
-from eval.registration import in_registered_frame, read_registration
-from eval.sources import shard_test_set
+from eval.predictions import predict_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets.asset import AssetError
@@ -86,19 +84,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.json and not args.json.parent.is_dir():
             raise DataError(f"--json {args.json}: its folder does not exist")
-        test = shard_test_set(args.data, args.object)
-        registration = read_registration(args.registration) if args.registration else None
-        if registration is not None:
-            test = in_registered_frame(test, registration, "gt")
-        # eval-run's scoring: its model check, point sampling and the case order of test.cases
-        scores = evaluate([args.checkpoint], test, registration=registration)[:len(test.cases)]
+        made = predict_test_set(args.checkpoint, args.data, args.object, args.registration)
     except (CheckpointError, DataError, AssetError, OSError) as exc:
         print(f"half_turn: {exc}", file=sys.stderr)
         return 2
-    made = [(s, c) for s, c in zip(scores, test.cases) if s.output]
-    rows = half_turn_bins(np.array([s.R_pred for s, _ in made]),
-                          np.stack([c.pose[:3, :3] for _, c in made]),
-                          np.array([c.occlusion for _, c in made]), HALF_TURNS[args.axis])
+    rows = half_turn_bins(made.R_pred, made.R_true, made.occlusion, HALF_TURNS[args.axis])
     print(f"{args.checkpoint} on {args.data}: rotation error (deg), as labelled and up to a "
           f"half turn about the object's {args.axis} axis\n")
     print("| O bin | n | mean | median | mean up to the turn | median up to the turn "

@@ -452,6 +452,53 @@ def test_half_turn_scores_a_registered_scan_as_eval_run_does(tiny_runs, scan_sce
         assert b["mean"] == pytest.approx(bins[label]["mean"], abs=1e-6)
 
 
+def test_axis_twist_tells_turns_about_the_axis_from_tilts():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from axis_twist import AXES, twist_bins
+    from scipy.spatial.transform import Rotation
+
+    from eval.predictions import Predictions
+
+    R_true = Rotation.random(6, random_state=4).as_matrix()
+    # low O: a 2-degree tilt about x; moderate: 60 degrees about z (two), 50 about x (one)
+    errors = [("x", 2), ("x", 2), ("x", 2), ("z", 60), ("z", 60), ("x", 50)]
+    E = np.stack([Rotation.from_euler(a, d, degrees=True).as_matrix() for a, d in errors])
+    made = Predictions(R_true @ E, R_true, np.array([0.1] * 3 + [0.6] * 3))
+    low, moderate = twist_bins("m", made, AXES["z"], tail=30.0)
+    assert (low.n, moderate.n) == (3, 3) and low.over_tail == 0.0
+    assert np.isnan(low.tail_mostly_twist)  # no tail case: no share
+    assert low.mean_swing == pytest.approx(2.0) and low.mean_twist == pytest.approx(0.0, abs=1e-6)
+    assert moderate.over_tail == 1.0 and moderate.tail_mostly_twist == pytest.approx(2 / 3)
+    assert moderate.tail_mean_twist == pytest.approx(40.0)  # (60 + 60 + 0) / 3
+    assert moderate.tail_mean_swing == pytest.approx(50 / 3)
+
+
+def test_axis_twist_runs_on_models_and_a_test_set(tiny_runs, drill80, tmp_path):
+    args = [sys.executable, str(ROOT / "scripts/axis_twist.py"), "--data", str(drill80),
+            "--object", "drill", "--checkpoint", str(tiny_runs["pn"]), "--checkpoint",
+            str(tiny_runs["dg"])]
+    out = subprocess.run([*args, "--json", str(tmp_path / "t.json"), "--plot",
+                          str(tmp_path / "t.png")], capture_output=True, text=True, check=True,
+                         cwd=ROOT)
+    rows = json.loads((tmp_path / "t.json").read_text())["bins"]
+    assert [(r["model"], r["label"]) for r in rows] == [
+        (m, b) for m in ("pn", "dg") for b in ("low", "moderate")]  # eval-run's method names
+    assert (tmp_path / "t.png").stat().st_size > 10_000 and out.stdout.count("| pn |") == 2
+    from eval.cli import main as eval_main
+
+    assert eval_main(["--checkpoint", str(tiny_runs["pn"]), "--data", str(drill80), "--object",
+                      "drill", "--out", str(tmp_path / "r")]) == 0
+    (method,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["methods"].values()
+    bins = {b["label"]: b for b in method["rot_err_deg"]["paper_bins"]}
+    for r in rows[:2]:  # PN's rows: eval-run's n and mean
+        assert r["n"] == bins[r["label"]]["n"]
+        assert r["mean_error"] == pytest.approx(bins[r["label"]]["mean"], abs=1e-6)
+        assert max(r["mean_twist"], r["mean_swing"]) <= r["mean_error"] + 1e-9
+    bad = subprocess.run([*args, "--tail", "200"], capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and bad.stderr.startswith("axis_twist: --tail 200")
+    assert "Traceback" not in bad.stderr
+
+
 def test_segment_sizes_counts_what_the_shards_hold(drill80):
     import h5py
 
