@@ -6,7 +6,8 @@ Each error E = R_true^T R_pred (object frame) is split as E = S T, T a turn abou
 twist), S a turn about an axis perpendicular to it (the swing; eval/metrics.py,
 ``twist_swing_deg``). Per model and paper occlusion bin (low O < 0.2, moderate O >= 0.2): the
 mean error, twist and swing, the share of cases over ``--tail`` degrees, and of those the share
-whose twist is larger than their swing and their mean twist and swing.
+whose twist is larger than their swing, the share turned over (swing over 150 degrees, where
+the twist is ill-conditioned: at 180 it is arbitrary) and their mean twist and swing.
 
     .venv/bin/python scripts/axis_twist.py --object pitcher --axis z --data data/pitcher_test \
         --checkpoint weights/pn_pitcher.pt --checkpoint weights/dg_pitcher.pt \
@@ -33,14 +34,15 @@ from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets.asset import AssetError
 
+FLIPPED = 150.0  # degrees of swing: the axis turned over
 AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
 
 
 @dataclass(frozen=True)
 class TwistBin:
     """One model's cases in one O bin: n; mean error, twist and swing (deg); the share over the
-    tail threshold; of those tail cases, the share with twist > swing and their mean twist and
-    swing (deg; NaN without tail cases)."""
+    tail threshold; of those tail cases, the shares with twist > swing and with swing over
+    FLIPPED, and their mean twist and swing (deg; NaN without tail cases)."""
 
     model: str
     label: str
@@ -50,6 +52,7 @@ class TwistBin:
     mean_swing: float
     over_tail: float
     tail_mostly_twist: float
+    tail_flipped: float
     tail_mean_twist: float
     tail_mean_swing: float
 
@@ -69,7 +72,8 @@ def twist_bins(model: str, made: Predictions, axis: np.ndarray, tail: float) -> 
         t = m & (error > tail)
         rows.append(TwistBin(model, label, int(m.sum()), mean(error[m]), mean(twist[m]),
                              mean(swing[m]), mean((error > tail)[m]),
-                             mean((twist > swing)[t]), mean(twist[t]), mean(swing[t])))
+                             mean((twist > swing)[t]), mean((swing > FLIPPED)[t]),
+                             mean(twist[t]), mean(swing[t])))
     return rows
 
 
@@ -133,12 +137,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.data}: rotation errors (deg) split into the twist about the object's "
           f"{args.axis} axis and the swing; tail: errors over {args.tail:g} degrees\n")
     print("| model | O bin | n | mean error | mean twist | mean swing | over the tail "
-          "| tail: twist > swing | tail: mean twist / swing |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          f"| tail: twist > swing | tail: swing > {FLIPPED:g} | tail: mean twist / swing |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r.model} | {r.label} | {r.n} | {r.mean_error:.1f} | {r.mean_twist:.1f} "
               f"| {r.mean_swing:.1f} | {100 * r.over_tail:.1f} % "
-              f"| {100 * r.tail_mostly_twist:.0f} % "
+              f"| {100 * r.tail_mostly_twist:.0f} % | {100 * r.tail_flipped:.0f} % "
               f"| {r.tail_mean_twist:.1f} / {r.tail_mean_swing:.1f} |")
     if args.json:
         args.json.write_text(json.dumps({"data": args.data, "axis": args.axis, "tail": args.tail,

@@ -460,8 +460,8 @@ def test_axis_twist_tells_turns_about_the_axis_from_tilts():
     from eval.predictions import Predictions
 
     R_true = Rotation.random(6, random_state=4).as_matrix()
-    # low O: a 2-degree tilt about x; moderate: 60 degrees about z (two), 50 about x (one)
-    errors = [("x", 2), ("x", 2), ("x", 2), ("z", 60), ("z", 60), ("x", 50)]
+    # low O: a 2-degree tilt about x; moderate: 60 degrees about z (two), 160 about x (one)
+    errors = [("x", 2), ("x", 2), ("x", 2), ("z", 60), ("z", 60), ("x", 160)]
     E = np.stack([Rotation.from_euler(a, d, degrees=True).as_matrix() for a, d in errors])
     made = Predictions(R_true @ E, R_true, np.array([0.1] * 3 + [0.6] * 3))
     low, moderate = twist_bins("m", made, AXES["z"], tail=30.0)
@@ -470,7 +470,8 @@ def test_axis_twist_tells_turns_about_the_axis_from_tilts():
     assert low.mean_swing == pytest.approx(2.0) and low.mean_twist == pytest.approx(0.0, abs=1e-6)
     assert moderate.over_tail == 1.0 and moderate.tail_mostly_twist == pytest.approx(2 / 3)
     assert moderate.tail_mean_twist == pytest.approx(40.0)  # (60 + 60 + 0) / 3
-    assert moderate.tail_mean_swing == pytest.approx(50 / 3)
+    assert moderate.tail_mean_swing == pytest.approx(160 / 3)
+    assert moderate.tail_flipped == pytest.approx(1 / 3)  # the one turned over
 
 
 def test_axis_twist_runs_on_models_and_a_test_set(tiny_runs, drill80, tmp_path):
