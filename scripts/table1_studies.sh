@@ -16,7 +16,9 @@
 #    and PN drill.
 # 6. The same variant on the table's other objects (the clamp with the symmetric loss), each
 #    against the table's DG and PN on the same test set.
-# Reports go into WORK/reports/{occmix,scan,screen5,confirm} (screen5_lN with SCREEN_LIMIT=N);
+# 7. DG's and PN's moderate tails on the pitcher and the banana split into the twist about the
+#    object's axis and the swing of it (scripts/axis_twist.py).
+# Reports go into WORK/reports/{occmix,scan,screen5,confirm,twist} (screen5_lN with SCREEN_LIMIT=N);
 # docs/learning.md reads them.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -101,4 +103,13 @@ done
 # a second drill seed: the layers' effect or a run's luck
 train dg drill data/drill_train runs/dg_drill_tf_seed1 "$EPOCHS" --dgcnn tensorflow --seed 1
 report runs/dg_drill_tf_seed1/last.pt data/drill_test drill reports/confirm/dg_drill_tf_seed1
+# 7. DG's moderate tail on the pitcher and the banana: twist about the object's axis or swing
+mkdir -p reports/twist
+for pair in pitcher:z banana:x; do
+  obj=${pair%:*}
+  [ -f "reports/twist/$obj.json" ] || $BIN/python "$REPO/scripts/axis_twist.py" --object "$obj" \
+    --axis "${pair#*:}" --data "data/${obj}_test" --checkpoint "$(table_checkpoint pn "$obj")" \
+    --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
+    --json "reports/twist/$obj.json" > "reports/twist/$obj.md" || echo "FAILED twist $obj"
+done
 echo "table1_studies: ALL DONE"
