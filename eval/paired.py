@@ -21,12 +21,13 @@ for heavy tails at small n (the top bins of O, n of 50-100): read it as nominal 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
 
 from eval.binning import in_bin
+from eval.results import json_fields
 
 BOOTSTRAP_RESAMPLES = 10_000
 MIN_CASES = 20  # pairs a bin needs for a verdict
@@ -67,8 +68,7 @@ class PairedDifference:
 
     def to_json(self) -> dict:
         """The fields and the verdict, NaN as None (JSON has no NaN)."""
-        return {k: None if isinstance(v, float) and math.isnan(v) else v
-                for k, v in asdict(self).items()} | {"verdict": self.verdict}
+        return json_fields(self) | {"verdict": self.verdict}
 
 
 def paired_difference(err_a: np.ndarray, err_b: np.ndarray, label: str = "all",

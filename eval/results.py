@@ -24,6 +24,12 @@ ERROR_KEYS = ("rot_err_deg", "rot_err_sym_deg", "add_m", "adds_m", "t_err_m")
 ROTATION_ERRORS = ("rot_err_deg", "rot_err_sym_deg")
 
 
+def json_fields(result: object) -> dict:
+    """A dataclass instance's fields as a dict for json.dumps, NaN as None (JSON has no NaN)."""
+    return {k: None if isinstance(v, float) and math.isnan(v) else v
+            for k, v in asdict(result).items()}
+
+
 @dataclass(frozen=True)
 class Score:
     """One method's pose for one case, scored: rotation errors in degrees (plain and

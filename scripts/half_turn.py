@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,10 +26,12 @@ import numpy as np
 from eval.binning import PAPER_BINS, in_bin
 from eval.metrics import rotation_error_deg
 from eval.predictions import predict_test_set
+from eval.results import json_fields
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets.asset import AssetError
 from sim.assets.symmetry import ROT_X_180, ROT_Y_180, ROT_Z_180
+from sim.dataset.shards import ShardError
 
 HALF_TURNS = {"x": ROT_X_180, "y": ROT_Y_180, "z": ROT_Z_180}
 
@@ -85,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.json and not args.json.parent.is_dir():
             raise DataError(f"--json {args.json}: its folder does not exist")
         made = predict_test_set(args.checkpoint, args.data, args.object, args.registration)
-    except (CheckpointError, DataError, AssetError, OSError) as exc:
+    except (CheckpointError, DataError, AssetError, ShardError, OSError) as exc:
         print(f"half_turn: {exc}", file=sys.stderr)
         return 2
     rows = half_turn_bins(made.R_pred, made.R_true, made.occlusion, HALF_TURNS[args.axis])
@@ -100,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.write_text(json.dumps({"checkpoint": args.checkpoint, "data": args.data,
                                          "axis": args.axis,
-                                         "bins": [asdict(r) for r in rows]}, indent=1) + "\n")
+                                         "bins": [json_fields(r) for r in rows]}, indent=1)
+                             + "\n")
     return 0
 
 

@@ -459,19 +459,22 @@ def test_axis_twist_tells_turns_about_the_axis_from_tilts():
 
     from eval.predictions import Predictions
 
-    R_true = Rotation.random(6, random_state=4).as_matrix()
-    # low O: a 2-degree tilt about x; moderate: 60 degrees about z (two), 160 about x (one)
-    errors = [("x", 2), ("x", 2), ("x", 2), ("z", 60), ("z", 60), ("x", 160)]
+    R_true = Rotation.random(7, random_state=4).as_matrix()
+    # low O: a 2-degree tilt about x; moderate: 60 degrees about z (two: the axis kept), 160
+    # about x (turned over), 40 about z then 50 about x (neither)
+    errors = [("x", [2]), ("x", [2]), ("x", [2]), ("z", [60]), ("z", [60]), ("x", [160]),
+              ("xz", [50, 40])]
     E = np.stack([Rotation.from_euler(a, d, degrees=True).as_matrix() for a, d in errors])
-    made = Predictions(R_true @ E, R_true, np.array([0.1] * 3 + [0.6] * 3))
+    made = Predictions(R_true @ E, R_true, np.array([0.1] * 3 + [0.6] * 4), np.array([0.9]))
     low, moderate = twist_bins("m", made, AXES["z"], tail=30.0)
-    assert (low.n, moderate.n) == (3, 3) and low.over_tail == 0.0
-    assert np.isnan(low.tail_mostly_twist)  # no tail case: no share
+    assert (low.n, low.misses, moderate.n, moderate.misses) == (3, 0, 4, 1)
+    assert low.over_tail == 0.0 and np.isnan(low.tail_axis_kept)  # no tail case: no share
     assert low.mean_swing == pytest.approx(2.0) and low.mean_twist == pytest.approx(0.0, abs=1e-6)
-    assert moderate.over_tail == 1.0 and moderate.tail_mostly_twist == pytest.approx(2 / 3)
-    assert moderate.tail_mean_twist == pytest.approx(40.0)  # (60 + 60 + 0) / 3
-    assert moderate.tail_mean_swing == pytest.approx(160 / 3)
-    assert moderate.tail_flipped == pytest.approx(1 / 3)  # the one turned over
+    assert moderate.over_tail == 1.0 and moderate.tail_axis_kept == pytest.approx(2 / 4)
+    assert moderate.tail_turned_over == pytest.approx(1 / 4)
+    # the three not turned over: twists 60, 60, 40; swings 0, 0, 50
+    assert moderate.tail_mean_twist == pytest.approx(160 / 3)
+    assert moderate.tail_mean_swing == pytest.approx(50 / 3)
 
 
 def test_axis_twist_runs_on_models_and_a_test_set(tiny_runs, drill80, tmp_path):
@@ -492,12 +495,16 @@ def test_axis_twist_runs_on_models_and_a_test_set(tiny_runs, drill80, tmp_path):
     (method,) = json.loads((tmp_path / "r" / "metrics.json").read_text())["methods"].values()
     bins = {b["label"]: b for b in method["rot_err_deg"]["paper_bins"]}
     for r in rows[:2]:  # PN's rows: eval-run's n and mean
-        assert r["n"] == bins[r["label"]]["n"]
+        assert r["n"] + r["misses"] == bins[r["label"]]["n"]
         assert r["mean_error"] == pytest.approx(bins[r["label"]]["mean"], abs=1e-6)
         assert max(r["mean_twist"], r["mean_swing"]) <= r["mean_error"] + 1e-9
-    bad = subprocess.run([*args, "--tail", "200"], capture_output=True, text=True, cwd=ROOT)
-    assert bad.returncode == 2 and bad.stderr.startswith("axis_twist: --tail 200")
-    assert "Traceback" not in bad.stderr
+        assert r["misses"] == bins[r["label"]]["no_output"]
+    for flags, message in ((["--tail", "200"], "axis_twist: --tail 200"),
+                           (["--plot", str(tmp_path / "t.pdf")], "axis_twist: --plot"),
+                           (["--json", str(tmp_path)], "axis_twist: --json")):
+        bad = subprocess.run([*args, *flags], capture_output=True, text=True, cwd=ROOT)
+        assert bad.returncode == 2 and bad.stderr.startswith(message), flags
+        assert "Traceback" not in bad.stderr
 
 
 def test_segment_sizes_counts_what_the_shards_hold(drill80):

@@ -28,6 +28,10 @@ def test_a_turn_splits_into_its_twist_and_swing(E, twist, swing):
     R_true = Rotation.random(random_state=3).as_matrix()
     t, s = twist_swing_deg((R_true @ E)[None], R_true[None], Z)  # E in the object frame
     assert t[0] == pytest.approx(twist, abs=1e-6) and s[0] == pytest.approx(swing, abs=1e-6)
+    # the same turns about another axis: conjugated by R0, about R0 z
+    R0 = Rotation.random(random_state=5).as_matrix()
+    t, s = twist_swing_deg((R_true @ R0 @ E @ R0.T)[None], R_true[None], R0 @ Z)
+    assert t[0] == pytest.approx(twist, abs=1e-6) and s[0] == pytest.approx(swing, abs=1e-6)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -44,13 +48,20 @@ def test_twist_and_swing_bound_the_error_over_shapes_and_dtypes(dtype, batch):
     # each part is at most the whole, and the whole at most the sum (E = S T, geodesic)
     assert np.all(np.maximum(twist, swing) <= error + tol)
     assert np.all(error <= twist + swing + tol)
+    # exactly: S's axis is perpendicular to T's, so cos(e/2) = cos(t/2) cos(s/2)
+    half = np.radians([error, twist, swing]) / 2
+    np.testing.assert_allclose(np.cos(half[0]), np.cos(half[1]) * np.cos(half[2]), atol=tol)
     # the same error with the axis scaled: only its direction counts
     again = twist_swing_deg(R_pred, R_true, axis / 3)
     np.testing.assert_allclose(again, (twist, swing), atol=tol)
 
 
-def test_unbatched_rotations_are_refused_by_name():
+def test_bad_shapes_and_a_zero_axis_are_refused_by_name():
     with pytest.raises(ValueError, match=r"R_pred: expected \(\*, 3, 3\), got \(3, 3\)"):
         twist_swing_deg(np.eye(3), np.eye(3)[None], Z)
     with pytest.raises(ValueError, match=r"axis: expected \(3,\)"):
         twist_swing_deg(np.eye(3)[None], np.eye(3)[None], Z[:2])
+    with pytest.raises(ValueError, match=r"R_true: expected \(2, 3, 3\)"):
+        twist_swing_deg(np.stack([np.eye(3)] * 2), np.eye(3)[None], Z)
+    with pytest.raises(ValueError, match=r"axis: expected a non-zero"):
+        twist_swing_deg(np.eye(3)[None], np.eye(3)[None], np.zeros(3))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -113,15 +114,31 @@ def test_same_seed_same_arrays_other_seed_other_arrays(reference, tmp_path):
         "shard-00000.h5/depth"])
 
 
+def shard_1_half_written(out: Path) -> bool:
+    """Shard 0 done, shard 1's HDF5 file not yet renamed into place, its temporary there."""
+    return ((out / "shard-00000.json").exists() and not (out / "shard-00001.h5").exists()
+            and bool(list(out.glob(".shard-00001.*.tmp"))))
+
+
 def test_sigkill_then_resume_gives_the_uninterrupted_dataset(reference, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "sim.cli.generate", *TINY, "--workers", "1", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120  # kill while shard 1 is half written: its temporary exists
-    while not ((out / "shard-00000.json").exists() and list(out.glob(".shard-00001.*.tmp"))) \
-            and time.time() < deadline:
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # its own group: driver and worker
+    deadline = time.time() + 120
+    while proc.poll() is None and time.time() < deadline:
+        if shard_1_half_written(out):
+            os.killpg(proc.pid, signal.SIGSTOP)  # freeze both, then look again
+            if shard_1_half_written(out):
+                break
+            os.killpg(proc.pid, signal.SIGCONT)
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)  # the driver only: its workers must die with it
+    else:
+        proc.kill()
+        pytest.fail(f"sim-generate never had shard 1 half written (exit {proc.poll()})")
+    os.kill(proc.pid, signal.SIGKILL)  # the driver only: its worker must die with it
+    with contextlib.suppress(ProcessLookupError):  # the worker may be gone already
+        os.killpg(proc.pid, signal.SIGCONT)
     proc.wait()
     time.sleep(1.0)
     assert not (out / "shard-00001.json").exists()
