@@ -103,13 +103,17 @@ done
 # a second drill seed: the layers' effect or a run's luck
 train dg drill data/drill_train runs/dg_drill_tf_seed1 "$EPOCHS" --dgcnn tensorflow --seed 1
 report runs/dg_drill_tf_seed1/last.pt data/drill_test drill reports/confirm/dg_drill_tf_seed1
-# 7. DG's moderate tail on the pitcher and the banana: twist about the object's axis or swing
+# 7. PN's and DG's moderate tails on the pitcher and the banana: twist about the object's axis
+#    or swing of it, at eval-run's point samples (seed 0) and at others (seed 1)
 mkdir -p reports/twist
 for pair in pitcher:z banana:x; do
   obj=${pair%:*}
-  [ -f "reports/twist/$obj.json" ] || $BIN/python "$REPO/scripts/axis_twist.py" --object "$obj" \
-    --axis "${pair#*:}" --data "data/${obj}_test" --checkpoint "$(table_checkpoint pn "$obj")" \
-    --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
-    --json "reports/twist/$obj.json" > "reports/twist/$obj.md" || echo "FAILED twist $obj"
+  for seed in 0 1; do
+    name=reports/twist/${obj}_seed$seed
+    [ -f "$name.json" ] || $BIN/python "$REPO/scripts/axis_twist.py" --object "$obj" \
+      --axis "${pair#*:}" --data "data/${obj}_test" --checkpoint "$(table_checkpoint pn "$obj")" \
+      --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
+      --seed $seed --json "$name.json" --plot "$name.png" > "$name.md" || echo "FAILED $name"
+  done
 done
 echo "table1_studies: ALL DONE"
