@@ -13,7 +13,7 @@
 #    scripts/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
 # 5. The screen's best DG variant trained as long as the table's rows (two seeds), against DG
-#    (two seeds) and PN drill.
+#    and PN drill (two seeds each).
 # 6. The same variant on the table's other objects (the clamp with the symmetric loss), each
 #    against the table's DG and PN on the same test set.
 # 7. DG's and PN's moderate tails on the pitcher and the banana split into the twist about the
@@ -100,11 +100,13 @@ for obj in drill pitcher banana clamp; do
       "reports/confirm/${arch}_$obj$sym"
   done
 done
-# a second drill seed of each DG layout: the layers' effect or a run's luck
+# a second drill seed of each DG layout and of PN: the layers' effect or a run's luck
 train dg drill data/drill_train runs/dg_drill_tf_seed1 "$EPOCHS" --dgcnn tensorflow --seed 1
 report runs/dg_drill_tf_seed1/last.pt data/drill_test drill reports/confirm/dg_drill_tf_seed1
 train dg drill data/drill_train runs/dg_drill_seed1 "$EPOCHS" --seed 1
 report runs/dg_drill_seed1/last.pt data/drill_test drill reports/confirm/dg_drill_seed1
+train pn drill data/drill_train runs/pn_drill_seed1 "$EPOCHS" --seed 1
+report runs/pn_drill_seed1/last.pt data/drill_test drill reports/confirm/pn_drill_seed1
 # 7. PN's and DG's moderate tails on the pitcher and the banana: twist about the object's axis
 #    or swing of it, at eval-run's point samples (seed 0) and at others (seed 1)
 mkdir -p reports/twist
