@@ -1,7 +1,9 @@
-"""Learning curves of learn-train runs from their metrics.csv: validation error and training
-loss against the training samples seen.
+"""Learning curves of learn-train runs: validation error and training loss against the
+training samples seen. A RUN is a learn-train --out folder (its metrics.csv) or a checkpoint
+or weights file (the history it records: weights/*.pt keep their run's curve).
 
     .venv/bin/python scripts/plot_run.py RUN [RUN ...] --out docs/img/run80k_pn_curve.png
+    .venv/bin/python scripts/plot_run.py weights/pn_pitcher.pt weights/dg_pitcher.pt --out c.png
 
 Also prints each run's epochs as a Markdown table (samples seen, train loss, val error,
 samples/s, minutes so far).
@@ -18,7 +20,10 @@ import numpy as np
 
 
 def read_history(run: Path) -> list[dict]:
-    """The rows of ``run/metrics.csv`` as dicts of floats (one per epoch)."""
+    """A run's epochs as dicts of floats (one per epoch): the rows of ``run/metrics.csv``, or
+    the history a checkpoint or weights file ``run`` records."""
+    if run.is_file():
+        return file_history(run)
     path = run / "metrics.csv"
     try:
         rows = list(csv.DictReader(path.open()))
@@ -28,6 +33,20 @@ def read_history(run: Path) -> list[dict]:
     if not rows:
         raise ValueError(f"{path}: no epoch recorded yet")
     return [{k: float(v) for k, v in row.items()} for row in rows]
+
+
+def file_history(path: Path) -> list[dict]:
+    """The per-epoch history a learn-train checkpoint or a weights file records."""
+    from learn.checkpoint import CheckpointError
+    from learn.weights import load_model_file
+
+    try:
+        history = load_model_file(path).get("history")
+    except CheckpointError as exc:
+        raise ValueError(str(exc).removeprefix("--checkpoint ")) from None
+    if not history:
+        raise ValueError(f"{path}: records no epoch")
+    return [{k: float(v) for k, v in epoch.items()} for epoch in history]
 
 
 def plot_curves(runs: list[tuple[str, list[dict]]], path: Path) -> None:
@@ -75,11 +94,13 @@ def table(name: str, history: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="learn-train --out folder")
+    p.add_argument("runs", nargs="+", type=Path, metavar="RUN",
+                   help="learn-train --out folder, or a checkpoint or weights file")
     p.add_argument("--out", type=Path, required=True, help="PNG to write")
     args = p.parse_args(argv)
     try:
-        runs = [(run.name, read_history(run)) for run in args.runs]
+        runs = [(run.stem if run.is_file() else run.name, read_history(run))
+                for run in args.runs]
     except ValueError as exc:
         print(f"plot_run: {exc}", file=sys.stderr)
         return 2

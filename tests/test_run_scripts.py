@@ -63,6 +63,34 @@ def test_plot_run_tables_a_runs_epochs_cumulatively(tmp_path):
     assert (tmp_path / "c.png").stat().st_size > 0
 
 
+def test_plot_run_reads_the_history_a_checkpoint_or_weights_file_records(tmp_path):
+    """A learn-train checkpoint's history and a shipped weights file's (its run's 15 epochs
+    of 140 steps of 128 segments) are tabled like a run folder's metrics.csv; a file that
+    is not ours is a one-line error naming it."""
+    from learn.checkpoint import save_checkpoint
+
+    epoch = {"epoch": 1, "samples": 100, "train_loss_deg": 90.0, "val_error_deg": 100.0,
+             "val_sym_error_deg": 100.0, "samples_per_s": 50.0, "seconds": 2.0}
+    save_checkpoint(tmp_path / "last.pt", {"history": [epoch, {**epoch, "epoch": 2,
+                                                               "train_loss_deg": 45.04}]})
+    shipped = ROOT / "weights/pn_drill.pt"
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/plot_run.py"),
+                          str(tmp_path / "last.pt"), str(shipped), "--out",
+                          str(tmp_path / "c.png")], capture_output=True, text=True, check=True)
+    lines = out.stdout.splitlines()
+    assert "| 2 | 200 | 45.0 | 100.0 | 50 | 0.1 |" in lines
+    assert "pn_drill:" in lines
+    assert [line.split(" | ")[1] for line in lines if line.startswith("| 15 |")] == ["268,800"]
+    bad = tmp_path / "notes.pt"
+    bad.write_text("not a checkpoint")
+    out = subprocess.run([sys.executable, str(ROOT / "scripts/plot_run.py"), str(bad),
+                          "--out", str(tmp_path / "d.png")], capture_output=True, text=True)
+    assert out.returncode == 2
+    assert out.stderr.strip() == (f"plot_run: {bad}: not a readable checkpoint, truncated or "
+                                  "damaged (UnpicklingError)")
+    assert not (tmp_path / "d.png").exists()
+
+
 def test_study_scenes_trains_one_run_per_set_and_writes_its_section(tmp_path, drill80):
     """Two sets of 80 frames (4 scenes x 20 views, 2 x 40): one run each, the table in the
     doc's scenes section (rows by scenes), both plots; a rerun trains nothing again."""
