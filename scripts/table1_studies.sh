@@ -18,7 +18,10 @@
 #    against the table's DG and PN on the same test set.
 # 7. DG's and PN's moderate tails on the pitcher and the banana split into the twist about the
 #    object's axis and the swing of it (scripts/axis_twist.py).
-# Reports go into WORK/reports/{occmix,scan,screen5,confirm,twist} (screen5_lN with SCREEN_LIMIT=N);
+# 8. PN at DG's fit: PN pitcher trained 8 and 12 epochs, to end on either side of the training
+#    loss DG pitcher ends at after 15, scored on the same test set (scripts/plot_run.py tables
+#    the runs' curves).
+# Reports go into WORK/reports/{occmix,scan,screen5,confirm,twist,fit} (screen5_lN with SCREEN_LIMIT=N);
 # docs/learning.md reads them.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
@@ -119,5 +122,10 @@ for pair in pitcher:z banana:x; do
       --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
       --seed $seed --json "$name.json" --plot "$name.png" > "$name.md" || echo "FAILED $name"
   done
+done
+# 8. PN at DG's fit
+for epochs in 8 12; do
+  train pn pitcher data/pitcher_train "runs/pn_pitcher_e$epochs" "$epochs"
+  report "runs/pn_pitcher_e$epochs/last.pt" data/pitcher_test pitcher "reports/fit/pn_pitcher_e$epochs"
 done
 echo "table1_studies: ALL DONE"
