@@ -36,16 +36,14 @@ def read_history(run: Path) -> list[dict]:
 
 
 def file_history(path: Path) -> list[dict]:
-    """The per-epoch history a learn-train checkpoint or a weights file records."""
-    from learn.checkpoint import CheckpointError
-    from learn.weights import load_model_file
+    """The per-epoch history a learn-train checkpoint or a weights file records; ValueError
+    (learn's CheckpointError) naming the file when it is not one."""
+    from learn.checkpoint import read_torch_file
 
-    try:
-        history = load_model_file(path).get("history")
-    except CheckpointError as exc:
-        raise ValueError(str(exc).removeprefix("--checkpoint ")) from None
+    history = read_torch_file(path, flag="RUN").get("history")
     if not history:
-        raise ValueError(f"{path}: records no epoch")
+        raise ValueError(f"RUN {path}: records no epoch (not a learn-train checkpoint or "
+                         "weights file)")
     return [{k: float(v) for k, v in epoch.items()} for epoch in history]
 
 
@@ -80,14 +78,20 @@ def plot_curves(runs: list[tuple[str, list[dict]]], path: Path) -> None:
 
 
 def table(name: str, history: list[dict]) -> str:
-    lines = [f"{name}:", "", "| epoch | samples seen | train loss (deg) | val error (deg) | "
-             "samples/s | minutes |", "|---|---|---|---|---|---|"]
+    """A run's epochs as a Markdown table; with a column of the symmetry-aware validation
+    error where it differs from the plain one (an object with a declared symmetry)."""
+    sym = any(h.get("val_sym_error_deg", h["val_error_deg"]) != h["val_error_deg"]
+              for h in history)
+    head = "| epoch | samples seen | train loss (deg) | val error (deg) | "
+    head += "symmetry-aware val error (deg) | " if sym else ""
+    lines = [f"{name}:", "", head + "samples/s | minutes |", "|---" * (7 if sym else 6) + "|"]
     seen = minutes = 0.0
     for h in history:
         seen += h["samples"]
         minutes += h["seconds"] / 60
-        lines.append(f"| {h['epoch']:.0f} | {seen:,.0f} | {h['train_loss_deg']:.1f} | "
-                     f"{h['val_error_deg']:.1f} | {h['samples_per_s']:.0f} | {minutes:.1f} |")
+        val = f"{h['val_error_deg']:.1f} | " + (f"{h['val_sym_error_deg']:.1f} | " if sym else "")
+        lines.append(f"| {h['epoch']:.0f} | {seen:,.0f} | {h['train_loss_deg']:.1f} | {val}"
+                     f"{h['samples_per_s']:.0f} | {minutes:.1f} |")
     return "\n".join(lines)
 
 
