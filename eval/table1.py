@@ -1,34 +1,39 @@
-"""Table 1 on our data: ``docs/results/table1.json``, one row per (method, object, test, loss).
+"""Table 1 of Gao et al. on our data, beside the paper's figures.
 
-A row is one eval-run report of one trained model, with what it was trained on:
+Table 1 of the paper (docs/design.md, "Table 1 of the paper"): the mean rotation error in
+degrees on the YCB-Video keyframes, low (O < 0.2) / moderate (O >= 0.2) occlusion, per object
+(PAPER_TABLE1; it has no pitcher). Ours is ``docs/results/table1.json``: one row per (method,
+object, test, loss), each an eval-run report of one trained model with what it was trained on.
 
     python -m eval.table1 add --table docs/results/table1.json --report reports/pn_drill \\
         --checkpoint runs/pn_drill/last.pt --method pn --test synthetic \\
         --train-data data/drill_train --command "learn-train ... && eval-run ..."
     python -m eval.table1 markdown docs/results/table1.json
+    python -m eval.table1 paper reports/drill/metrics.json [more metrics.json ...]
 
-``low`` / ``moderate`` are the mean rotation errors (degrees) of the paper's two bins (O < 0.2,
-O >= 0.2; eval/binning.py), read from metrics.json by label (eval/paper_table.py's
-``PaperCell``); ``moderate_under_half`` / ``n_moderate_under_half`` are the same mean and count
-over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5), of the error the goal is
-judged on (below): the paper notes that O of
-YCB-Video's test frames is mostly below 0.5, while our test sets reach O = 1, so this is the
-part of our moderate bin its figures speak for (the goal stays the whole bin's). ``low_sym`` /
-``moderate_sym`` are the symmetry-aware means (eval-run's ``rot_err_sym_deg``: the least error
+``add`` reads the row from a report's metrics.json: ``low`` / ``moderate`` are the means of the
+paper's two bins (eval/binning.py, read by label); ``moderate_under_half`` / ``n_...`` the mean
+and count over 0.2 <= O < 0.5 only (the fine bins 0.2-0.3, 0.3-0.4, 0.4-0.5) of the judged
+error: the paper notes that O of YCB-Video's test frames is mostly below 0.5, while our test
+sets reach O = 1, so this is the part of our moderate bin its figures speak for. ``low_sym`` /
+``moderate_sym`` are the symmetry-aware means (eval-run's ``rot_err_sym_deg``, the least error
 over the object's symmetry group) for an object that declares one (the clamp's half turn), NaN
-otherwise; a model trained with ``--loss symmetric`` answers any pose of the group, so its goal
-is judged on them, and every other row's on the plain error, the paper's. ``fp16_low`` /
-``fp16_moderate`` are the judged means of the row's shipped float16 weights file (``weights``)
-on the same test set, NaN before there is one. ``test_digest`` names the test set's contents
-(``dataset_digest``: its shards' sha256), None for rows from before it was recorded: the same
-sim-generate command gives other data on another machine (docs/generating.md), so rows are
-compared only on one digest (``mixed_test_sets``). ``epochs`` is
-the number the checkpoint was trained for, ``train_frames`` the
-frame count of its training set's manifest. Adding a row with the key of an existing one
-replaces it, whole: its ``weights``, ``sha256`` and float16 fields go too, since the new
-model is not the shipped file (``scripts/table1_rows.py`` writes its own). ``markdown``
-renders the table beside the paper's +gt rows (PAPER_TABLE1), with each row's goal: at or
-under the paper's row for its object and method.
+otherwise; a model trained with ``--loss symmetric`` answers any pose of the group, so it is
+judged on them, every other row on the plain error, the paper's (``judged``). ``fp16_low`` /
+``fp16_moderate`` are the judged means of the row's shipped float16 weights file
+(``weights``) on the same test set, NaN before there is one. ``test_digest`` names the test
+set's contents (``dataset_digest``: its shards' sha256), None for rows from before it was
+recorded: the same sim-generate command gives other data on another machine
+(docs/generating.md), so rows are compared only on one digest (``mixed_test_sets``).
+``epochs`` is the number the checkpoint was trained for, ``train_frames`` the frame count of
+its training set's manifest. Adding a row with the key of an existing one replaces it, whole:
+its ``weights``, ``sha256`` and float16 fields go too, since the new model is not the shipped
+file (``scripts/table1_rows.py`` writes its own).
+
+``markdown`` prints one table per test of every row of the file, each beside the paper's +gt
+row of its object and method. ``paper`` prints eval-run reports in the paper's own layout: its
+rows first, then one row per method of each report in the column of the report's object.
+Errors are one line naming the file or flag (exit 2).
 """
 
 from __future__ import annotations
@@ -41,18 +46,43 @@ import sys
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from eval.paper_table import OBJECTS, PAPER_TABLE1, PaperCell
-
+#: Table 1's columns: the paper's three objects
+OBJECTS = {"banana": "011_banana", "drill": "035_power_drill", "clamp": "052_extra_large_clamp"}
+PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyframes
+    "PN+gt": {"banana": (9.9, 5.7), "drill": (6.5, 13.0), "clamp": (11.2, 5.7)},
+    "DG+gt": {"banana": (7.1, 9.8), "drill": (4.3, 2.6), "clamp": (34.1, 68.2)},
+    "PoseCNN+ICP": {"banana": (56.5, 7.1), "drill": (6.9, 44.1), "clamp": (115.5, 140.5)},
+}
+#: our rows' objects: Table 1's, and the pitcher base, the paper's fourth object
+ROW_OBJECTS = {**OBJECTS, "pitcher": "019_pitcher_base"}
 SCHEMA = "rotsim.table1/1"
 TESTS = ("synthetic", "real-scan")
+FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym",
+                "fp16_low", "fp16_moderate")
 
 
 class Table1Error(ValueError):
-    """A report, checkpoint or table that cannot make a Table 1 row."""
+    """A report, checkpoint or table that cannot make Table 1: names the file or flag."""
 
 
-FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym",
-                "fp16_low", "fp16_moderate")
+@dataclass(frozen=True)
+class PaperCell:
+    """One of Table 1's numbers: the mean error (degrees) of a bin and its n."""
+
+    n: int
+    mean: float
+
+    @classmethod
+    def of(cls, paper_bins: list[dict], label: str) -> PaperCell:
+        """The bin ``label`` of metrics.json's ``paper_bins`` (by label, not position; only n
+        and mean are read, so reports of any version do)."""
+        b = next((b for b in paper_bins if b["label"] == label), None)
+        if b is None:
+            raise Table1Error(f"paper bin {label!r} missing from metrics.json")
+        return cls(int(b["n"]), float(b["mean"]))
+
+    def __str__(self) -> str:
+        return "-" if self.n == 0 else f"{self.mean:.1f}"
 
 
 @dataclass(frozen=True)
@@ -60,7 +90,7 @@ class Table1Row:
     """One result: mean rotation errors (degrees) at low / moderate O and what produced them."""
 
     method: str          # "pn" or "dg"
-    object: str          # Table 1's column: "drill", "banana", "clamp", "pitcher"
+    object: str          # a key of ROW_OBJECTS: "drill", "banana", "clamp", "pitcher"
     test: str            # "synthetic" or "real-scan"
     low: float
     moderate: float
@@ -105,14 +135,33 @@ class Table1Row:
         return cls(**values)
 
 
-def column_of(object_name: str) -> str:
-    """Table 1's column for a YCB name (``035_power_drill`` -> ``drill``); the pitcher base,
-    left out of the paper's table, is ``pitcher``."""
-    names = {**{v: k for k, v in OBJECTS.items()}, "019_pitcher_base": "pitcher"}
-    if object_name not in names:
-        raise Table1Error(f"object {object_name!r} is not one of Table 1's "
-                          f"({', '.join(names)})")
-    return names[object_name]
+def read_metrics(path: str | Path, name: str | None = None) -> dict:
+    """eval-run's metrics.json at ``path``; Table1Error naming it (``name``, default the path)
+    when it cannot be read or is not one."""
+    name = str(path) if name is None else name
+    try:
+        metrics = json.loads(Path(path).read_text())
+        str(metrics["object"]["name"])
+        dict(metrics["methods"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise Table1Error(f"{name}: expected eval-run's metrics.json "
+                          f"({exc.__class__.__name__})") from None
+    return metrics
+
+
+def column_of(object_name: str, columns: dict[str, str] = ROW_OBJECTS) -> str:
+    """The column (a key of ``columns``) of a YCB name: ``035_power_drill`` -> ``drill``."""
+    for column, name in columns.items():
+        if name == object_name:
+            return column
+    raise Table1Error(f"object {object_name!r} is not in Table 1 (expected one of "
+                      f"{', '.join(columns.values())})")
+
+
+def paper_bins(method: dict, error: str = "rot_err_deg") -> tuple[PaperCell, PaperCell]:
+    """The (low, moderate) cells of one method of a metrics.json, of the error ``error``."""
+    bins = method[error]["paper_bins"]
+    return PaperCell.of(bins, "low"), PaperCell.of(bins, "moderate")
 
 
 def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: int,
@@ -124,13 +173,13 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
     if method not in metrics["methods"]:
         raise Table1Error(f"--method {method!r}: the report scores "
                           f"{', '.join(metrics['methods'])}")
-    errors = metrics["methods"][method]["rot_err_deg"]
-    low, moderate = (PaperCell.of(errors["paper_bins"], label) for label in ("low", "moderate"))
-    sym = metrics["methods"][method].get("rot_err_sym_deg")
-    low_sym, moderate_sym = ((PaperCell.of(sym["paper_bins"], label).mean for label in
-                              ("low", "moderate")) if sym else (math.nan, math.nan))
+    scored = metrics["methods"][method]
+    low, moderate = paper_bins(scored)
+    sym = scored.get("rot_err_sym_deg")
+    low_sym, moderate_sym = ((c.mean for c in paper_bins(scored, "rot_err_sym_deg")) if sym
+                             else (math.nan, math.nan))
     config = checkpoint["config"]
-    judged_errors = sym if sym and config["loss"] == "symmetric" else errors
+    judged_errors = sym if sym and config["loss"] == "symmetric" else scored["rot_err_deg"]
     under_half = pooled(judged_errors["fine_bins"], ("0.2-0.3", "0.3-0.4", "0.4-0.5"))
     return Table1Row(method=config["arch"], object=column_of(metrics["object"]["name"]),
                      test=test, low=low.mean, moderate=moderate.mean, n_low=low.n,
@@ -146,7 +195,7 @@ def pooled(fine_bins: list[dict], labels: tuple[str, ...]) -> PaperCell:
     ``no_output``), as eval-run's own means are."""
     chosen = [b for b in fine_bins if b["label"] in labels]
     if len(chosen) != len(labels):
-        raise KeyError(f"fine bins {', '.join(labels)}: not all in metrics.json")
+        raise Table1Error(f"fine bins {', '.join(labels)}: not all in metrics.json")
     posed = [(b["n"] - b.get("no_output", 0), b["mean"]) for b in chosen]
     with_pose = sum(k for k, _ in posed)
     return PaperCell(sum(int(b["n"]) for b in chosen),
@@ -189,13 +238,14 @@ def read_table(path: Path) -> list[Table1Row]:
     return [Table1Row.from_json(r) for r in doc["rows"]]
 
 
+def row_order(row: Table1Row) -> tuple:
+    """The table's order: object as in the paper (the pitcher last), then test, method, loss."""
+    return list(ROW_OBJECTS).index(row.object), TESTS.index(row.test), row.method, row.loss
+
+
 def upsert(rows: list[Table1Row], row: Table1Row) -> list[Table1Row]:
-    """``rows`` with ``row`` in place of the one of its key (or added), in a stable order:
-    object as in the paper, then test, method, loss."""
-    order = [*OBJECTS, "pitcher"]
-    kept = [r for r in rows if r.key != row.key] + [row]
-    return sorted(kept, key=lambda r: (order.index(r.object), TESTS.index(r.test), r.method,
-                                       r.loss))
+    """``rows`` with ``row`` in place of the one of its key (or added), in ``row_order``."""
+    return sorted([r for r in rows if r.key != row.key] + [row], key=row_order)
 
 
 def write_table(path: Path, rows: list[Table1Row]) -> None:
@@ -214,75 +264,87 @@ def paper_cell(row: Table1Row) -> tuple[float, float] | None:
 
 
 def judged(row: Table1Row) -> tuple[float, float]:
-    """The (low, moderate) the goal is judged on: the symmetry-aware means for a model trained
+    """The (low, moderate) the row is judged on: the symmetry-aware means for a model trained
     with the symmetric loss, the plain ones (the paper's) otherwise."""
     return (row.low_sym, row.moderate_sym) if row.loss == "symmetric" else (row.low, row.moderate)
 
 
-def goal(row: Table1Row) -> str:
-    """``met`` when both judged figures (``judged``) are at or under the paper's row, else which
-    is not."""
-    paper = paper_cell(row)
-    if paper is None:
-        return "no paper row"
-    low, moderate = judged(row)
-    over = [name for name, ours, theirs in (("low", low, paper[0]),
-                                            ("moderate", moderate, paper[1]))
-            if not ours <= theirs]  # an empty bin (NaN) does not meet its goal
-    return "met" if not over else "not met (" + ", ".join(over) + ")"
-
-
-def _cell(value: float, n: int) -> str:
+def _degrees(value: float, n: int) -> str:
     return "-" if n == 0 or math.isnan(value) else f"{value:.1f}"
 
 
 def markdown(rows: list[Table1Row]) -> str:
-    """The table: each row with the paper's figure for its object and method beside it."""
-    lines = ["| object | method | loss | test | ours: low / moderate (deg) "
-             "| symmetry-aware: low / moderate | n low / moderate "
-             "| paper +gt: low / moderate | goal | judged moderate, O < 0.5 only (n) | epochs "
-             "| train frames |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        paper = paper_cell(r)
-        lines.append(
-            f"| {r.object} | {r.method.upper()} | {r.loss} | {r.test} "
-            f"| {_cell(r.low, r.n_low)} / {_cell(r.moderate, r.n_moderate)} "
-            f"| {_cell(r.low_sym, r.n_low)} / {_cell(r.moderate_sym, r.n_moderate)} "
-            f"| {r.n_low} / {r.n_moderate} "
-            f"| {'-' if paper is None else f'{paper[0]:g} / {paper[1]:g}'} | {goal(r)} "
-            f"| {_cell(r.moderate_under_half, r.n_moderate_under_half)} "
-            f"({r.n_moderate_under_half}) | {r.epochs} | {r.train_frames:,} |")
+    """Per test, a table of its rows (in ``row_order``): the judged mean errors at low O, at
+    0.2 <= O < 0.5 and over all O >= 0.2, the training, and the paper's +gt row beside them."""
+    out = []
+    for test in TESTS:
+        chosen = sorted((r for r in rows if r.test == test), key=row_order)
+        if not chosen:
+            continue
+        out += [f"**{test}** test: mean rotation error (degrees)", "",
+                "| method | object | loss | low, O < 0.2 | moderate, 0.2 <= O < 0.5 "
+                "| moderate, O >= 0.2 | train frames | epochs | paper +gt: low / moderate |",
+                "|---|---|---|---:|---:|---:|---:|---:|---|"]
+        for r in chosen:
+            low, moderate = judged(r)
+            paper = paper_cell(r)
+            out.append(f"| {r.method.upper()} | {r.object} | {r.loss} "
+                       f"| {_degrees(low, r.n_low)} "
+                       f"| {_degrees(r.moderate_under_half, r.n_moderate_under_half)} "
+                       f"| {_degrees(moderate, r.n_moderate)} | {r.train_frames:,} | {r.epochs} "
+                       f"| {'-' if paper is None else f'{paper[0]:g} / {paper[1]:g}'} |")
+        if any(r.loss == "symmetric" for r in chosen):
+            out += ["", "A model trained with the symmetric loss is scored on the symmetry-aware "
+                        "error (the least over its object's symmetry group)."]
+        out.append("")
+    return "\n".join(out).rstrip("\n")
+
+
+def report_rows(metrics: dict) -> list[tuple[str, dict[str, str]]]:
+    """(row label, {column: "low / moderate"}) for every method of one eval-run report."""
+    column = column_of(metrics["object"]["name"], OBJECTS)
+    rows = []
+    for method, scored in metrics["methods"].items():
+        low, moderate = paper_bins(scored)
+        rows.append((f"{method.upper()} (ours; {metrics.get('test_data', '?')}; "
+                     f"n = {low.n} / {moderate.n})", {column: f"{low} / {moderate}"}))
+    return rows
+
+
+def paper_layout(reports: list[dict]) -> str:
+    """Table 1's rows, then those of ``reports``, as one Markdown table in the paper's layout
+    (mean degrees, low / moderate O, one column per object)."""
+    rows = [(f"{method} (paper, YCB-Video)", {c: f"{lo:g} / {mo:g}" for c, (lo, mo) in v.items()})
+            for method, v in PAPER_TABLE1.items()]
+    rows += [row for metrics in reports for row in report_rows(metrics)]
+    lines = ["| method | " + " | ".join(OBJECTS) + " |", "|---|" + "---|" * len(OBJECTS)]
+    lines += [f"| {label} | " + " | ".join(cells.get(c, "") for c in OBJECTS) + " |"
+              for label, cells in rows]
     return "\n".join(lines)
 
 
-def _add(args: argparse.Namespace) -> None:
-    from learn.checkpoint import load_checkpoint  # torch only for this command
+def add_row(table: Path, report: str, checkpoint: str, method: str, test: str,
+            train_data: str, command: str) -> Table1Row:
+    """Add (or replace) the row of ``report`` (an eval-run --out folder) in ``table``."""
+    from learn.checkpoint import CheckpointError, load_checkpoint  # torch only for this
 
-    report = Path(args.report) / "metrics.json"
-    try:
-        metrics = json.loads(report.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise Table1Error(f"--report {args.report}: expected eval-run's metrics.json "
-                          f"({exc.__class__.__name__})") from exc
-    manifest = Path(args.train_data) / "manifest.json"
+    metrics = read_metrics(Path(report) / "metrics.json", f"--report {report}")
+    manifest = Path(train_data) / "manifest.json"
     try:
         frames = json.loads(manifest.read_text())["frames"]
-    except (OSError, json.JSONDecodeError, KeyError) as exc:
-        raise Table1Error(f"--train-data {args.train_data}: expected a sim-generate dataset "
-                          f"with manifest.json ({exc.__class__.__name__})") from exc
-    row = row_from_report(metrics, args.method, load_checkpoint(args.checkpoint), frames,
-                          args.test, args.command)
-    table = Path(args.table)
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise Table1Error(f"--train-data {train_data}: expected a sim-generate dataset "
+                          f"with manifest.json ({exc.__class__.__name__})") from None
+    try:
+        trained = load_checkpoint(checkpoint)
+    except CheckpointError as exc:
+        raise Table1Error(str(exc)) from None  # it names --checkpoint
+    row = row_from_report(metrics, method, trained, frames, test, command)
     write_table(table, upsert(read_table(table), row))
-    print(f"eval.table1: {row.method} {row.object} {row.test} ({row.loss}): "
-          f"{row.low:.1f} / {row.moderate:.1f} deg (n = {row.n_low} / {row.n_moderate}) "
-          f"-> {table}")
+    return row
 
 
-def main(argv: list[str] | None = None) -> int:
-    from learn.checkpoint import CheckpointError
-
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m eval.table1", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command_name", required=True)
@@ -295,15 +357,29 @@ def main(argv: list[str] | None = None) -> int:
     add.add_argument("--test", required=True, choices=TESTS)
     add.add_argument("--train-data", required=True, help="the checkpoint's training set")
     add.add_argument("--command", required=True, help="the commands that made the row")
-    show = sub.add_parser("markdown", help="print the table as Markdown")
+    show = sub.add_parser("markdown", help="print the table's rows, per test, beside the "
+                                           "paper's")
     show.add_argument("table")
-    args = p.parse_args(argv)
+    paper = sub.add_parser("paper", help="print eval-run reports in the paper's layout")
+    paper.add_argument("metrics", nargs="+", metavar="METRICS_JSON",
+                       help="eval-run's metrics.json")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         if args.command_name == "add":
-            _add(args)
-        else:
+            row = add_row(Path(args.table), args.report, args.checkpoint, args.method,
+                          args.test, args.train_data, args.command)
+            print(f"eval.table1: {row.method} {row.object} {row.test} ({row.loss}): "
+                  f"{row.low:.1f} / {row.moderate:.1f} deg (n = {row.n_low} / "
+                  f"{row.n_moderate}) -> {args.table}")
+        elif args.command_name == "markdown":
             print(markdown(read_table(Path(args.table))))
-    except (Table1Error, CheckpointError, KeyError) as exc:
+        else:
+            print(paper_layout([read_metrics(path) for path in args.metrics]))
+    except Table1Error as exc:
         print(f"eval.table1: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -51,7 +51,7 @@ $BIN/eval-run --checkpoint "$OUT/runs/pn/best.pt" --checkpoint "$OUT/runs/dg/bes
   --data "$OUT/drill_sweep" --object drill --out "$OUT/report_sweep"
 
 echo "== result: held-out mean rotation error (degrees), low / moderate occlusion, in Table 1's layout"
-$BIN/python -m eval.paper_table "$OUT/report_test/metrics.json"
+$BIN/python -m eval.table1 paper "$OUT/report_test/metrics.json"
 
 cat <<DONE
 

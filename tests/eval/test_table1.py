@@ -1,28 +1,35 @@
-"""docs/results/table1.json: rows from eval-run reports, replaced by key, rendered with goals."""
+"""Table 1: docs/results/table1.json's rows from eval-run reports, replaced by key, rendered
+per test beside the paper's; reports in the paper's layout with the paper's numbers as
+docs/design.md gives them; the command's one-line errors."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import math
+import re
 from dataclasses import replace
 
 import pytest
 
 from eval.cli import main as eval_main
 from eval.table1 import (
+    PAPER_TABLE1,
     Table1Error,
     Table1Row,
     dataset_digest,
-    goal,
+    judged,
     main,
     markdown,
     mixed_test_sets,
+    paper_layout,
     read_table,
+    report_rows,
     row_from_report,
     upsert,
     write_table,
 )
+from tests.helpers import ROOT
 
 CHECKPOINT = {"config": {"arch": "dg", "loss": "geodesic"}, "history": [{}] * 15}
 
@@ -71,15 +78,15 @@ def test_a_symmetric_object_has_aware_means_and_the_symmetric_loss_is_judged_on_
     # the paper's DG+gt clamp row is 34.1 / 68.2 (docs/design.md)
     plain = row(name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
     assert (plain.object, plain.low_sym, plain.moderate_sym) == ("clamp", 3.0, 9.0)
-    assert goal(plain) == "not met (low, moderate)"  # the paper's loss: the plain error
+    assert judged(plain) == (80.0, 90.0)  # the paper's loss: the plain error
     assert plain.moderate_under_half == 3.0  # of the plain error, (30 x 2 + 10 x 6) / 40
     symmetric = {"config": {"arch": "dg", "loss": "symmetric"}, "history": [{}] * 15}
     aware = row(symmetric, name="052_extra_large_clamp", low=80.0, moderate=90.0, sym=(3.0, 9.0))
-    assert aware.loss == "symmetric" and goal(aware) == "met"
+    assert aware.loss == "symmetric" and judged(aware) == (3.0, 9.0)
     assert aware.moderate_under_half == 1.5  # of the symmetry-aware error (halved fine bins)
-    assert goal(row(symmetric, name="052_extra_large_clamp", sym=(40.0, 9.0))) == "not met (low)"
-    line = markdown([aware]).splitlines()[2]
-    assert line.startswith("| clamp | DG | symmetric | synthetic | 80.0 / 90.0 | 3.0 / 9.0 |")
+    lines = markdown([aware]).splitlines()
+    assert lines[4] == "| DG | clamp | symmetric | 3.0 | 1.5 | 9.0 | 20,000 | 15 | 34.1 / 68.2 |"
+    assert "symmetry-aware" in lines[-1]
     assert Table1Row.from_json(aware.to_json()) == aware
 
 
@@ -90,15 +97,6 @@ def test_bad_reports_are_refused_by_what_is_wrong():
         row_from_report(metrics(), "pn", CHECKPOINT, 1, "synthetic", "c")
     with pytest.raises(Table1Error, match="--test 'real'"):
         row_from_report(metrics(), "dg_drill", CHECKPOINT, 1, "real", "c")
-
-
-def test_goal_is_at_or_under_the_paper_row_of_object_and_method():
-    # the paper's DG+gt drill row is 4.3 / 2.6 (docs/design.md)
-    assert goal(row(low=4.3, moderate=2.6)) == "met"
-    assert goal(row(low=4.31, moderate=2.6)) == "not met (low)"
-    assert goal(row(low=1.0, moderate=9.0)) == "not met (moderate)"
-    assert goal(row(low=math.nan, moderate=1.0)) == "not met (low)"  # an empty bin
-    assert goal(row(name="019_pitcher_base")) == "no paper row"
 
 
 def test_upsert_replaces_by_key_and_orders_like_the_paper(tmp_path):
@@ -155,11 +153,29 @@ def test_rows_of_one_object_on_different_test_sets_are_named():
     assert mixed_test_sets([pn, replace(dg, test="real-scan", test_digest="d" * 16)]) == []
 
 
-def test_markdown_puts_the_paper_figures_beside_ours():
-    lines = markdown([row(), row(name="019_pitcher_base")]).splitlines()
-    assert lines[2] == ("| drill | DG | geodesic | synthetic | 2.2 / 3.0 | - / - | 900 / 140 "
-                        "| 4.3 / 2.6 | not met (moderate) | 3.0 (40) | 15 | 20,000 |")
-    assert lines[3].startswith("| pitcher | DG |") and "| - | no paper row |" in lines[3]
+def test_markdown_is_one_table_per_test_with_the_paper_row_beside_each_of_ours():
+    scan = replace(row(name="011_banana", low=40.0), test="real-scan", n_moderate=0)
+    text = markdown([row(name="019_pitcher_base"), scan, row(), replace(row(), method="pn")])
+    assert text == markdown([replace(row(), method="pn"), row(), scan,
+                             row(name="019_pitcher_base")])  # in the table's order, whatever
+    assert text.splitlines() == [
+        "**synthetic** test: mean rotation error (degrees)",
+        "",
+        "| method | object | loss | low, O < 0.2 | moderate, 0.2 <= O < 0.5 "
+        "| moderate, O >= 0.2 | train frames | epochs | paper +gt: low / moderate |",
+        "|---|---|---|---:|---:|---:|---:|---:|---|",
+        # the paper's DG+gt drill row is 4.3 / 2.6, PN+gt 6.5 / 13 (docs/design.md)
+        "| DG | drill | geodesic | 2.2 | 3.0 | 3.0 | 20,000 | 15 | 4.3 / 2.6 |",
+        "| PN | drill | geodesic | 2.2 | 3.0 | 3.0 | 20,000 | 15 | 6.5 / 13 |",
+        "| DG | pitcher | geodesic | 2.2 | 3.0 | 3.0 | 20,000 | 15 | - |",  # not in the paper
+        "",
+        "**real-scan** test: mean rotation error (degrees)",
+        "",
+        "| method | object | loss | low, O < 0.2 | moderate, 0.2 <= O < 0.5 "
+        "| moderate, O >= 0.2 | train frames | epochs | paper +gt: low / moderate |",
+        "|---|---|---|---:|---:|---:|---:|---:|---|",
+        "| DG | banana | geodesic | 40.0 | 3.0 | - | 20,000 | 15 | 7.1 / 9.8 |"]
+    assert markdown([]) == ""
 
 
 def test_add_writes_a_row_from_a_real_report(tiny_runs, drill80, tmp_path, capsys):
@@ -178,5 +194,60 @@ def test_add_writes_a_row_from_a_real_report(tiny_runs, drill80, tmp_path, capsy
     assert main(["add", "--table", str(table), "--report", str(tmp_path), "--checkpoint",
                  str(tiny_runs["pn"]), "--method", "pn", "--test", "synthetic",
                  "--train-data", str(drill80), "--command", "c"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("eval.table1: --report") and read_table(table) == [r]
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"eval.table1: --report {tmp_path}: expected eval-run's metrics.json")
+    assert "\n" not in err and read_table(table) == [r]
+    assert main(["markdown", str(table)]) == 0
+    assert "| PN | drill | geodesic |" in capsys.readouterr().out
+
+
+def report(name: str = "035_power_drill") -> dict:
+    """An eval-run metrics.json of two methods, DG's moderate bin empty."""
+    def bins(low_mean: float, moderate_mean: float, n_moderate: int = 4) -> list[dict]:
+        return [{"label": "low", "n": 10, "mean": low_mean},
+                {"label": "moderate", "n": n_moderate, "mean": moderate_mean}]
+    return {"object": {"name": name}, "test_data": "synthetic t",
+            "methods": {"pn": {"rot_err_deg": {"paper_bins": bins(7.25, 19.96)}},
+                        "dg": {"rot_err_deg": {"paper_bins": bins(3.0, 0.0, n_moderate=0)}}}}
+
+
+def test_paper_numbers_are_those_of_docs_design():
+    text = (ROOT / "docs/design.md").read_text()
+    for method, cells in PAPER_TABLE1.items():
+        line = re.search(rf"^\| {re.escape(method)} \|(.*)\|$", text, re.M).group(1)
+        documented = [tuple(float(v) for v in cell.split("/")) for cell in line.split("|")]
+        assert documented == [cells[c] for c in ("banana", "drill", "clamp")]
+
+
+def test_reports_land_in_their_object_column_rounded_and_empty_bins_dashed():
+    assert dict(report_rows(report())) == {
+        "PN (ours; synthetic t; n = 10 / 4)": {"drill": "7.2 / 20.0"},
+        "DG (ours; synthetic t; n = 10 / 0)": {"drill": "3.0 / -"}}
+    table = paper_layout([report()]).splitlines()
+    assert table[0] == "| method | banana | drill | clamp |"
+    assert "| PN (ours; synthetic t; n = 10 / 4) |  | 7.2 / 20.0 |  |" in table
+    assert "| DG+gt (paper, YCB-Video) | 7.1 / 9.8 | 4.3 / 2.6 | 34.1 / 68.2 |" in table
+    with pytest.raises(Table1Error, match="019_pitcher_base"):  # no column in the paper's
+        report_rows(report("019_pitcher_base"))
+
+
+def test_paper_prints_the_layout_and_every_bad_input_is_one_line_naming_it(tmp_path, capsys):
+    good = tmp_path / "metrics.json"
+    good.write_text(json.dumps(report()))
+    assert main(["paper", str(good)]) == 0
+    assert "7.2 / 20.0" in capsys.readouterr().out
+    not_json, not_metrics, elsewhere = (tmp_path / "a.json", tmp_path / "b.json",
+                                        tmp_path / "c.json")
+    not_json.write_text("{")
+    not_metrics.write_text("[]")
+    elsewhere.write_text(json.dumps(report("003_cracker_box")))
+    for argv, named in ((["paper", str(good), str(not_json)], f"{not_json}: expected eval-run"),
+                        (["paper", str(not_metrics)], f"{not_metrics}: expected eval-run"),
+                        (["paper", str(tmp_path / "none.json")], "none.json: expected"),
+                        (["paper", str(elsewhere)], "'003_cracker_box' is not in Table 1"),
+                        (["markdown", str(not_json)], f"{not_json}: not JSON")):
+        assert main(argv) == 2
+        captured = capsys.readouterr()
+        err = captured.err.strip()
+        assert err.startswith("eval.table1: ") and named in err and "\n" not in err, err
+        assert captured.out == ""
