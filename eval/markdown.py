@@ -103,3 +103,17 @@ def report_markdown(result: EvalResult, cases: list[tuple[str, str]],
         above=result.clipped_above_1, occluders="\n" + occluders if occluders else "",
         tables="\n".join(tables), overlays="\n".join(figures))
     return text.rstrip("\n") + "\n"
+
+
+def replace_section(doc: Path, section: str, begin: str, end: str) -> None:
+    """Replace the part of the Markdown file ``doc`` from the marker ``begin`` to ``end`` (both
+    kept) by ``section``, or append the markers and ``section`` where the file has none (a
+    missing file is created). The markers are HTML comments, e.g. ``<!-- table1:begin -->``."""
+    block = f"{begin}\n{section.strip(chr(10))}\n{end}"
+    text = doc.read_text() if doc.exists() else ""
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        text = head + block + rest.split(end, 1)[1]
+    else:
+        text = (text.rstrip("\n") + "\n\n" if text.strip() else "") + block + "\n"
+    doc.write_text(text)

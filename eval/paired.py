@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
 from eval.binning import in_bin
 from eval.results import json_fields
+from eval.samples import SamplesError, read_samples
 
 BOOTSTRAP_RESAMPLES = 10_000
 MIN_CASES = 20  # pairs a bin needs for a verdict
@@ -104,3 +106,40 @@ def paired_bins(err_a: np.ndarray, err_b: np.ndarray, occlusion: np.ndarray,
     a, b = np.asarray(err_a, float), np.asarray(err_b, float)
     return [paired_difference(a[m], b[m], label, lo, hi, resamples, seed)
             for label, lo, hi in bins for m in [in_bin(occlusion, lo, hi)]]
+
+
+class PairingError(ValueError):
+    """A samples.csv that cannot be read or paired: names the file and what was expected."""
+
+
+CaseKey = tuple[str, str]  # (frame_id, group)
+
+
+def read_errors(path: Path, method: str | None, flag: str, error: str = "rot_err_deg"
+                ) -> tuple[str, dict[CaseKey, tuple[float, float]]]:
+    """(method, {(frame_id, group): (occlusion, the error named ``error``, degrees)}) of one
+    samples.csv."""
+    try:
+        scores = read_samples(path, method)
+    except SamplesError as exc:
+        raise PairingError(f"{flag} {exc}") from exc
+    cases = {(s.frame_id, s.group): (s.occlusion, s.error(error)) for s in scores}
+    if len(cases) != len(scores):
+        raise PairingError(f"{flag} {path}: method {scores[0].method!r} has "
+                         f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
+    return scores[0].method, cases
+
+
+def check_same_cases(a: dict[CaseKey, tuple[float, float]], b: dict[CaseKey, tuple[float, float]],
+                     path_a: Path, path_b: Path) -> None:
+    """PairingError unless the two files hold the same cases."""
+    if a.keys() != b.keys():
+        raise PairingError(f"{path_a} and {path_b}: not the same cases "
+                         f"({len(a.keys() ^ b.keys())} cases in one only)")
+
+
+def check_output_folders(outputs: dict[str, Path | None]) -> None:
+    """PairingError naming the first flag whose file would go into a missing folder."""
+    for flag, out in outputs.items():
+        if out and not out.parent.is_dir():
+            raise PairingError(f"{flag} {out}: its folder does not exist")

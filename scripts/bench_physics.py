@@ -17,11 +17,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
-from checkout_run import measure_in
 
 
 def measure(scenes: int, seed: int) -> dict:
@@ -58,6 +59,17 @@ def measure(scenes: int, seed: int) -> dict:
             "objects_kept": float(np.mean(kept)), "deepest_contact_mm": 1000 * max(deepest)}
 
 
+def measure_in(tree: str | None, scenes: int, seed: int) -> dict:
+    """``measure`` in a fresh interpreter whose ``sim`` comes from the checkout ``tree`` (None:
+    this one), this script's own code measuring."""
+    root = os.path.abspath(tree) if tree else os.path.dirname(os.path.dirname(__file__))
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        subprocess.run([sys.executable, os.path.abspath(__file__), "--scenes", str(scenes),
+                        "--seed", str(seed), "--measure-only", out.name], check=True, cwd=root,
+                       env={**os.environ, "PYTHONPATH": root})
+        return json.load(open(out.name))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -66,16 +78,20 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--against", help="another rotsim checkout, measured alternately")
     parser.add_argument("--json", default="bench_physics.json")
+    parser.add_argument("--measure-only", metavar="OUT", help=argparse.SUPPRESS)  # one round
     args = parser.parse_args()
+    if args.measure_only:  # a round in a fresh interpreter, with the sim of PYTHONPATH
+        with open(args.measure_only, "w") as fh:
+            json.dump(measure(args.scenes, args.seed), fh)
+        return
     if args.against and not os.path.isdir(os.path.join(args.against, "sim")):
         parser.error(f"--against {args.against}: expected a rotsim checkout (with sim/)")
     load = os.getloadavg()[0]
     runs: dict[str, list[dict]] = {"this": [], "against": []}
     for _ in range(args.rounds):
-        runs["this"].append(measure_in(None, "bench_physics", "measure", args.scenes, args.seed))
-        if args.against:
-            runs["against"].append(measure_in(args.against, "bench_physics", "measure", args.scenes,
-                                              args.seed))
+        for name, tree in (("this", None), ("against", args.against)):
+            if name == "this" or tree:
+                runs[name].append(measure_in(tree, args.scenes, args.seed))
     print(f"{args.scenes} scenes x {args.rounds} rounds, load average {load:.1f} at the start")
     print("| sim | ms per scene (mean, per round) | steps | objects kept | deepest contact |")
     print("|---|---|---|---|---|")

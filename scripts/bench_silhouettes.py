@@ -18,6 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 import types
 from pathlib import Path
@@ -25,7 +28,6 @@ from pathlib import Path
 os.environ["LP_NUM_THREADS"] = "1"
 
 import numpy as np  # noqa: E402
-from checkout_run import measure_in  # noqa: E402
 
 STAGES = ("instances+depth", "silhouettes")
 
@@ -78,15 +80,24 @@ def main() -> None:
                         help="cpu (default): CPU time of the measuring process, which other "
                         "processes on a shared machine disturb less than wall time")
     parser.add_argument("--json", default="bench_silhouettes.json")
+    parser.add_argument("--measure-only", metavar="OUT", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.measure_only:  # the views in a fresh interpreter, with the sim of PYTHONPATH
+        with open(args.measure_only, "w") as fh:
+            json.dump(measure(args.views, args.views_per_scene, args.seed, args.clock), fh)
+        return
     if args.baseline and not (Path(args.baseline) / "sim" / "annotate" / "occlusion.py").is_file():
         parser.error(f"--baseline {args.baseline}: expected a rotsim checkout with the staged "
                      "layout (sim/annotate/occlusion.py)")
 
     runs = {"this tree": measure(args.views, args.views_per_scene, args.seed, args.clock)}
     if args.baseline:
-        runs = {"baseline": measure_in(args.baseline, "bench_silhouettes", "measure", args.views,
-                                            args.views_per_scene, args.seed, args.clock), **runs}
+        root = os.path.abspath(args.baseline)
+        with tempfile.NamedTemporaryFile(suffix=".json") as out:  # the baseline's sim, this code
+            subprocess.run([sys.executable, os.path.abspath(__file__), *sys.argv[1:],
+                            "--measure-only", out.name], check=True, cwd=root,
+                           env={**os.environ, "PYTHONPATH": root})
+            runs = {"baseline": json.load(open(out.name)), **runs}
     print(f"{args.views} views, {args.clock} time")
     print("| tree | instance pass (ms/view) | silhouettes (ms/view) | silhouettes / instance "
           "pass | instances past the border per view |\n|---|---|---|---|---|")

@@ -22,46 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from eval.binning import FINE_BINS, PAPER_BINS
-from eval.paired import PairedDifference, paired_bins
+from eval.paired import (
+    PairedDifference,
+    PairingError,
+    check_output_folders,
+    check_same_cases,
+    paired_bins,
+    read_errors,
+)
 from eval.results import ROTATION_ERRORS
-from eval.samples import SamplesError, read_samples
-
-
-class InputError(ValueError):
-    """A samples.csv that cannot be read or paired: names the file and what was expected."""
-
-
-Case = tuple[str, str]  # (frame_id, group)
-
-
-def read_errors(path: Path, method: str | None, flag: str, error: str = "rot_err_deg"
-                ) -> tuple[str, dict[Case, tuple[float, float]]]:
-    """(method, {(frame_id, group): (occlusion, the error named ``error``, degrees)}) of one
-    samples.csv."""
-    try:
-        scores = read_samples(path, method)
-    except SamplesError as exc:
-        raise InputError(f"{flag} {exc}") from exc
-    cases = {(s.frame_id, s.group): (s.occlusion, s.error(error)) for s in scores}
-    if len(cases) != len(scores):
-        raise InputError(f"{flag} {path}: method {scores[0].method!r} has "
-                         f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
-    return scores[0].method, cases
-
-
-def check_same_cases(a: dict[Case, tuple[float, float]], b: dict[Case, tuple[float, float]],
-                     path_a: Path, path_b: Path) -> None:
-    """InputError unless the two files hold the same cases."""
-    if a.keys() != b.keys():
-        raise InputError(f"{path_a} and {path_b}: not the same cases "
-                         f"({len(a.keys() ^ b.keys())} cases in one only)")
-
-
-def check_output_folders(outputs: dict[str, Path | None]) -> None:
-    """InputError naming the first flag whose file would go into a missing folder."""
-    for flag, out in outputs.items():
-        if out and not out.parent.is_dir():
-            raise InputError(f"{flag} {out}: its folder does not exist")
 
 
 def plot(rows: list[PairedDifference], name_a: str, name_b: str, path: Path) -> None:
@@ -108,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         name_b, b = read_errors(args.b, args.method_b, "B", args.error)
         check_same_cases(a, b, args.a, args.b)
         check_output_folders({"--json": args.json, "--plot": args.plot})
-    except InputError as exc:
+    except PairingError as exc:
         print(f"paired_compare: {exc}", file=sys.stderr)
         return 2
     ids = sorted(a)

@@ -16,7 +16,7 @@ import csv
 import sys
 from pathlib import Path
 
-import numpy as np
+from eval.curves import plot_learning_curves
 
 
 def read_history(run: Path) -> list[dict]:
@@ -45,36 +45,6 @@ def file_history(path: Path) -> list[dict]:
         raise ValueError(f"RUN {path}: records no epoch (not a learn-train checkpoint or "
                          "weights file)")
     return [{k: float(v) for k, v in epoch.items()} for epoch in history]
-
-
-def plot_curves(runs: list[tuple[str, list[dict]]], path: Path) -> None:
-    """Two panels, validation error and training loss (degrees), against samples seen, one
-    line per (name, history); history: per-epoch dicts with samples, val_error_deg and
-    train_loss_deg."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from eval.report import method_colours  # PN and DG in the colours of eval-run's plots
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    colours = method_colours([name for name, _ in runs])
-    for name, history in runs:
-        samples = np.cumsum([h["samples"] for h in history])
-        for ax, column in zip(axes, ("val_error_deg", "train_loss_deg")):
-            ax.plot(samples, [h[column] for h in history], marker=".", label=name,
-                    color=colours[name])
-    for ax, title in zip(axes, ("validation error (held-out shards)", "training loss")):
-        ax.set_xlabel("training samples seen")
-        ax.set_ylabel("mean rotation error (deg)")
-        ax.set_title(title)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def table(name: str, history: list[dict]) -> str:
@@ -108,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"plot_run: {exc}", file=sys.stderr)
         return 2
-    plot_curves(runs, args.out)
+    plot_learning_curves(runs, args.out)
     print("\n\n".join(table(name, history) for name, history in runs))
     return 0
 

@@ -27,10 +27,8 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from plot_table1 import plot
-from study_learning import write_section
-
 from eval.cli import main as eval_main
+from eval.markdown import replace_section
 from eval.table1 import (
     Table1Row,
     dataset_digest,
@@ -162,11 +160,9 @@ def main() -> int:
     p.add_argument("--data", type=Path, required=True, help="their data (OBJ_train, OBJ_test)")
     p.add_argument("--reports", type=Path, default=Path("reports/table1"))
     p.add_argument("--table", type=Path, default=ROOT / "docs/results/table1.json")
-    p.add_argument("--doc", type=Path, default=ROOT / "docs/learning.md")
+    p.add_argument("--doc", type=Path, default=ROOT / "docs/results.md")
     p.add_argument("--weights", type=Path, default=WEIGHTS_DIR, help="where the files go")
     p.add_argument("--weights-doc", type=Path, default=WEIGHTS_DIR / "README.md")
-    p.add_argument("--figure", type=Path, default=ROOT / "docs/img/table1.png",
-                   help="the table as a figure (scripts/plot_table1.py)")
     args = p.parse_args()
     rows = read_table(args.table)
     for spec in ROWS:
@@ -180,13 +176,11 @@ def main() -> int:
     for line in mixed_test_sets(rows):
         print(f"table1_rows: warning: {line}", file=sys.stderr)
     write_table(args.table, rows)
-    write_section(args.doc, "<!-- table1:begin -->\n" + markdown(rows) + "\n<!-- table1:end -->",
-                  "<!-- table1:begin -->", "<!-- table1:end -->")
-    write_section(args.weights_doc, "<!-- precision:begin -->\n" + precision
-                  + "\n<!-- precision:end -->", "<!-- precision:begin -->",
-                  "<!-- precision:end -->")
-    plot(rows, args.figure)
-    print(f"table1_rows: {len(rows)} rows in {args.table}, figure {args.figure}")
+    replace_section(args.doc, markdown(rows), "<!-- table1:begin -->", "<!-- table1:end -->")
+    replace_section(args.weights_doc, precision, "<!-- precision:begin -->",
+                    "<!-- precision:end -->")
+    print(f"table1_rows: {len(rows)} rows in {args.table}; tables in {args.doc} and "
+          f"{args.weights_doc}")
     return 0
 
 

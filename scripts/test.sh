@@ -5,5 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export HDF5_USE_FILE_LOCKING=FALSE
-.venv/bin/ruff check sim learn eval tests scripts
+.venv/bin/ruff check sim learn eval tests scripts studies
 exec .venv/bin/python -m pytest -n auto --dist worksteal "$@"

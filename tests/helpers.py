@@ -3,6 +3,8 @@ paths."""
 
 from __future__ import annotations
 
+import importlib
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,3 +47,28 @@ def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
                 + rng.uniform(0, 0.01, (n, 3, 1)) * [0, 0, 1]).reshape(-1, 3)
     faces = np.arange(3 * n).reshape(-1, 3)
     return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)
+
+
+def study_module(script: str):
+    """The module of the study script ``studies/*/SCRIPT.py`` (its folder's name begins with
+    a number, so it is imported by name: ``studies.NN_topic.SCRIPT``)."""
+    path = next((ROOT / "studies").glob(f"*/{script}.py"))
+    return importlib.import_module(f"studies.{path.parent.name}.{script}")
+
+
+def study_command(script: str) -> list[str]:
+    """The command line that runs the study script ``studies/*/SCRIPT.py`` from the repository's
+    root, as its write-up says: ``python -m studies.NN_topic.SCRIPT``."""
+    path = next((ROOT / "studies").glob(f"*/{script}.py"))
+    return [sys.executable, "-m", f"studies.{path.parent.name}.{script}"]
+
+
+def samples_csv(path: Path, rows: list[tuple]) -> Path:
+    """A samples.csv of (method, frame_id, group, occlusion, rot_err_deg[, rot_err_sym_deg])
+    rows (the symmetry-aware error the plain one where not given)."""
+    from eval.results import Score
+    from eval.samples import write_samples
+
+    write_samples(path, [Score(m, f, g, "", "035_power_drill", o, True, e, sym[0] if sym else e)
+                         for m, f, g, o, e, *sym in rows])
+    return path

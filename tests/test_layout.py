@@ -142,11 +142,14 @@ def test_every_module_has_a_test_that_imports_it():
 def test_tests_mirror_the_package_tree():
     """A test file under tests/<package>/<stage>/ is named after a module of that folder
     (test_<module>.py or test_<module>_<aspect>.py), or after the folder's package itself
-    (its __init__); command-line tests are in tests/cli/."""
+    (its __init__); command-line tests are in tests/cli/, a script's in tests/scripts/ and a
+    study's in tests/studies/, each named after its file."""
     children: dict[str, set[str]] = {}
     for name in modules():
         parent, _, leaf = name.rpartition(".")
         children.setdefault(parent, set()).add(leaf)
+    children["scripts"] = {p.stem for p in (ROOT / "scripts").iterdir() if p.is_file()}
+    children["studies"] = {p.stem for p in (ROOT / "studies").glob("*/*.py")}
     wrong = []
     for path in sorted((ROOT / "tests").rglob("test_*.py")):
         folder = path.parent.relative_to(ROOT / "tests").parts
@@ -157,3 +160,65 @@ def test_tests_mirror_the_package_tree():
         if not any(stem == n or stem.startswith(n + "_") for n in names):
             wrong.append(str(path.relative_to(ROOT)))
     assert not wrong, "tests named after no module of their folder: " + ", ".join(wrong)
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """The first part of every module a file imports (function-level imports included)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_the_package_imports_no_study_and_no_script():
+    bad = sorted(name for name, path in modules().items()
+                 if top_level_imports(path) & {"studies", "scripts", "tests"})
+    assert not bad, "the package imports the lab: " + ", ".join(bad)
+
+
+def test_no_script_imports_another_and_no_study_imports_a_script():
+    """Code that tools, benchmarks and studies share lives in the package (or, for studies
+    only, in studies/): a script is a command, never a library."""
+    scripts = {p.stem for p in (ROOT / "scripts").glob("*.py")}
+    bad = [f"{path.relative_to(ROOT)} imports {sorted(top_level_imports(path) & scripts)}"
+           for path in sorted([*(ROOT / "scripts").glob("*.py"),
+                               *(ROOT / "studies").rglob("*.py")])
+           if top_level_imports(path) & (scripts | {"scripts"})]
+    assert not bad, "\n".join(bad)
+
+
+def test_every_script_is_named_in_the_docs():
+    """scripts/ holds the tools and benchmarks a user is told of: each file is named in the
+    README or a page of docs/."""
+    docs = (ROOT / "README.md").read_text() + "".join(
+        p.read_text() for p in sorted((ROOT / "docs").rglob("*.md")))
+    missing = sorted(p.name for p in (ROOT / "scripts").iterdir()
+                     if p.is_file() and f"scripts/{p.name}" not in docs)
+    assert not missing, "scripts no page names: " + ", ".join(missing)
+
+
+STUDY_SECTIONS = ("## Question", "## Commands", "## Result", "## Verdict")
+
+
+def test_every_study_has_a_write_up_with_its_question_commands_result_verdict_and_date():
+    """studies/NN_topic/README.md: a title, ``Date: YYYY-MM-DD`` and the four sections; the
+    studies' index (studies/README.md) links every one."""
+    import re
+
+    index = (ROOT / "studies" / "README.md").read_text()
+    wrong = []
+    for folder in sorted(p for p in (ROOT / "studies").iterdir() if p.is_dir()
+                         and re.fullmatch(r"\d\d_\w+", p.name)):
+        readme = folder / "README.md"
+        text = readme.read_text() if readme.is_file() else ""
+        lacks = [s for s in STUDY_SECTIONS if s not in text]
+        if not re.search(r"^Date: \d{4}-\d\d-\d\d", text, re.M):
+            lacks.append("Date:")
+        if f"{folder.name}/" not in index:
+            lacks.append("a link from studies/README.md")
+        if lacks:
+            wrong.append(f"{folder.name}: {', '.join(lacks)}")
+    assert not wrong, "\n".join(wrong)

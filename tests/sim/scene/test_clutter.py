@@ -20,8 +20,9 @@ def test_inside_walls_by_hand():
 
 
 def test_every_object_of_many_bin_scenes_is_inside_the_walls():
-    """Seeds chosen among the first 300 of scripts/measure_bin_walls.py where objects came to
-    rest over a wall before the check, plus others: each is kept inside or removed."""
+    """Seeds chosen among the first 300 of studies/11_bin_walls/measure_bin_walls.py where
+    objects came to rest over a wall before the check, plus others: each is kept inside or
+    removed."""
     catalog = load_catalog()
     config = SceneConfig(support="bin")
     left = 0
@@ -36,5 +37,5 @@ def test_every_object_of_many_bin_scenes_is_inside_the_walls():
 
 
 #: seeds [0, k] whose bin scene had an object over a wall without the check (measured:
-#: `scripts/measure_bin_walls.py --scenes 300 --without-check`)
+#: `studies/11_bin_walls/measure_bin_walls.py --scenes 300 --without-check`)
 OVER_WALL_SEEDS = [30, 33, 137, 147]

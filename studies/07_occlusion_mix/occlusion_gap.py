@@ -1,7 +1,7 @@
 """The occlusion mismatch of issue 21, item 4: a model's rotation error under resting occluders
 (a sim-sweep set) against natural clutter (a sim-generate test set) at the same O.
 
-    .venv/bin/python scripts/occlusion_gap.py \\
+    .venv/bin/python -m studies.07_occlusion_mix.occlusion_gap \\
         --pair pn WORK/reports/occmix/pn_drill_sweep/samples.csv \\
                   WORK/reports/occmix/pn_drill_test/samples.csv \\
         --pair pn+occ WORK/reports/occmix/pn_drill_occmix_sweep/samples.csv \\

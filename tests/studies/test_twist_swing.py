@@ -1,5 +1,5 @@
-"""eval/metrics.py's twist-swing split, against turns worked out by hand, over shapes and
-dtypes, and the geodesic's triangle inequality."""
+"""studies/10_error_tails/twist_swing.py: the twist-swing split, against turns worked out by
+hand, over shapes and dtypes, and the geodesic's triangle inequality."""
 
 from __future__ import annotations
 
@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from eval.metrics import rotation_error_deg, twist_swing_deg
+from eval.metrics import rotation_error_deg
+from tests.helpers import study_module
+
+twist_swing_deg = study_module("twist_swing").twist_swing_deg
 
 Z = np.array([0.0, 0.0, 1.0])
 

@@ -2,7 +2,8 @@
 moderate (>= 0.2), in eval-run's samples.csv: median, 90th percentile and the shares over 30,
 90 and 150 degrees (docs/learning.md, "Table 1 in full").
 
-    .venv/bin/python scripts/error_tail.py reports/table1/pn_drill_real-scan/samples.csv \
+    .venv/bin/python -m studies.10_error_tails.error_tail \
+        reports/table1/pn_drill_real-scan/samples.csv \
         [--method NAME] [--bin moderate]
 
 The method is the file's first unless ``--method`` names another (a report of several

@@ -6,7 +6,8 @@ on one held-out test set (another seed) by occlusion bin.
         --frames-per-shard 100 --modalities points --seed 0 --out study/train
     .venv/bin/sim-generate --objects drill --frames 200 --views-per-scene 5 \\
         --frames-per-shard 100 --modalities points --seed 1 --out study/test
-    nice .venv/bin/python scripts/study_learning.py --train study/train --test study/test \\
+    nice .venv/bin/python -m studies.01_training_recipe.study_learning \\
+        --train study/train --test study/test \\
         --runs study/runs [--quick]
 
 Writes ``results.json`` in --runs, the plots into --plots (default docs/img) and the results
@@ -18,36 +19,22 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from plot_run import plot_curves
-
-from eval.binning import PAPER_BINS, bin_errors
-from eval.evaluate import evaluate
-from eval.sources import synthetic_test_set
+from eval.curves import plot_learning_curves
+from eval.markdown import replace_section
 from learn.memory import keep_freed_memory
-from learn.train import Run, TrainConfig
+from studies.common import (
+    RUN_COLUMNS,
+    Variant,
+    relative_to_doc,
+    run_cells,
+    score,
+    test_set_note,
+    train,
+)
 
 BEGIN, END = "<!-- study:begin -->", "<!-- study:end -->"
-
-
-@dataclass(frozen=True)
-class Variant:
-    """One training run of the comparison: a recipe and the settings it overrides."""
-
-    name: str
-    arch: str
-    recipe: str
-    overrides: dict = field(default_factory=dict)
-    epochs_factor: float = 1.0  # DG: fewer epochs (it is ~8x slower per sample)
-
-    def flags(self) -> str:
-        extra = " ".join(f"--{k.replace('_', '-')} {v}" for k, v in self.overrides.items())
-        return f"--arch {self.arch} --recipe {self.recipe} {extra}".strip()
 
 
 VARIANTS = [
@@ -61,35 +48,8 @@ VARIANTS = [
 ]
 
 
-def score(checkpoint: Path, test_dir: Path) -> dict:
-    """Held-out test errors (degrees) of a checkpoint: per paper bin n, mean, median, and
-    accuracy at 10/20/30 degrees."""
-    test = synthetic_test_set(test_dir, "drill")
-    scores = evaluate([checkpoint], test)
-    err = np.array([s.rot_err_deg for s in scores])
-    occ = np.array([s.occlusion for s in scores])
-    out = {}
-    for stats, (label, lo, hi) in zip(bin_errors(err, occ, PAPER_BINS), PAPER_BINS):
-        sel = err[(occ >= lo) & ((occ < hi) | (hi >= 1.0))]
-        out[label] = {"n": stats.n, "mean": stats.mean, "median": stats.median,
-                      **{f"acc{t}": float((sel < t).mean()) if len(sel) else math.nan
-                         for t in (10, 20, 30)}}
-    return out
-
-
-def train(variant: Variant, train_dir: Path, run_dir: Path, epochs: int, size: dict) -> dict:
-    config = TrainConfig.for_recipe(
-        variant.recipe, object="drill", out=str(run_dir), data=str(train_dir), arch=variant.arch,
-        epochs=max(1, round(epochs * variant.epochs_factor)), workers=0,
-        resume=(run_dir / "last.pt").exists(), **{**variant.overrides, **size})
-    start = time.perf_counter()
-    history = Run(config).fit()
-    return {"config": config.to_dict(), "history": history,
-            "seconds": time.perf_counter() - start}
-
-
 def plot(results: list[dict], path: Path) -> None:
-    plot_curves([(r["name"], r["history"]) for r in results], path)
+    plot_learning_curves([(r["name"], r["history"]) for r in results], path)
 
 
 def markdown(results: list[dict], command: str, plot_rel: str) -> str:
@@ -99,50 +59,8 @@ def markdown(results: list[dict], command: str, plot_rel: str) -> str:
         samples = sum(h["samples"] for h in r["history"])
         rows.append(f"| {r['name']} | `{r['flags']}` | {len(r['history'])} | {samples} | "
                     f"{run_cells(r)} |")
-    return "\n".join([BEGIN, "", f"Command: `{command}`", "", test_set_note(results), "",
-                      *rows, "", f"![learning curves]({plot_rel})", "", END])
-
-
-RUN_COLUMNS = ("wall-clock (min) | val (deg) | low O mean / median | low O acc@10/20/30 | "
-               "moderate O mean / median | moderate O acc@10/20/30")  # run_cells' headers
-
-
-def run_cells(r: dict) -> str:
-    """The table cells every study row ends with: wall-clock, val, then the held-out test
-    errors at low and moderate O (mean / median, accuracy at 10/20/30 degrees)."""
-    lo, mo = r["test"]["low"], r["test"]["moderate"]
-    return (f"{r['seconds'] / 60:.1f} | {r['history'][-1]['val_error_deg']:.1f} | "
-            f"{lo['mean']:.1f} / {lo['median']:.1f} | "
-            f"{lo['acc10']:.2f} / {lo['acc20']:.2f} / {lo['acc30']:.2f} | "
-            f"{mo['mean']:.1f} / {mo['median']:.1f} | "
-            f"{mo['acc10']:.2f} / {mo['acc20']:.2f} / {mo['acc30']:.2f}")
-
-
-def test_set_note(results: list[dict]) -> str:
-    n_lo, n_mo = results[0]["test"]["low"]["n"], results[0]["test"]["moderate"]["n"]
-    return (f"Held-out test set: {n_lo} segments at low O (< 0.2), {n_mo} at moderate O "
-            "(>= 0.2). Errors in degrees; accuracy = fraction below 10/20/30 degrees; val = "
-            "the last epoch's mean error on the held-out shards of the training set.")
-
-
-def relative_to_doc(path: Path, doc: Path) -> str:
-    """``path`` as the Markdown file ``doc`` links it: relative to doc's folder where it can be."""
-    try:
-        return str(path.resolve().relative_to(doc.resolve().parent))
-    except ValueError:
-        return str(path)
-
-
-def write_section(doc: Path, section: str, begin: str = BEGIN, end: str = END) -> None:
-    """Replace the section of ``doc`` between the markers ``begin`` and ``end`` (with which
-    ``section`` starts and ends), or append it."""
-    text = doc.read_text() if doc.exists() else "# Learning\n"
-    if begin in text and end in text:
-        head, rest = text.split(begin, 1)
-        text = head + section + rest.split(end, 1)[1]
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    doc.write_text(text)
+    return "\n".join(["", f"Command: `{command}`", "", test_set_note(results), "",
+                      *rows, "", f"![learning curves]({plot_rel})", ""])
 
 
 def main() -> None:
@@ -155,7 +73,7 @@ def main() -> None:
     p.add_argument("--width", type=float, default=0.5, help="channel multiplier of every run")
     p.add_argument("--points", type=int, default=128, help="points per segment")
     p.add_argument("--only", nargs="*", help="run only the variants with these names")
-    p.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
+    p.add_argument("--doc", type=Path, default=Path(__file__).with_name("README.md"))
     p.add_argument("--plots", type=Path, default=Path("docs/img"))
     p.add_argument("--quick", action="store_true", help="tiny networks, 2 epochs, scratch doc")
     args = p.parse_args()
@@ -187,10 +105,12 @@ def main() -> None:
     ordered = [results[v.name] for v in VARIANTS if v.name in results]
     plot_path = args.plots / "learning_recipes.png"
     plot(ordered, plot_path)
-    command = (f"scripts/study_learning.py --train {args.train} --test {args.test} "
+    command = (f"python -m studies.01_training_recipe.study_learning "
+               f"--train {args.train} --test {args.test} "
                f"--runs {args.runs} --epochs {args.epochs} --width {args.width} "
                f"--points {args.points}" + (" --quick" if args.quick else ""))
-    write_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)))
+    replace_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)),
+                  BEGIN, END)
     print(f"study: {len(ordered)} runs; {args.doc}, {plot_path}")
 
 

@@ -5,7 +5,8 @@ x, and the thickness in 5 mm steps in from each end. Where the two profiles diff
 cues a network trained on the built-in finds the other way round on the scan (the banana:
 docs/learning.md, "Table 1 in full").
 
-    .venv/bin/python scripts/thickness_profile.py data/scans/banana/011_banana --object banana
+    .venv/bin/python -m studies.08_scan_upper_bounds.thickness_profile \
+        data/scans/banana/011_banana --object banana
 """
 
 from __future__ import annotations

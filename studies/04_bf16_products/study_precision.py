@@ -1,7 +1,8 @@
 """float32 against bf16 training (``--precision``, learn/precision.py): learning curves of one
 network with two seeds each, and each run's error on one held-out test set.
 
-    .venv/bin/python scripts/study_precision.py --train data/drill_train --test data/drill_test \\
+    .venv/bin/python -m studies.04_bf16_products.study_precision \\
+        --train data/drill_train --test data/drill_test \\
         --runs study/precision [--arch pn] [--epochs 8] [--limit 3000]
 
 The curves are the validation error per epoch (each seed holds out its own shards, the same
@@ -25,12 +26,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from study_learning import write_section  # noqa: E402
 
 from eval.evaluate import evaluate  # noqa: E402
+from eval.markdown import replace_section  # noqa: E402
 from eval.sources import synthetic_test_set  # noqa: E402
 from learn.memory import keep_freed_memory  # noqa: E402
 from learn.train import Run, TrainConfig  # noqa: E402
+from studies.common import relative_to_doc  # noqa: E402
 
 BEGIN, END = "<!-- precision:begin -->", "<!-- precision:end -->"
 SEEDS = (0, 1)
@@ -85,14 +87,15 @@ def section(results: list[dict], args, image: str) -> str:
     rows = "\n".join(
         f"| {r['precision']} | {r['seed']} | {r['history'][-1]['val_error_deg']:.2f} "
         f"| {r['test_mean_deg']:.2f} | {r['seconds'] / 60:.1f} |" for r in results)
-    return (f"{BEGIN}\n{args.arch.upper()}, {args.epochs} epochs on the first {args.limit} "
+    return (f"{args.arch.upper()}, {args.epochs} epochs on the first {args.limit} "
             f"training segments of `{args.train.name}`, tested on all {results[0]['test_cases']}"
             f" target segments of `{args.test.name}` "
-            f"(`scripts/study_precision.py --arch {args.arch} --epochs {args.epochs} --limit "
+            f"(`python -m studies.04_bf16_products.study_precision --arch {args.arch} "
+            f"--epochs {args.epochs} --limit "
             f"{args.limit}`):\n\n| precision | seed | last val error (deg) | test mean error "
             f"(deg) | minutes |\n|---|---|---|---|---|\n{rows}\n\nbf16's test error is "
             f"{gap:+.2f} degrees from float32's (mean of the seeds); float32's seeds differ by "
-            f"{spread:.2f}: **{text}**.\n\n![{image}]({image})\n{END}")
+            f"{spread:.2f}: **{text}**.\n\n![{image}]({image})")
 
 
 def main() -> int:
@@ -104,7 +107,7 @@ def main() -> int:
     p.add_argument("--arch", default="pn", choices=["pn", "dg"])
     p.add_argument("--epochs", type=int, default=8)
     p.add_argument("--limit", type=int, default=3000)
-    p.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
+    p.add_argument("--doc", type=Path, default=Path(__file__).with_name("README.md"))
     p.add_argument("--plots", type=Path, default=Path("docs/img"))
     args = p.parse_args()
     keep_freed_memory()
@@ -120,8 +123,9 @@ def main() -> int:
     done.sort(key=lambda r: (PRECISIONS.index(r["precision"]), r["seed"]))
     image = f"precision_{args.arch}.png"
     plot(done, args.plots / image, args.arch)
-    write_section(args.doc, section(done, args, f"img/{image}"), BEGIN, END)
-    print(section(done, args, f"img/{image}"))
+    text = section(done, args, relative_to_doc(args.plots / image, args.doc))
+    replace_section(args.doc, text, BEGIN, END)
+    print(text)
     return 0
 
 

@@ -1,5 +1,5 @@
-"""eval/predictions.py: a model's rotations on a test set are those eval-run scores, its misses
-are counted, and another seed draws other points."""
+"""studies/10_error_tails/predictions.py: a model's rotations on a test set are those eval-run
+scores, its misses are counted, and another seed draws other points."""
 
 from __future__ import annotations
 
@@ -8,11 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import eval.predictions as predictions
 from eval.evaluate import evaluate
 from eval.metrics import rotation_error_deg
 from eval.sources import shard_test_set
 from learn.data import DataError
+from tests.helpers import study_module
+
+predictions = study_module("predictions")
 
 
 def test_the_rotations_give_eval_runs_errors_case_by_case(tiny_runs, drill80):

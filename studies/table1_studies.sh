@@ -2,22 +2,22 @@
 # Issue 21's studies beside Table 1, in the WORK folder of scripts/table1.sh (its data/ and
 # runs/ are reused), end to end and resumable: rerun it and every dataset, run and report
 # continues or is skipped. Hours of CPU: run it in the background, e.g.
-#   setsid nohup bash scripts/table1_studies.sh /work/table1 > studies.log 2>&1 &
+#   setsid nohup bash studies/table1_studies.sh /work/table1 > studies.log 2>&1 &
 # 1. The occlusion mismatch: PN drill with requested occlusion (resting occluders) mixed into
 #    the natural clutter, the plain PN drill, and a control with as many more natural frames,
-#    each scored on a sweep and on the test set (scripts/occlusion_gap.py reads them).
+#    each scored on a sweep and on the test set (studies/07_occlusion_mix/occlusion_gap.py reads them).
 # 2. The upper bound of the real-scan rows: PN trained on scenes of the scan, tested on them,
 #    beside the built-in's model on the same scenes (registered).
 # 3. DG against PN: DG's variants screened at SCREEN_EPOCHS epochs on the drill, beside DG and
 #    PN at the same budget (scripts/paired_compare.py compares any two reports case by case,
-#    scripts/screen_table.py each variant with DG).
+#    studies/09_dg_against_pn/screen_table.py each variant with DG).
 # 4. DG's upper bound on the drill scan.
 # 5. The screen's best DG variant trained as long as the table's rows (two seeds), against DG
 #    and PN drill (two seeds each).
 # 6. The same variant on the table's other objects (the clamp with the symmetric loss), each
 #    against the table's DG and PN on the same test set.
 # 7. DG's and PN's moderate tails on the pitcher and the banana split into the twist about the
-#    object's axis and the swing of it (scripts/axis_twist.py).
+#    object's axis and the swing of it (studies/10_error_tails/axis_twist.py).
 # 8. PN at DG's fit: PN pitcher trained 8 and 12 epochs, to end on either side of the training
 #    loss DG pitcher ends at after 15, scored on the same test set (scripts/plot_run.py tables
 #    the runs' curves).
@@ -117,7 +117,7 @@ for pair in pitcher:z banana:x; do
   obj=${pair%:*}
   for seed in 0 1; do
     name=reports/twist/${obj}_seed$seed
-    [ -f "$name.json" ] || $BIN/python "$REPO/scripts/axis_twist.py" --object "$obj" \
+    [ -f "$name.json" ] || $BIN/python "$REPO/studies/10_error_tails/axis_twist.py" --object "$obj" \
       --axis "${pair#*:}" --data "data/${obj}_test" --checkpoint "$(table_checkpoint pn "$obj")" \
       --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
       --seed $seed --json "$name.json" --plot "$name.png" > "$name.md" || echo "FAILED $name"

@@ -7,7 +7,8 @@ from more or fewer scenes (``--views-per-scene``), each scored on one held-out t
     for v in 1 5 25; do .venv/bin/sim-generate --objects drill --frames 2000 \\
         --views-per-scene $v --frames-per-shard 200 --modalities points --seed 0 \\
         --out scenes/v$v; done
-    .venv/bin/python scripts/study_scenes.py --train scenes/v25 scenes/v5 scenes/v1 \\
+    .venv/bin/python -m studies.02_scenes_or_views.study_scenes \\
+        --train scenes/v25 scenes/v5 scenes/v1 \\
         --test demo_out/drill_test --runs scenes/runs [--arch pn] [--epochs 25] \
         [--batch-size 128]
 
@@ -24,8 +25,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from plot_run import plot_curves
-from study_learning import (
+
+from eval.curves import plot_learning_curves
+from eval.markdown import replace_section
+from learn.data import DataError, read_manifest
+from learn.memory import keep_freed_memory
+from studies.common import (
     RUN_COLUMNS,
     Variant,
     relative_to_doc,
@@ -33,11 +38,7 @@ from study_learning import (
     score,
     test_set_note,
     train,
-    write_section,
 )
-
-from learn.data import DataError, read_manifest
-from learn.memory import keep_freed_memory
 
 BEGIN, END = "<!-- scenes:begin -->", "<!-- scenes:end -->"
 
@@ -73,7 +74,7 @@ def plot(results: list[dict], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    plot_curves([(f"{r['scenes']} scenes x {r['views']} views", r["history"])
+    plot_learning_curves([(f"{r['scenes']} scenes x {r['views']} views", r["history"])
                  for r in results], path.with_name(path.stem + "_curves.png"))
 
 
@@ -84,9 +85,9 @@ def markdown(results: list[dict], command: str, plot_rel: str) -> str:
         seen = sum(h["samples"] for h in r["history"])
         rows.append(f"| {r['scenes']} x {r['views']} | {r['frames']} | {seen} | {run_cells(r)} |")
     curves = plot_rel.replace(".png", "_curves.png")
-    return "\n".join([BEGIN, "", f"Command: `{command}`", "", test_set_note(results), "",
+    return "\n".join(["", f"Command: `{command}`", "", test_set_note(results), "",
                       *rows, "", f"![test error against scenes]({plot_rel})",
-                      f"![validation curves]({curves})", "", END])
+                      f"![validation curves]({curves})", ""])
 
 
 def main() -> None:
@@ -99,7 +100,7 @@ def main() -> None:
     p.add_argument("--arch", choices=("pn", "dg"), default="pn")
     p.add_argument("--epochs", type=int, default=25)
     p.add_argument("--batch-size", type=int, default=128)
-    p.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
+    p.add_argument("--doc", type=Path, default=Path(__file__).with_name("README.md"))
     p.add_argument("--plots", type=Path, default=Path("docs/img"))
     args = p.parse_args()
     keep_freed_memory()  # as learn-train does
@@ -132,10 +133,11 @@ def main() -> None:
     ordered = sorted((results[str(d)] for d in args.train), key=lambda r: r["scenes"])
     plot_path = args.plots / f"learning_scenes_{args.arch}.png"
     plot(ordered, plot_path)
-    command = (f"scripts/study_scenes.py --train {' '.join(map(str, args.train))} "
+    command = (f"python -m studies.02_scenes_or_views.study_scenes "
+               f"--train {' '.join(map(str, args.train))} "
                f"--test {args.test} --runs {args.runs} --arch {args.arch} "
                f"--epochs {args.epochs} --batch-size {args.batch_size}")
-    write_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)),
+    replace_section(args.doc, markdown(ordered, command, relative_to_doc(plot_path, args.doc)),
                   BEGIN, END)
     print(f"study: {len(ordered)} runs; {args.doc}, {plot_path}; "
           f"mean low O by scenes: {np.round([r['test']['low']['mean'] for r in ordered], 1)}")

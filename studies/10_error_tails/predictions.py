@@ -1,6 +1,6 @@
 """One model's rotations on a sim-generate test set, case by case as eval-run scores them, for
 the studies that read the predicted rotations themselves rather than their errors
-(scripts/half_turn.py, scripts/axis_twist.py).
+(studies/10_error_tails/half_turn.py, studies/10_error_tails/axis_twist.py).
 """
 
 from __future__ import annotations

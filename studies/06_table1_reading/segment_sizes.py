@@ -3,7 +3,8 @@ fewer than the network's n, whose n points are then drawn with replacement (lear
 ``sample_points``), so that DG's k neighbours hold duplicates. Shards store at most
 ``--max-points`` (2048 by default) points a segment (docs/generating.md).
 
-    .venv/bin/python scripts/segment_sizes.py --data data/drill_test --object drill [--points 256]
+    .venv/bin/python -m studies.06_table1_reading.segment_sizes \
+        --data data/drill_test --object drill [--points 256]
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
 """Several runs against one reference on the same test cases, as a screen of variants reads
-(scripts/table1_studies.sh's DG screen): per run its means in the low and moderate bins and
+(studies/table1_studies.sh's DG screen): per run its means in the low and moderate bins and
 over 0.2 <= O < 0.5, and its mean paired difference from the reference in each of them, with
 the 95 % bootstrap interval and the share of cases it is better on (eval/paired.py, as
 scripts/paired_compare.py gives for one pair). Prints a Markdown table; ``--json`` writes the
 rows, ``--plot`` draws the differences with their intervals, one panel per bin.
 
-    .venv/bin/python scripts/screen_table.py WORK/reports/screen5/dg_drill/samples.csv \
+    .venv/bin/python -m studies.09_dg_against_pn.screen_table \
+        WORK/reports/screen5/dg_drill/samples.csv \
         WORK/reports/screen5/dg_drill_*/samples.csv WORK/reports/screen5/pn_drill/samples.csv \
         [--error rot_err_sym_deg] [--json screen.json] [--plot screen.png]
 
@@ -25,10 +26,16 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from paired_compare import InputError, check_output_folders, check_same_cases, read_errors
 
 from eval.binning import PAPER_BINS, in_bin
-from eval.paired import PairedDifference, paired_bins
+from eval.paired import (
+    PairedDifference,
+    PairingError,
+    check_output_folders,
+    check_same_cases,
+    paired_bins,
+    read_errors,
+)
 from eval.results import ROTATION_ERRORS
 
 #: The bins a variant is read on: the paper's two, and the moderate part its figure speaks for.
@@ -150,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_output_folders({"--json": args.json, "--plot": args.plot})
         result = screen(args.reference, args.runs, args.error)
-    except InputError as exc:
+    except PairingError as exc:
         print(f"screen_table: {exc}", file=sys.stderr)
         return 2
     print(markdown(result))

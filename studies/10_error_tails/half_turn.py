@@ -6,7 +6,7 @@ Per occlusion bin (low O < 0.2, moderate O >= 0.2): the mean and median error as
 same up to the half turn (the least of the errors to R and to R F, F the turn in the object
 frame: the symmetry-aware error of the group {I, F}) and the share of cases nearer R F.
 
-    .venv/bin/python scripts/half_turn.py --checkpoint weights/pn_banana.pt \
+    .venv/bin/python -m studies.10_error_tails.half_turn --checkpoint weights/pn_banana.pt \
         --data data/banana_scan_test --object banana --axis y \
         --registration data/scans/banana/011_banana/registration.json [--json out.json]
 
@@ -25,13 +25,14 @@ import numpy as np
 
 from eval.binning import PAPER_BINS, in_bin
 from eval.metrics import rotation_error_deg
-from eval.predictions import predict_test_set
 from eval.results import json_fields
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets.asset import AssetError
 from sim.assets.symmetry import ROT_X_180, ROT_Y_180, ROT_Z_180
 from sim.dataset.shards import ShardError
+
+from .predictions import predict_test_set
 
 HALF_TURNS = {"x": ROT_X_180, "y": ROT_Y_180, "z": ROT_Z_180}
 

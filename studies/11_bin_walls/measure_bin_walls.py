@@ -3,7 +3,7 @@ target: ``build_scene`` with ``--support bin`` over many seeds, each settled obj
 ``sim/scene/clutter.py inside_walls`` (its collision hull within the inner wall faces, 3 mm of
 slop). Prints a Markdown table and writes JSON.
 
-    .venv/bin/python scripts/measure_bin_walls.py --scenes 300 --json bin_walls.json
+    .venv/bin/python -m studies.11_bin_walls.measure_bin_walls --scenes 300 --json bin_walls.json
 
 ``--without-check`` settles the scenes as the generator did before it removed such objects
 (the check replaced by one that finds none), for the figure before the fix; the seeds whose

@@ -12,7 +12,8 @@ a turn about the axis), the axis turned over (swing over TURNED_OVER, where the 
 ill-conditioned: at 180 it is arbitrary), and the rest; and the mean twist and swing of the
 tail cases not turned over.
 
-    .venv/bin/python scripts/axis_twist.py --object pitcher --axis z --data data/pitcher_test \
+    .venv/bin/python -m studies.10_error_tails.axis_twist \
+        --object pitcher --axis z --data data/pitcher_test \
         --checkpoint weights/pn_pitcher.pt --checkpoint weights/dg_pitcher.pt \
         [--tail 30] [--seed 0] [--json out.json] [--plot twist.png]
 
@@ -33,13 +34,15 @@ import numpy as np
 
 from eval.binning import PAPER_BINS, in_bin
 from eval.evaluate import method_name
-from eval.metrics import rotation_error_deg, twist_swing_deg
-from eval.predictions import Predictions, predict_test_set
+from eval.metrics import rotation_error_deg
 from eval.results import json_fields
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from sim.assets.asset import AssetError
 from sim.dataset.shards import ShardError
+
+from .predictions import Predictions, predict_test_set
+from .twist_swing import twist_swing_deg
 
 AXIS_KEPT = 15.0  # degrees of swing: under it, the error is a turn about the axis
 TURNED_OVER = 150.0  # degrees of swing: over it, the axis is turned over

@@ -2,7 +2,8 @@
 coloured by their distance to the built-in's surface, in three views, and a table of that
 distance by region (the built-in's bounding box cut in thirds along each axis).
 
-    .venv/bin/python scripts/plot_registration.py data/scans/drill/035_power_drill \\
+    .venv/bin/python -m studies.08_scan_upper_bounds.plot_registration \\
+        data/scans/drill/035_power_drill \\
         --object drill --out docs/img/registration_drill.png
 
 Prints the Markdown table and writes the PNG (and ``--json``, default beside the PNG).
