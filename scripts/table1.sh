@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Table 1 on our data (issue 21), end to end and resumable: rerun it and every dataset and run
+# Table 1 on our data, end to end and resumable: rerun it and every dataset and run
 # continues where it stopped. Hours of CPU: run it in the background, e.g.
 #   setsid nohup bash scripts/table1.sh /work/table1 > table1.log 2>&1 &
 # Per object (drill, banana, clamp, pitcher): 20,000 training frames (seed 0) and 2,000 held-out

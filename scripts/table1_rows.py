@@ -1,5 +1,5 @@
-"""Table 1's rows from the finished runs of scripts/table1.sh (issue 21), and the released
-weights behind them (issue 24).
+"""Table 1's rows from the finished runs of scripts/table1.sh, and the released
+weights behind them.
 
 For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file
 (``python -m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from eval.sources import synthetic_test_set
 
 from eval.binning import PAPER_BINS, bin_errors
 from eval.evaluate import evaluate
+from eval.testsets import synthetic_test_set
 from learn.train import Run, TrainConfig
 
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 21's studies beside Table 1, in the WORK folder of scripts/table1.sh (its data/ and
+# The studies beside Table 1 (studies/07-10), in the WORK folder of scripts/table1.sh (its data/ and
 # runs/ are reused), end to end and resumable: rerun it and every dataset, run and report
 # continues or is skipped. Hours of CPU: run it in the background, e.g.
 #   setsid nohup bash studies/table1_studies.sh /work/table1 > studies.log 2>&1 &

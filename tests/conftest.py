@@ -1,5 +1,9 @@
 """Shared fixtures: the real YCB sample meshes, the tiny generation jobs.
 
+The datasets and the tiny trained models are made once per test run, not once per xdist
+worker: ``made_once`` builds each under a file lock in the run's common temporary folder, and
+the other workers wait for it and read the same files (the fixtures are read-only).
+
 Under pytest-xdist (``scripts/test.sh`` runs one worker per core) each worker computes on one
 thread: torch's OpenMP threads of two workers on two cores wait on each other, which made the
 training tests four times slower than run alone. Set before torch is imported, so that the
@@ -8,7 +12,10 @@ processes the tests start (learn-train, torchrun) inherit it too.
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -17,6 +24,23 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ["OMP_NUM_THREADS"] = "1"
 
 YCB_SAMPLE = Path(__file__).parent / "data" / "ycb_sample" / "models"
+
+
+def made_once(tmp_path_factory, name: str, build: Callable[[Path], object]) -> Path:
+    """The folder ``name`` that ``build(folder)`` fills, made by the first worker of the test
+    run to ask for it (the others wait on its lock); a build that failed is made again."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the run's folder, above each worker's own
+    folder, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir(parents=True)
+            build(folder)
+            done.touch()
+    return folder
 
 
 @pytest.fixture(scope="session")
@@ -38,9 +62,10 @@ def generate(out: Path, *extra: str) -> int:
 @pytest.fixture(scope="session")
 def reference(tmp_path_factory) -> Path:
     """The tiny job's dataset (read-only: tests that change a dataset make their own)."""
-    out = tmp_path_factory.mktemp("ref") / "ds"
-    assert generate(out) == 0
-    return out
+    def build(root: Path) -> None:
+        assert generate(root / "ds") == 0
+
+    return made_once(tmp_path_factory, "ref", build) / "ds"
 
 
 #: A drill dataset with 80 target segments in 2 shards of 40 (the learn tests).
@@ -52,9 +77,10 @@ DRILL80 = ["--objects", "drill", "--frames", "80", "--frames-per-shard", "40",
 def drill80(tmp_path_factory) -> Path:
     from sim.cli.generate import main
 
-    out = tmp_path_factory.mktemp("drill80") / "ds"
-    assert main([*DRILL80, "--out", str(out)]) == 0
-    return out
+    def build(root: Path) -> None:
+        assert main([*DRILL80, "--out", str(root / "ds")]) == 0
+
+    return made_once(tmp_path_factory, "drill80", build) / "ds"
 
 
 @pytest.fixture(scope="session")
@@ -63,14 +89,15 @@ def scan_scenes(tmp_path_factory) -> tuple[Path, Path]:
     from sim.assets import builtin_asset, load_catalog
     from sim.assets.registration import REGISTRATION_FILE, register, write_registered
 
-    root = tmp_path_factory.mktemp("scan")
-    scan, builtin = load_catalog(YCB_SAMPLE).get("drill"), builtin_asset("035_power_drill")
-    reg = register(scan.mesh, builtin.mesh, samples=500)
-    folder = write_registered(YCB_SAMPLE / "035_power_drill", root / "models", reg,
-                              builtin.points_hash(), scan.points_hash())
-    data = root / "ds"
-    assert generate(data, "--assets", str(root / "models")) == 0
-    return folder / REGISTRATION_FILE, data
+    def build(root: Path) -> None:
+        scan, builtin = load_catalog(YCB_SAMPLE).get("drill"), builtin_asset("035_power_drill")
+        reg = register(scan.mesh, builtin.mesh, samples=500)
+        write_registered(YCB_SAMPLE / "035_power_drill", root / "models", reg,
+                         builtin.points_hash(), scan.points_hash())
+        assert generate(root / "ds", "--assets", str(root / "models")) == 0
+
+    root = made_once(tmp_path_factory, "scan", build)
+    return root / "models" / "035_power_drill" / REGISTRATION_FILE, root / "ds"
 
 
 @pytest.fixture(scope="session")
@@ -103,11 +130,12 @@ def mixed(tmp_path_factory) -> Path:
     (``--camera ycbv``; seed 3 draws both)."""
     from sim.cli.generate import main
 
-    out = tmp_path_factory.mktemp("mixed") / "ds"
-    assert main(["--objects", "drill", "--frames", "12", "--frames-per-shard", "6",
-                 "--views-per-scene", "2", "--distractors", "1:2", "--workers", "2",
-                 "--seed", "3", "--camera", "ycbv", "--out", str(out)]) == 0
-    return out
+    def build(root: Path) -> None:
+        assert main(["--objects", "drill", "--frames", "12", "--frames-per-shard", "6",
+                     "--views-per-scene", "2", "--distractors", "1:2", "--workers", "2",
+                     "--seed", "3", "--camera", "ycbv", "--out", str(root / "ds")]) == 0
+
+    return made_once(tmp_path_factory, "mixed", build) / "ds"
 
 
 @pytest.fixture(scope="session")
@@ -116,11 +144,11 @@ def tiny_runs(drill80, tmp_path_factory) -> dict[str, Path]:
     by arch."""
     from learn.cli import main
 
-    runs = {}
-    for arch in ("pn", "dg"):
-        run = tmp_path_factory.mktemp("runs") / arch
-        assert main(["--data", str(drill80), "--object", "drill", "--arch", arch,
-                     "--batch-size", "16", "--points", "64", "--width", "0.25",
-                     "--epochs", "1", "--workers", "0", "--out", str(run)]) == 0
-        runs[arch] = run / "best.pt"
-    return runs
+    def build(root: Path) -> None:
+        for arch in ("pn", "dg"):
+            assert main(["--data", str(drill80), "--object", "drill", "--arch", arch,
+                         "--batch-size", "16", "--points", "64", "--width", "0.25",
+                         "--epochs", "1", "--workers", "0", "--out", str(root / arch)]) == 0
+
+    root = made_once(tmp_path_factory, "tiny_runs", build)
+    return {arch: root / arch / "best.pt" for arch in ("pn", "dg")}

@@ -7,7 +7,7 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-FOLDERS = ("sim", "learn", "eval", "scripts", "tests", "docs")
+FOLDERS = ("sim", "learn", "eval", "scripts", "studies", "tests", "docs", "weights")
 SUFFIXES = {".py", ".sh", ".md", ".toml", ".yaml", ".yml"}
 DOCS_PATH = re.compile(r"(?<![\w./-])docs/[\w./-]*[\w/]")
 #: a citation of the design page without its folder, or of a path outside the repository
@@ -44,13 +44,15 @@ def test_nothing_cites_a_file_outside_the_repository():
     assert not outside, "citations outside the repository:\n" + "\n".join(outside)
 
 
-CODE_PATH = re.compile(r"(?<![\w./-])(?:sim|learn|eval|scripts|tests)/[\w./-]*\.(?:py|sh|c|md)\b")
+CODE_PATH = re.compile(
+    r"(?<![\w./-])(?:sim|learn|eval|scripts|studies|tests)/[\w./-]*\.(?:py|sh|c|md)\b")
 
 
 def test_every_code_path_named_in_the_docs_exists():
     """A file of the repository named in the README or docs/ (``sim/control/rootfind.py``)
     exists: a move that leaves a page behind is noticed."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+             *sorted((ROOT / "studies").rglob("README.md"))]
     missing = sorted({f"{p.relative_to(ROOT)}: {m.group()}" for p in pages
                       for m in CODE_PATH.finditer(p.read_text())
                       if not (ROOT / m.group()).exists()})
@@ -64,3 +66,40 @@ def test_readme_is_a_short_front_door_with_a_picture():
     assert pictures and all((ROOT / p).is_file() for p in pictures)
     for command in ("bash scripts/demo.sh", "bash scripts/test.sh"):
         assert command in text
+
+
+TICKET = re.compile(r"\b(?:issues?|tickets?) #?\d+\b", re.IGNORECASE)
+
+
+def test_nothing_cites_a_ticket_number():
+    """The docs and the code say what, not which ticket: a reader of the repository cannot look
+    an issue number up."""
+    cited = sorted(f"{p.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}: {m.group()}"
+                   for p, text in texts().items() for m in TICKET.finditer(text))
+    assert not cited, "ticket numbers:\n" + "\n".join(cited)
+
+
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+def test_every_relative_link_of_the_pages_resolves():
+    """Links of the README, docs/*.md and the studies' write-ups (images included) point at
+    files or folders of the repository."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+             *sorted((ROOT / "studies").rglob("README.md")), ROOT / "weights" / "README.md"]
+    broken = sorted(f"{p.relative_to(ROOT)}: {m.group(1)}" for p in pages
+                    for m in LINK.finditer(p.read_text())
+                    if "://" not in m.group(1) and not (p.parent / m.group(1)).exists())
+    assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+def test_the_results_page_is_short_linked_and_its_table_is_the_commands_output():
+    """docs/results.md: at most 250 lines, linked from the README, and its Table 1 exactly
+    what ``python -m eval.table1 markdown docs/results/table1.json`` prints."""
+    from eval.table1 import markdown, read_table
+
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert len(text.splitlines()) <= 250
+    assert "docs/results.md" in (ROOT / "README.md").read_text()
+    section = text.split("<!-- table1:begin -->\n", 1)[1].split("\n<!-- table1:end -->", 1)[0]
+    assert section.strip() == markdown(read_table(ROOT / "docs/results/table1.json")).strip()

@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 from eval.evaluate import evaluate  # noqa: E402
 from eval.markdown import replace_section  # noqa: E402
-from eval.sources import synthetic_test_set  # noqa: E402
+from eval.testsets import synthetic_test_set  # noqa: E402
 from learn.memory import keep_freed_memory  # noqa: E402
 from learn.train import Run, TrainConfig  # noqa: E402
 from studies.common import relative_to_doc  # noqa: E402

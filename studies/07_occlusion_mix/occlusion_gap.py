@@ -1,4 +1,4 @@
-"""The occlusion mismatch of issue 21, item 4: a model's rotation error under resting occluders
+"""The occlusion mismatch: a model's rotation error under resting occluders
 (a sim-sweep set) against natural clutter (a sim-generate test set) at the same O.
 
     .venv/bin/python -m studies.07_occlusion_mix.occlusion_gap \\

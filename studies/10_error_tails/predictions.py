@@ -12,7 +12,7 @@ import numpy as np
 
 from eval.evaluate import evaluate
 from eval.registration import in_registered_frame, read_registration
-from eval.sources import shard_test_set
+from eval.testsets import shard_test_set
 
 
 @dataclass(frozen=True)

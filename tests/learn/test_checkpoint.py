@@ -1,4 +1,4 @@
-"""Object identity by geometry (issue 11, defect 8; by the surface since issue 20): a checkpoint
+"""Object identity by geometry: a checkpoint
 trained on shards is accepted on their own sim-export, whose points.xyz is text, and on the
 same object built by another manifold3d (other sampled points, the same surface); refused on
 another object frame, a scaled object or a part of it."""

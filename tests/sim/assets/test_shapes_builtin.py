@@ -1,4 +1,4 @@
-"""The built-in objects keep their shapes whichever supported manifold3d builds them (issue 20):
+"""The built-in objects keep their shapes whichever supported manifold3d builds them:
 every build recorded in tests/data/builtin_shapes (scripts/record_builtin_shapes.py, one file
 per manifold3d release: 3.5.5 and 4.0.0) has the volume, area and surface of the build at hand.
 4.0 dropped the fill-rule argument and reads contours by the positive rule, which would drop

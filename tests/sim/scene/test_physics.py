@@ -97,7 +97,7 @@ def test_ten_objects_settle_within_two_seconds_of_simulated_time():
     (seeds 3 to 7, six scenes each): the time of one scene is chaotic (1.3 to 4.8 s), so six
     scenes alone gave 2.1 s under manifold3d 3.5.5 and 2.9 s under 4.0.0, whose
     re-triangulated meshes start other trajectories; over these 30, 1.96 +- 0.17 s and
-    2.12 +- 0.20 s (issue 20)."""
+    2.12 +- 0.20 s."""
     catalog = load_catalog()
     config = SceneConfig(distractors=(9, 9))
     seconds = []
