@@ -63,11 +63,12 @@ def bop_datasets(config) -> tuple[BOPSegments, BOPSegments | None]:
     """Train and validation sets of a TrainConfig with ``bop``, split by scene."""
     from learn.data import split_by_group
 
-    scenes = BOPSplit(config.bop, config.split).scenes
-    train, val = split_by_group(scenes, config.val_fraction, config.seed)
-    train_set = BOPSegments(config.bop, config.split, config.object, config.options,
-                            config.augment, train)
-    train_set.limit(config.limit)
-    val_set = (BOPSegments(config.bop, config.split, config.object, config.options, Augment(),
-                           val) if val else None)
+    d = config.data
+    scenes = BOPSplit(d.bop, d.split).scenes
+    train, val = split_by_group(scenes, d.val_fraction, config.seed)
+    train_set = BOPSegments(d.bop, d.split, d.object, config.options, config.augment.build(),
+                            train)
+    train_set.limit(d.limit)
+    val_set = (BOPSegments(d.bop, d.split, d.object, config.options, Augment(), val)
+               if val else None)
     return train_set, val_set

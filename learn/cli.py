@@ -14,31 +14,29 @@ from __future__ import annotations
 
 import argparse
 import sys
+from types import SimpleNamespace
 from typing import get_args
 
 from learn.checkpoint import CheckpointError
-from learn.data import DataError
-from learn.distributed import init_world
-from learn.kernels import check_backend as check_kernel_backend
-from learn.memory import keep_freed_memory
-from learn.precision import Precision
-from learn.train import (
+from learn.config import (
     RECIPES,
     Arch,
     Device,
-    DeviceError,
     DGCNNVariant,
     LossKind,
     Pool,
     Recipe,
     RotationOutput,
-    Run,
-    RunFolderError,
     Schedule,
     TrainConfig,
-    TrainingDiverged,
     Translation,
 )
+from learn.data import DataError
+from learn.distributed import init_world
+from learn.kernels import check_backend as check_kernel_backend
+from learn.memory import keep_freed_memory
+from learn.precision import Precision
+from learn.train import DeviceError, Run, RunFolderError, TrainingDiverged
 from sim.assets import AssetError
 from sim.core.errors import ConfigError, fail
 from sim.core.flags import parse_pair
@@ -47,7 +45,7 @@ from sim.formats.ycbv_reader import YCBVError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    d = TrainConfig("", "")
+    d = SimpleNamespace(**TrainConfig.of(object="", out="").to_dict())  # the defaults
     p = argparse.ArgumentParser(prog="learn-train", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     add = p.add_argument
@@ -116,16 +114,16 @@ def main(argv: list[str] | None = None) -> int:
         options = vars(args)
         options["occlusion"] = parse_pair(args.occlusion, "--occlusion")
         config = TrainConfig.for_recipe(**options)  # validated there
-        world = init_world(config.device)
-        history = Run(config, world).fit()
+        world = init_world(config.runtime.device)
+        history = Run.create(config, world).fit()
     except (DataError, ConfigError, CheckpointError, AssetError, YCBVError, BOPError) as exc:
         return fail("learn-train", exc)
     except (TrainingDiverged, DeviceError, RunFolderError) as exc:
         print(f"learn-train: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     if world.is_main and history:
-        last = history[-1]
-        print(f"learn-train: {len(history)} epochs ({config.recipe} recipe), train loss "
+        last, recipe = history[-1], config.optimiser.recipe
+        print(f"learn-train: {len(history)} epochs ({recipe} recipe), train loss "
               f"{last['train_loss_deg']:.2f} deg, val error {last['val_error_deg']:.2f} deg; "
               f"checkpoints in {args.out}")
     return 0

@@ -1,7 +1,7 @@
 """DG's gather kernels, in C on the CPU, with torch's kernels as the fallback: EdgeConv's
 max over each point's neighbours with its batch norm and LeakyReLU in the same pass (and the
 backward of the three), the kNN, and the sort into bags that the written-out backward passes
-of learn/models.py use.
+of learn/fused.py use.
 
 learn/kernels.c is compiled at first use with the system C compiler (``$CC``, else ``cc``;
 -O3 -march=native, pthreads) into ``$ROTSIM_CACHE/kernels`` (default ~/.cache/rotsim), keyed
@@ -11,7 +11,7 @@ backend: ``auto`` (the default: C where it compiles), ``c`` (a missing compiler 
 or ``torch``; another value is a ConfigError (``check_backend``, and at any kernel call). The
 C path takes contiguous float32 CPU tensors (and k <= 64 for the kNN); anything else (CUDA,
 other dtypes) goes to torch under every backend. The two agree to float rounding
-(tests/learn/test_kernels.py and tests/learn/test_models.py check them against each other
+(tests/learn/test_kernels.py and tests/learn/test_fused.py check them against each other
 and against dense formulas); among equal values C takes the first, torch its own choice.
 """
 
@@ -217,7 +217,7 @@ def edge_layer(base: torch.Tensor, b: torch.Tensor, index: torch.Tensor, scale: 
     """(R, C): LeakyReLU_slope(scale * (base + top) + shift), with top[i, c] the max over j of
     b[index[i, j], c], for base (R, C), b (M, C), index (R, k) int64 rows of b, scale and
     shift (C,): an EdgeConv's output with the max over its neighbours taken before batch norm
-    and the activation (learn/models.py). Differentiable in base, b, scale and shift; the C
+    and the activation (learn/fused.py). Differentiable in base, b, scale and shift; the C
     kernels form no (R, C) intermediate but the output (and, for the backward, the arg-max
     rows and base + top)."""
     if slope < 0:  # a negative slope is not monotone: the max would not commute with it

@@ -10,16 +10,17 @@ repeatable.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from learn.checkpoint import ObjectIdentity
-from learn.data import sample_points
-from learn.models import RotationNet, build_model
+from learn.config import TrainConfig
+from learn.models import RotationNet
 from learn.precision import Precision
+from learn.segments import sample_points
 from learn.weights import load_model_file
 
 
@@ -35,11 +36,10 @@ class Predictor:
         """From a learn-train checkpoint or a released weights file (learn/weights.py), the
         per-point products in ``precision`` (learn/precision.py)."""
         ckpt = load_model_file(path)
-        c = ckpt["config"]
-        model = build_model(c["arch"], 3, c["rotation_output"], c["width"], c["k"],
-                            pool=c.get("pool", "max"), dgcnn=c.get("dgcnn", "pytorch"))
+        c = ckpt["config"]  # the run's flat settings (learn/config.py)
+        model = replace(TrainConfig.from_dict(c).model, precision=precision).build()
         model.load_state_dict(ckpt["model"])
-        model.set_precision(precision).eval()
+        model.eval()
         return cls(model, ObjectIdentity(**ckpt["object"]), c, str(path))
 
     @property

@@ -2,67 +2,43 @@
 every epoch (``last.pt``) and at the best validation error (``best.pt``), exact resume, CSV and
 TensorBoard logs, data-parallel under torchrun.
 
-A run folder holds ``last.pt``, ``best.pt``, ``metrics.csv`` (one row per epoch) and ``tb/``.
+A run's settings are a TrainConfig (learn/config.py); ``Run.create`` builds its parts from
+them (datasets, batches, network, optimiser, the last checkpoint's state with ``--resume``,
+the data-parallel wrapper) and ``Run.fit`` trains. A run folder holds ``last.pt``,
+``best.pt``, ``metrics.csv`` (one row per epoch: losses and errors in degrees, samples per
+second, seconds) and ``tb/``.
 """
 
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, get_args
 
 import torch
+from torch import nn
 from tqdm import tqdm
 
 from learn.checkpoint import CheckpointError, ObjectIdentity, load_checkpoint, save_checkpoint
+from learn.config import Device, LossKind, OptimiserConfig, TrainConfig
 from learn.data import (
-    Augment,
     ConcatSegments,
     DataError,
     SegmentDataset,
-    SegmentOptions,
     ShardSegments,
     YCBVSegments,
     read_manifest,
     split_by_group,
 )
 from learn.distributed import GlobalBatchSampler, World, convert_sync_batchnorm, sum_over_ranks
-from learn.models import RotationNet, build_model
-from learn.precision import Precision
+from learn.models import RotationNet
 from learn.rotations import geodesic_distance, rotvec_to_rotmat, symmetric_geodesic_distance
+from learn.segments import Augment
 from sim.core.errors import ConfigError
-
-#: Fields that may differ between a run and its resumption (left out of the config hash).
-RESUMABLE = ("epochs", "workers", "resume", "device", "out")
-#: Settings added after runs were made, with the value those runs had (out of their hash).
-LATER_DEFAULTS = {"more_data": [], "pool": "max", "precision": "fp32", "dgcnn": "pytorch"}
-
-Arch = Literal["pn", "dg"]
-RotationOutput = Literal["axis_angle", "6d"]
-LossKind = Literal["geodesic", "symmetric"]
-Pool = Literal["max", "max+avg"]
-#: which of WangYueFt/dgcnn's models DG's layers follow (learn/models.py, DGCNN_VARIANTS)
-DGCNNVariant = Literal["pytorch", "tensorflow"]
-Translation = Literal["gt", "centroid"]
-Schedule = Literal["constant", "cosine"]
-Recipe = Literal["stable", "paper"]
-Device = Literal["auto", "cpu", "cuda"]
-
-#: What each recipe sets (a flag given on the command line overrides it). ``paper``: the
-#: paper's Adam at lr 0.008, batch 128, constant rate, axis-angle output. ``stable``: the
-#: default, chosen by the comparison in docs/learning.md: warm-up, cosine decay, clipping.
-RECIPES: dict[str, dict] = {
-    "paper": dict(lr=0.008, batch_size=128, schedule="constant", warmup_epochs=0.0,
-                  clip_grad=0.0, rotation_output="axis_angle"),
-    "stable": dict(lr=0.002, batch_size=128, schedule="cosine", warmup_epochs=2.0,
-                   clip_grad=1.0, rotation_output="6d"),
-}
+from sim.core.flags import check_choice
 
 
 class TrainingDiverged(RuntimeError):
@@ -77,189 +53,57 @@ class RunFolderError(RuntimeError):
     """--out already holds a run that --resume was not asked to continue."""
 
 
-def _choice(flag: str, value: str, literal) -> None:
-    allowed = get_args(literal)
-    if value not in allowed:
-        raise ConfigError(f"{flag}: expected {' or '.join(allowed)}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Everything a run depends on (stored in its checkpoints, with its hash). Validated
-    here, in one place: a bad value raises ConfigError naming the flag. The defaults are
-    the ``stable`` recipe's; build from a recipe with ``TrainConfig.for_recipe``."""
-
-    object: str
-    out: str
-    data: str | None = None
-    more_data: tuple[str, ...] = ()  # more sim-generate datasets of the object, mixed in
-    ycbv: str | None = None
-    bop: str | None = None
-    split: str = "train"
-    with_syn: bool = False
-    arch: Arch = "pn"
-    recipe: Recipe = "stable"
-    epochs: int = 50
-    batch_size: int = RECIPES["stable"]["batch_size"]
-    lr: float = RECIPES["stable"]["lr"]
-    schedule: Schedule = RECIPES["stable"]["schedule"]
-    warmup_epochs: float = RECIPES["stable"]["warmup_epochs"]
-    clip_grad: float = RECIPES["stable"]["clip_grad"]  # max gradient norm; 0 = no clipping
-    points: int = 256
-    k: int = 10
-    pool: Pool = "max"  # DG's global pooling: max (the paper's) or max+avg (WangYueFt/dgcnn)
-    dgcnn: DGCNNVariant = "pytorch"  # DG's widths and activation (WangYueFt/dgcnn's two models)
-    precision: Precision = "fp32"  # of the per-point products (learn/precision.py)
-    width: float = 1.0
-    rotation_output: RotationOutput = RECIPES["stable"]["rotation_output"]
-    loss: LossKind = "geodesic"
-    translation: Translation = "gt"
-    min_points: int = 32
-    occlusion: tuple[float, float] = (0.0, 1.0)
-    mask_px: int = 0
-    bleed: float = 0.0
-    centroid_sigma: float = 0.0
-    val_fraction: float = 0.1
-    limit: int | None = None
-    seed: int = 0
-    workers: int = 1
-    resume: bool = False
-    device: Device = "auto"  # auto (cuda when available), cpu, cuda
-
-    def __post_init__(self):
-        object.__setattr__(self, "occlusion", tuple(float(x) for x in self.occlusion))
-        object.__setattr__(self, "more_data", tuple(self.more_data))
-        if self.pool != "max" and self.arch != "dg":
-            raise ConfigError(f"--pool {self.pool}: for --arch dg only (PN pools by max)")
-        if self.dgcnn != "pytorch" and self.arch != "dg":
-            raise ConfigError(f"--dgcnn {self.dgcnn}: for --arch dg only")
-        if self.more_data and self.data is None:
-            raise ConfigError("--more-data: goes with --data (sim-generate datasets only)")
-        for flag, value, literal in (("--arch", self.arch, Arch),
-                                     ("--recipe", self.recipe, Recipe),
-                                     ("--schedule", self.schedule, Schedule),
-                                     ("--rotation-output", self.rotation_output, RotationOutput),
-                                     ("--loss", self.loss, LossKind),
-                                     ("--pool", self.pool, Pool),
-                                     ("--dgcnn", self.dgcnn, DGCNNVariant),
-                                     ("--precision", self.precision, Precision),
-                                     ("--translation", self.translation, Translation),
-                                     ("--device", self.device, Device)):
-            _choice(flag, value, literal)
-        for name in ("epochs", "batch_size", "points", "k", "min_points"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"--{name.replace('_', '-')}: expected >= 1, got "
-                                  f"{getattr(self, name)}")
-        for name in ("warmup_epochs", "clip_grad", "mask_px", "bleed", "centroid_sigma",
-                     "workers"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"--{name.replace('_', '-')}: expected >= 0, got "
-                                  f"{getattr(self, name)}")
-        if not (self.lr > 0 and math.isfinite(self.lr)):
-            raise ConfigError(f"--lr: expected a positive number, got {self.lr}")
-        if self.width <= 0:
-            raise ConfigError(f"--width: expected > 0, got {self.width}")
-        if not 0.0 <= self.val_fraction < 1.0:
-            raise ConfigError(f"--val-fraction: expected 0 <= F < 1, got {self.val_fraction}")
-        if self.limit is not None and self.limit < 1:
-            raise ConfigError(f"--limit: expected >= 1, got {self.limit}")
-        lo, hi = self.occlusion
-        if not 0.0 <= lo <= hi <= 1.0:
-            raise ConfigError(f"--occlusion: expected 0 <= LO <= HI <= 1, got {lo}:{hi}")
-
-    @classmethod
-    def for_recipe(cls, recipe: str = "stable", **options) -> TrainConfig:
-        """The recipe's settings, overridden by the options given (None = not given)."""
-        _choice("--recipe", recipe, Recipe)
-        given = {k: v for k, v in options.items() if v is not None}
-        return cls(**{**RECIPES[recipe], **given, "recipe": recipe})
-
-    @property
-    def options(self) -> SegmentOptions:
-        return SegmentOptions(points=self.points, translation=self.translation,
-                              min_points=self.min_points, occlusion=self.occlusion,
-                              seed=self.seed)
-
-    @property
-    def augment(self) -> Augment:
-        return Augment(self.mask_px, self.bleed, self.centroid_sigma)
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["occlusion"] = list(self.occlusion)
-        d["more_data"] = list(self.more_data)
-        return d
-
-    def hash(self) -> str:
-        """16 hex digits of sha256 over the settings that decide the trained network (all
-        but RESUMABLE; the settings added later only where they differ from their
-        LATER_DEFAULTS, so that runs made before them keep their hash)."""
-        d = {k: v for k, v in self.to_dict().items() if k not in RESUMABLE}
-        for key, default in LATER_DEFAULTS.items():
-            if d[key] == default:
-                d.pop(key)
-        blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-    @classmethod
-    def from_dict(cls, d: dict) -> TrainConfig:
-        """From a checkpoint's config; settings newer than the checkpoint take the values
-        that reproduce what trained it (the paper's constant rate, no clipping)."""
-        names = {f.name for f in fields(cls)}
-        if "recipe" not in d:  # checkpoints from before recipes existed
-            d = {**RECIPES["paper"], **d, "recipe": "paper"}
-        return cls(**{k: v for k, v in d.items() if k in names})
-
-
-def learning_rate(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
+def learning_rate(optimiser: OptimiserConfig, step: int, steps_per_epoch: int) -> float:
     """The rate at optimizer step ``step`` (0-based): linear warm-up from lr / warm-up steps
     to lr over ``warmup_epochs``, then constant or a cosine decay to 0 at the last step."""
-    warmup = round(config.warmup_epochs * steps_per_epoch)
+    c = optimiser
+    warmup = round(c.warmup_epochs * steps_per_epoch)
     if step < warmup:
-        return config.lr * (step + 1) / warmup
-    if config.schedule == "constant":
-        return config.lr
-    if config.schedule == "cosine":
-        total = max(config.epochs * steps_per_epoch - warmup, 1)
-        return config.lr * 0.5 * (1 + math.cos(math.pi * min(step - warmup, total) / total))
-    raise AssertionError(config.schedule)
+        return c.lr * (step + 1) / warmup
+    if c.schedule == "constant":
+        return c.lr
+    if c.schedule == "cosine":
+        total = max(c.epochs * steps_per_epoch - warmup, 1)
+        return c.lr * 0.5 * (1 + math.cos(math.pi * min(step - warmup, total) / total))
+    raise AssertionError(c.schedule)
 
 
 def build_datasets(config: TrainConfig) -> tuple[SegmentDataset, SegmentDataset | None]:
     """Train and validation sets, split by shard (``--data``), by sequence (``--ycbv``) or by
     scene (``--bop``)."""
-    if [config.data, config.ycbv, config.bop].count(None) != 2:
+    d = config.data
+    if [d.data, d.ycbv, d.bop].count(None) != 2:
         raise ConfigError("give exactly one of --data DIR, --ycbv ROOT and --bop ROOT")
-    if config.bop is not None:
+    if d.bop is not None:
         from learn.bop_data import bop_datasets
 
         return bop_datasets(config)
-    if config.data is not None:
-        roots = [config.data, *config.more_data]
+    if d.data is not None:
+        roots = [d.data, *d.more_data]
         splits = [split_by_group(list(range(len(read_manifest(r)["shards"]))),
-                                 config.val_fraction, config.seed) for r in roots]
+                                 d.val_fraction, config.seed) for r in roots]
         train_ids, val_ids = ([s[i] for s in splits] for i in (0, 1))
 
         def make(ids, augment: Augment) -> SegmentDataset:
-            parts = [ShardSegments(r, config.object, config.options, augment, i)
+            parts = [ShardSegments(r, d.object, config.options, augment, i)
                      for r, i in zip(roots, ids) if i or len(roots) == 1]
             return parts[0] if len(parts) == 1 else ConcatSegments(parts)
         val_ids = val_ids if any(val_ids) else []
     else:
         from sim.formats.ycbv_reader import YCBVideo
 
-        data = YCBVideo(config.ycbv)
-        frames = data.frame_list(config.split)
+        data = YCBVideo(d.ycbv)
+        frames = data.frame_list(d.split)
         sequences = sorted({f.split("/")[0] for f in frames})
-        train_seq, val_seq = split_by_group(sequences, config.val_fraction, config.seed)
-        syn = data.frame_list("data_syn") if config.with_syn else []
+        train_seq, val_seq = split_by_group(sequences, d.val_fraction, config.seed)
+        syn = data.frame_list("data_syn") if d.with_syn else []
         train_ids = [f for f in frames if f.split("/")[0] in train_seq] + syn
         val_ids = [f for f in frames if f.split("/")[0] in val_seq]
 
         def make(ids, augment: Augment) -> SegmentDataset:
-            return YCBVSegments(config.ycbv, config.object, ids, config.options, augment)
-    train_set = make(train_ids, config.augment)  # augmentations for training only
-    train_set.limit(config.limit)
+            return YCBVSegments(d.ycbv, d.object, ids, config.options, augment)
+    train_set = make(train_ids, config.augment.build())  # augmentations for training only
+    train_set.limit(d.limit)
     val_set = make(val_ids, Augment()) if val_ids else None
     return train_set, val_set
 
@@ -280,8 +124,7 @@ class RotationLoss:
     minimum over the object's symmetry group (``symmetric``)."""
 
     def __init__(self, kind: str, symmetry: dict):
-        if kind not in ("geodesic", "symmetric"):
-            raise ValueError(f"--loss: expected geodesic or symmetric, got {kind!r}")
+        check_choice("--loss", kind, LossKind, ValueError)
         self.kind = kind
         self.discrete = torch.tensor(symmetry["discrete"], dtype=torch.float32)
         axis = symmetry.get("axis")
@@ -318,54 +161,71 @@ CSV_FIELDS = ["epoch", "samples", "train_loss_deg", "val_error_deg", "val_sym_er
               "samples_per_s", "seconds"]
 
 
+@dataclass(eq=False)
 class Run:
-    """One training run in its folder: model, optimizer, history; checkpoints and logs."""
+    """One training run in its folder, from its parts (``Run.create`` builds them): the
+    datasets and the object's identity, the training batches, the network (``model``; ``net``
+    is it or its data-parallel wrapper) on ``device``, the optimiser, the loss, and the
+    history so far (one row per epoch; ``best``: the best validation error, degrees)."""
 
-    def __init__(self, config: TrainConfig, world: World | None = None):
-        self.config, self.world = config, world or World()
-        self.out = Path(config.out)
-        self.train_set, self.val_set = build_datasets(config)
-        self.identity: ObjectIdentity = self.train_set.identity()
-        if config.loss == "symmetric" and self.identity.symmetry["kind"] == "none":
-            raise DataError(f"--loss symmetric: {self.identity.name} has no symmetry in "
-                            f"{self.identity.asset_source}; use --loss geodesic")
-        self.sampler = GlobalBatchSampler(len(self.train_set), config.batch_size, config.seed,
-                                          self.world)
-        if len(self.sampler) == 0:
-            raise DataError(f"--batch-size {config.batch_size}: larger than the "
-                            f"{len(self.train_set)} training segments")
+    config: TrainConfig
+    world: World
+    train_set: SegmentDataset
+    val_set: SegmentDataset | None
+    identity: ObjectIdentity
+    sampler: GlobalBatchSampler
+    train_loader: torch.utils.data.DataLoader
+    device: torch.device
+    model: RotationNet
+    net: nn.Module
+    optimizer: torch.optim.Optimizer
+    loss: RotationLoss
+    history: list[dict] = field(default_factory=list)
+    best: float = math.inf
+
+    @classmethod
+    def create(cls, config: TrainConfig, world: World | None = None) -> Run:
+        """The run of ``config``: its datasets (DataError where a symmetric loss meets an
+        object without symmetry, or the batch is larger than the training set), batches,
+        network (initial weights from the seed), Adam and loss; with ``--resume`` the state
+        of its last.pt (RunFolderError where --out holds a run and --resume is not given);
+        data-parallel under torchrun."""
+        world = world or World()
+        train_set, val_set = build_datasets(config)
+        identity: ObjectIdentity = train_set.identity()
+        if config.optimiser.loss == "symmetric" and identity.symmetry["kind"] == "none":
+            raise DataError(f"--loss symmetric: {identity.name} has no symmetry in "
+                            f"{identity.asset_source}; use --loss geodesic")
+        batch_size = config.optimiser.batch_size
+        sampler = GlobalBatchSampler(len(train_set), batch_size, config.seed, world)
+        if len(sampler) == 0:
+            raise DataError(f"--batch-size {batch_size}: larger than the "
+                            f"{len(train_set)} training segments")
         # one loader for the run: its worker processes (spawned) persist across epochs
-        self.train_loader = loader(self.train_set, self.sampler, config.workers)
+        train_loader = loader(train_set, sampler, config.runtime.workers)
         torch.manual_seed(config.seed)
-        self.device = resolve_device(config.device, self.world)
-        self.model = build_model(config.arch, 3, config.rotation_output, config.width,
-                                 config.k, pool=config.pool, dgcnn=config.dgcnn
-                                 ).to(self.device)
-        self.model.set_precision(config.precision)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.lr)
-        self.loss = RotationLoss(config.loss, self.identity.symmetry)
-        self.history: list[dict] = []
-        self.best = math.inf
-        if config.resume:
-            self._restore()
-        elif (self.out / "last.pt").exists():
-            raise RunFolderError(f"--out {self.out}: already holds a run (last.pt); pass --resume "
-                            "to continue it or choose another folder")
-        self.net = self.model
-        if self.world.size > 1:
-            if self.device.type == "cuda":
-                self.model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(self.model)
-            else:
-                convert_sync_batchnorm(self.model)
-            self.net = torch.nn.parallel.DistributedDataParallel(
-                self.model, device_ids=[self.device] if self.device.type == "cuda" else None)
+        device = resolve_device(config.runtime.device, world)
+        model = config.model.build().to(device)
+        optimizer = torch.optim.Adam(model.parameters(), lr=config.optimiser.lr)
+        run = cls(config, world, train_set, val_set, identity, sampler, train_loader, device,
+                  model, model, optimizer, RotationLoss(config.optimiser.loss, identity.symmetry))
+        if config.runtime.resume:
+            run.restore()
+        elif (run.out / "last.pt").exists():
+            raise RunFolderError(f"--out {run.out}: already holds a run (last.pt); pass --resume "
+                                 "to continue it or choose another folder")
+        run.model, run.net = data_parallel(model, device, world)
+        return run
 
-    def _restore(self) -> None:
+    @property
+    def out(self) -> Path:
+        return Path(self.config.runtime.out)
+
+    def restore(self) -> None:
+        """The network, optimiser state and history of the run's last.pt; CheckpointError
+        where that run was started with other settings."""
         ckpt = load_checkpoint(self.out / "last.pt")
-        saved = {**LATER_DEFAULTS, **ckpt["config"]}  # runs from before a setting existed
-        saved = {k: v for k, v in saved.items() if k not in RESUMABLE}
-        now = {k: v for k, v in self.config.to_dict().items() if k not in RESUMABLE}
-        changed = sorted(k for k in now if saved.get(k) != now[k])
+        changed = self.config.changed_since(ckpt["config"])
         if changed:
             raise CheckpointError(f"--resume {self.out / 'last.pt'}: the run was started with "
                                   f"other settings ({', '.join(changed)})")
@@ -375,7 +235,7 @@ class Run:
 
     def payload(self) -> dict:
         return {"config": self.config.to_dict(), "config_hash": self.config.hash(),
-                "recipe": self.config.recipe, "arch": self.config.arch,
+                "recipe": self.config.optimiser.recipe, "arch": self.config.model.arch,
                 "object": self.identity.to_checkpoint(), "model": self.model.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "history": self.history,
                 "best": self.best, "epoch": len(self.history)}
@@ -383,7 +243,7 @@ class Run:
     def train_epoch(self, epoch: int) -> tuple[float, int, float]:
         """Mean training loss (degrees), samples seen by all ranks, and samples per second of
         one epoch."""
-        c = self.config
+        c = self.config.optimiser
         self.sampler.set_epoch(epoch)
         self.net.train()
         total, count, start = 0.0, 0, time.perf_counter()
@@ -414,14 +274,15 @@ class Run:
         return math.degrees(total / count), int(count), count / (time.perf_counter() - start)
 
     def fit(self) -> list[dict]:
-        c = self.config
+        c = self.config.optimiser
         main = self.world.is_main
         if main:
             self.out.mkdir(parents=True, exist_ok=True)
             self._write_csv()
         writer = _summary_writer(self.out / "tb") if main else None
-        epochs = tqdm(range(len(self.history), c.epochs), desc=f"{c.arch} {self.identity.name}",
-                      disable=not main, unit="epoch", initial=len(self.history), total=c.epochs)
+        epochs = tqdm(range(len(self.history), c.epochs),
+                      desc=f"{self.config.model.arch} {self.identity.name}", disable=not main,
+                      unit="epoch", initial=len(self.history), total=c.epochs)
         for epoch in epochs:
             start = time.perf_counter()
             train_loss, samples, rate = self.train_epoch(epoch)
@@ -439,16 +300,20 @@ class Run:
             epochs.set_postfix(loss=f"{train_loss:.2f}", val=f"{val_geo:.2f}deg",
                                rate=f"{rate:.0f}/s")
             if main:
-                save_checkpoint(self.out / "last.pt", self.payload())
-                if improved:
-                    save_checkpoint(self.out / "best.pt", self.payload())
-                self._write_csv()
-                for key in CSV_FIELDS[1:]:
-                    writer.add_scalar(key, row[key], epoch + 1)
-                writer.flush()
+                self._save(row, improved, writer)
         if writer is not None:
             writer.close()
         return self.history
+
+    def _save(self, row: dict, improved: bool, writer) -> None:
+        """An epoch's checkpoints (last.pt; best.pt when ``improved``), CSV and TensorBoard."""
+        save_checkpoint(self.out / "last.pt", self.payload())
+        if improved:
+            save_checkpoint(self.out / "best.pt", self.payload())
+        self._write_csv()
+        for key in CSV_FIELDS[1:]:
+            writer.add_scalar(key, row[key], row["epoch"])
+        writer.flush()
 
     def _write_csv(self) -> None:
         """metrics.csv from the history (rewritten, so a resumed run has no stale rows)."""
@@ -460,6 +325,20 @@ class Run:
         tmp.replace(self.out / "metrics.csv")
 
 
+def data_parallel(model: RotationNet, device: torch.device, world: World
+                  ) -> tuple[RotationNet, nn.Module]:
+    """(model, net): under torchrun its batch norm synchronised over the ranks and ``net``
+    its DistributedDataParallel wrapper; in one process the model twice."""
+    if world.size == 1:
+        return model, model
+    if device.type == "cuda":
+        model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
+    else:
+        convert_sync_batchnorm(model)
+    return model, torch.nn.parallel.DistributedDataParallel(
+        model, device_ids=[device] if device.type == "cuda" else None)
+
+
 def resolve_device(name: str, world: World) -> torch.device:
     """``auto``: the GPU when there is one (this rank's, under torchrun), else the CPU."""
     if name == "auto":
@@ -468,7 +347,7 @@ def resolve_device(name: str, world: World) -> torch.device:
         build = "with" if torch.version.cuda else "without"
         raise DeviceError(f"--device cuda: no CUDA device is available (torch "
                           f"{torch.__version__}, built {build} CUDA)")
-    _choice("--device", name, Device)
+    check_choice("--device", name, Device, ConfigError)
     if name == "cuda":
         return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
     return torch.device("cpu")

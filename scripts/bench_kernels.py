@@ -1,4 +1,4 @@
-"""The kernels behind learn/models.py's fused forms, timed against what they replace (CPU
+"""The kernels behind learn/fused.py's fused forms, timed against what they replace (CPU
 time, one thread, the shapes of batch 128 x 256 points). Prints a table, writes JSON.
 
     .venv/bin/python scripts/bench_kernels.py [--json bench_kernels.json]
@@ -23,8 +23,8 @@ import time
 import torch
 
 from learn import kernels
+from learn.fused import LinearMaxOverPoints, linear_max_over_points
 from learn.memory import keep_freed_memory
-from learn.models import LinearMaxOverPoints, linear_max_over_points
 
 
 def cpu_ms(fn, repeats: int = 4) -> float:

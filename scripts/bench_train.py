@@ -7,7 +7,7 @@ as 3 forwards). The matmul rate is measured right before and right after each ti
 the two averaged, so each ratio is against the machine's speed of that moment (a shared
 machine's speed moves by tens of percent within a run); the table shows it per row. Both
 forms of each network are timed in the same run: ``direct`` (batch norm over every point and
-edge, the test reference) and ``fused`` (learn/models.py: max before batch norm, EdgeConv
+edge, the test reference) and ``fused`` (learn/fused.py: max before batch norm, EdgeConv
 statistics from per-point sums, the C kernels of learn/kernels.py; the form learn-train uses),
 and the fused form with its per-point products in bfloat16 (``bf16``, learn/precision.py;
 ``--precision bf16``), with the same fields; its ratio is against the float32 ceiling, and

@@ -15,7 +15,8 @@ import numpy as np
 from eval.binning import PAPER_BINS, bin_errors
 from eval.evaluate import evaluate
 from eval.testsets import synthetic_test_set
-from learn.train import Run, TrainConfig
+from learn.config import TrainConfig
+from learn.train import Run
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ def train(variant: Variant, train_dir: Path, run_dir: Path, epochs: int, size: d
         epochs=max(1, round(epochs * variant.epochs_factor)), workers=0,
         resume=(run_dir / "last.pt").exists(), **{**variant.overrides, **size})
     start = time.perf_counter()
-    history = Run(config).fit()
+    history = Run.create(config).fit()
     return {"config": config.to_dict(), "history": history,
             "seconds": time.perf_counter() - start}
 

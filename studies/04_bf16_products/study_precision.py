@@ -30,8 +30,9 @@ import numpy as np  # noqa: E402
 from eval.evaluate import evaluate  # noqa: E402
 from eval.markdown import replace_section  # noqa: E402
 from eval.testsets import synthetic_test_set  # noqa: E402
+from learn.config import TrainConfig  # noqa: E402
 from learn.memory import keep_freed_memory  # noqa: E402
-from learn.train import Run, TrainConfig  # noqa: E402
+from learn.train import Run  # noqa: E402
 from studies.common import relative_to_doc  # noqa: E402
 
 BEGIN, END = "<!-- precision:begin -->", "<!-- precision:end -->"
@@ -46,7 +47,7 @@ def run_one(args, precision: str, seed: int) -> dict:
         epochs=args.epochs, limit=args.limit, seed=seed, precision=precision, workers=0,
         resume=(out / "last.pt").exists())
     start = time.perf_counter()
-    history = Run(config).fit()
+    history = Run.create(config).fit()
     seconds = time.perf_counter() - start
     test = synthetic_test_set(args.test, "drill")
     errors = np.array([s.rot_err_deg for s in evaluate([out / "last.pt"], test)])

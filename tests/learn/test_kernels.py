@@ -1,7 +1,7 @@
 """learn/kernels.py: the C kernels against torch's (the fallback), and against plain formulas
-worked out with dense tensors; the fallback when no compiler is found; the chunked max over
-the points and the written-out moment gradients of learn/models.py; the allocator policy of
-learn/memory.py, by the page faults it saves."""
+worked out with dense tensors; the fallback when no compiler is found; the allocator policy of
+learn/memory.py, by the page faults it saves. (The chunked max over the points and the
+written-out moment gradients of learn/fused.py are tests/learn/test_fused.py's.)"""
 
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ import pytest
 import torch
 
 from learn import kernels
-from learn.models import EdgeMoments, Moments, NeighbourGraph, linear_max_over_points
 
 
 def graph_inputs(seed: int, samples: int = 3, n: int = 40, k: int = 7, channels: int = 24):
@@ -206,36 +205,6 @@ def test_the_library_is_compiled_into_the_cache_once(tmp_path, monkeypatch):
         assert list((tmp_path / "kernels").iterdir()) == built  # no partial files left
     finally:
         kernels.reset_library()
-
-
-@pytest.mark.parametrize("with_index", [True, False])
-def test_chunked_max_over_points_equals_one_product(monkeypatch, with_index):
-    import learn.models
-
-    monkeypatch.setattr(learn.models, "CACHE_BYTES", 3 * 50 * 16 * 4)  # 3 samples a chunk
-    g = torch.Generator().manual_seed(4)
-    x, weight = torch.randn(8, 50, 6, generator=g), torch.randn(16, 6, generator=g)
-    values, index = linear_max_over_points(x, weight, with_index)
-    expected = (x @ weight.T).max(dim=1)
-    torch.testing.assert_close(values, expected.values, atol=1e-6, rtol=0)
-    if with_index:
-        assert torch.equal(index, expected.indices)
-    else:
-        assert index is None
-
-
-def test_moment_gradients_equal_autograd_of_the_formulas():
-    g = torch.Generator().manual_seed(5)
-    x = torch.randn(30, 4, dtype=torch.float64, generator=g, requires_grad=True)
-    assert torch.autograd.gradcheck(Moments.apply, (x,))
-    a, b, index, _, _ = graph_inputs(6, samples=2, n=12, k=4, channels=3)
-    a, b = (t.double().requires_grad_(True) for t in (a, b))
-    graph = NeighbourGraph(index)
-    assert torch.autograd.gradcheck(lambda a, b: EdgeMoments.apply(a, b, graph), (a, b))
-    mean, var = EdgeMoments.apply(a, b, graph)
-    edges = a[:, None, :] + b[index]  # (R, k, C): the definition
-    torch.testing.assert_close(mean, edges.mean((0, 1)))
-    torch.testing.assert_close(var, edges.var((0, 1), unbiased=False))
 
 
 def test_keep_freed_memory_saves_the_page_faults_of_the_next_steps():

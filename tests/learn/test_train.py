@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import FrozenInstanceError
 from pathlib import Path
 
 import numpy as np
@@ -20,21 +19,21 @@ from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import CheckpointError, load_checkpoint
 from learn.cli import main as train_main
-from learn.data import ShardSegments, sample_points
+from learn.config import RECIPES, OptimiserConfig, TrainConfig
+from learn.data import ShardSegments
 from learn.distributed import World
 from learn.models import build_model
 from learn.predict import Predictor
 from learn.rotations import geodesic_distance, rotvec_to_rotmat
+from learn.segments import sample_points
 from learn.train import (
-    RECIPES,
     DeviceError,
     Run,
-    TrainConfig,
+    build_datasets,
     learning_rate,
     resolve_device,
     validation_error_deg,
 )
-from sim.core.errors import ConfigError
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -48,10 +47,10 @@ def read_losses(run: Path, column: str = "train_loss_deg") -> list[float]:
 def test_overfits_64_segments_in_eval_mode(drill80, tmp_path, arch, steps, lr):
     """A narrow copy of the model (width 0.25, 64 points) learns 64 real segments: one
     full batch per step, a fixed step budget; the error is measured in eval mode."""
-    config = TrainConfig("drill", str(tmp_path / arch), data=str(drill80), arch=arch,
-                         epochs=steps, batch_size=64, lr=lr, points=64, width=0.25,
-                         val_fraction=0, limit=64, workers=0)
-    run = Run(config)
+    config = TrainConfig.of(object="drill", out=str(tmp_path / arch), data=str(drill80),
+                            arch=arch, epochs=steps, batch_size=64, lr=lr, points=64,
+                            width=0.25, val_fraction=0, limit=64, workers=0)
+    run = Run.create(config)
     history = run.fit()
     assert history[0]["train_loss_deg"] > 60
     geodesic, _ = validation_error_deg(run.model, run.train_set, 64, run.world)
@@ -162,48 +161,14 @@ def test_checkpoint_identity_and_prediction_api(drill80, tmp_path):
         load_checkpoint(tmp_path / "junk.pt")
 
 
-def test_train_config_is_frozen_validated_and_hashed():
-    config = TrainConfig("drill", "runs/a")
-    with pytest.raises(FrozenInstanceError):
-        config.lr = 0.1
-    for field, value, flag in [("arch", "pm", "--arch"), ("rotation_output", "6D",
-                                                          "--rotation-output"),
-                               ("schedule", "cosin", "--schedule"), ("loss", "geo", "--loss"),
-                               ("translation", "GT", "--translation"), ("device", "gpu",
-                                                                        "--device"),
-                               ("epochs", 0, "--epochs"), ("lr", -1.0, "--lr"),
-                               ("clip_grad", -1.0, "--clip-grad"),
-                               ("occlusion", (0.5, 0.2), "--occlusion")]:
-        with pytest.raises(ConfigError, match=f"^{flag}: expected"):
-            TrainConfig("drill", "runs/a", **{field: value})
-    with pytest.raises(ConfigError, match="^--recipe: expected stable or paper, got 'papr'"):
-        TrainConfig.for_recipe("papr")
-    paper = TrainConfig.for_recipe("paper", object="drill", out="o", lr=None)
-    assert (paper.lr, paper.batch_size, paper.schedule, paper.clip_grad,
-            paper.rotation_output) == (0.008, 128, "constant", 0.0, "axis_angle")
-    assert TrainConfig.for_recipe("paper", object="drill", out="o", lr=0.001).lr == 0.001
-    # the hash leaves out what may change on resume, and nothing else
-    h = config.hash()
-    assert TrainConfig("drill", "runs/b", epochs=3, workers=4).hash() == h
-    assert TrainConfig("drill", "runs/a", lr=0.003).hash() != h
-    assert TrainConfig("drill", "runs/a", recipe="paper").hash() != h
-    assert TrainConfig.from_dict(config.to_dict()) == config
-    # a checkpoint from before recipes: the paper's settings it was trained with
-    old = {k: v for k, v in config.to_dict().items()
-           if k not in ("recipe", "schedule", "warmup_epochs", "clip_grad")}
-    old.update(lr=0.008, rotation_output="axis_angle")
-    restored = TrainConfig.from_dict(old)
-    assert (restored.recipe, restored.schedule, restored.clip_grad) == ("paper", "constant", 0)
-
-
 def test_learning_rate_warm_up_and_cosine():
-    c = TrainConfig("drill", "o", lr=1.0, epochs=4, warmup_epochs=1, schedule="cosine")
+    c = OptimiserConfig(lr=1.0, epochs=4, warmup_epochs=1, schedule="cosine")
     rates = [learning_rate(c, step, 10) for step in range(40)]
     np.testing.assert_allclose(rates[:10], np.arange(1, 11) / 10)  # linear warm-up
     assert rates[10] == 1.0
     assert rates[25] == pytest.approx(0.5)  # half way through the 30 decay steps
     assert rates[39] == pytest.approx(0.5 * (1 + np.cos(np.pi * 29 / 30)))
-    constant = TrainConfig("drill", "o", lr=0.008, warmup_epochs=0, schedule="constant")
+    constant = OptimiserConfig(lr=0.008, warmup_epochs=0, schedule="constant")
     assert {learning_rate(constant, s, 7) for s in range(100)} == {0.008}
     assert RECIPES["paper"]["schedule"] == "constant" and RECIPES["paper"]["lr"] == 0.008
 
@@ -243,15 +208,14 @@ def test_more_data_mixes_datasets_in_one_frame_and_keeps_old_hashes(drill80, ref
     """--more-data: both datasets' training shards in one run (and their validation shards
     in validation); the hash of a run without it is what it was before the flag existed (the
     shipped weights' config and hash were written by the code before it)."""
-    from learn.train import TrainConfig, build_datasets
     from learn.weights import WEIGHTS_DIR, load_model_file
 
-    one = TrainConfig(object="drill", out="o", data=str(drill80), val_fraction=0.5)
-    two = TrainConfig(object="drill", out="o", data=str(drill80), more_data=[str(reference)],
-                      val_fraction=0.5)
+    one = TrainConfig.of(object="drill", out="o", data=str(drill80), val_fraction=0.5)
+    two = TrainConfig.of(object="drill", out="o", data=str(drill80), more_data=[str(reference)],
+                         val_fraction=0.5)
     (a, va), (b, vb) = build_datasets(one), build_datasets(two)
-    extra_train, extra_val = build_datasets(TrainConfig(object="drill", out="o",
-                                                        data=str(reference), val_fraction=0.5))
+    extra_train, extra_val = build_datasets(TrainConfig.of(object="drill", out="o",
+                                                           data=str(reference), val_fraction=0.5))
     assert len(b) == len(a) + len(extra_train) and len(vb) == len(va) + len(extra_val)
     assert b[(1, len(a))][2]["source"] == extra_train[(1, 0)][2]["source"]
     assert one.hash() != two.hash()
@@ -262,23 +226,6 @@ def test_more_data_mixes_datasets_in_one_frame_and_keeps_old_hashes(drill80, ref
     assert train_main(["--ycbv", "x", "--more-data", str(reference), "--object", "drill",
                        "--out", str(tmp_path / "y")]) == 2
     assert "--more-data: goes with --data" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("field, default, other, bad", [
-    ("pool", "max", "max+avg", "mean"), ("dgcnn", "pytorch", "tensorflow", "keras")])
-def test_a_dg_option_is_for_dg_and_changes_the_hash_only_when_given(field, default, other, bad):
-    from learn.train import TrainConfig
-
-    def config(arch="dg", **kw):
-        return TrainConfig(object="drill", out="o", data="d", arch=arch, **kw)
-
-    assert config(**{field: default}).hash() == config().hash()
-    assert config(**{field: other}).hash() != config().hash()
-    flag = f"--{field} {other}".replace("+", "\\+")
-    with pytest.raises(ConfigError, match=f"{flag}: for --arch dg only"):
-        config("pn", **{field: other})
-    with pytest.raises(ConfigError, match=f"--{field}"):
-        config(**{field: bad})
 
 
 def test_a_tensorflow_dgcnn_run_is_rebuilt_as_one_by_the_predictor(drill80, tmp_path):
