@@ -29,11 +29,11 @@ import sys
 from pathlib import Path
 from typing import get_args
 
-from eval.bop_source import bop_test_set
+from eval.bop_testset import bop_test_set
 from eval.evaluate import evaluate
 from eval.registration import in_registered_frame, read_registration
 from eval.report import write_report
-from eval.sources import synthetic_test_set, ycbv_test_set
+from eval.testsets import synthetic_test_set, ycbv_test_set
 from learn.checkpoint import CheckpointError
 from learn.data import DataError
 from learn.kernels import check_backend as check_kernel_backend

@@ -16,7 +16,7 @@ import numpy as np
 
 from eval.metrics import add, adds, rotation_error_deg
 from eval.results import Score
-from eval.sources import TestSet
+from eval.testsets import TestSet
 from learn.checkpoint import CheckpointError
 from learn.precision import Precision
 from learn.predict import Predictor

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from eval.binning import FINE_BINS, in_bin  # noqa: E402
 from eval.results import Score  # noqa: E402
-from eval.sources import TestSet  # noqa: E402
+from eval.testsets import TestSet  # noqa: E402
 from sim.core.geometry import transform_points  # noqa: E402
 
 

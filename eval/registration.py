@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.sources import TestSet
+from eval.testsets import TestSet
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError
 

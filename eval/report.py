@@ -18,7 +18,7 @@ from eval.metrics import accuracy_curve, vocap_auc  # noqa: E402
 from eval.overlay import overlay_figure  # noqa: E402
 from eval.results import EvalResult, Score, evaluation_result  # noqa: E402
 from eval.samples import write_samples  # noqa: E402
-from eval.sources import TestSet  # noqa: E402
+from eval.testsets import TestSet  # noqa: E402
 
 THRESHOLDS = np.arange(0, 181)  # degrees
 #: one colour per kind of method in every plot, whatever the order the methods come in: a

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.data import Augment, DataError, SegmentDataset, SegmentOptions, finish, image_segment
+from learn.data import DataError, SegmentDataset, SegmentOptions
+from learn.segments import Augment, image_segment, visible_points
 from sim.formats.bop_reader import BOPSplit, bop_object_id, load_models
 
 
@@ -44,16 +45,16 @@ class BOPSegments(SegmentDataset):
     def read(self, index: int, rng: np.random.Generator):
         inst = self.items[index]
         depth = self.data.depth_m(inst.scene_id, inst.im_id)
+        K, _ = self.data.camera(inst.scene_id, inst.im_id)
+        mask = self.data.mask_visib(inst)
         if self.augment.needs_images:
-            K, _ = self.data.camera(inst.scene_id, inst.im_id)
-            pts = image_segment(self.data.mask_visib(inst), depth, K, self.augment, rng,
-                                self.options.points)
+            pts = image_segment(mask, depth, K, self.augment, rng, self.options.points)
         else:
-            pts = self.data.segment(inst, depth)
+            pts = visible_points(mask, depth, K)
         if len(pts) == 0:
             raise DataError(f"{self.data.dir}/{inst.frame_id} gt {inst.gt_id}: empty segment "
                             "(its mask_visib has no depth)")
-        points, label = finish(pts, inst.pose, self.options, self.augment, rng)
+        points, label = self.finish(pts, inst.pose, rng)
         return points, label, {"source": f"{inst.frame_id}:{inst.gt_id}",
                                "occlusion": 1.0 - float(inst.info["visib_fract"]),
                                "index": index}

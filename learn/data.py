@@ -13,18 +13,25 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, NamedTuple, assert_never
+from typing import NamedTuple
 
-import cv2
 import h5py
 import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
 from learn.checkpoint import ObjectIdentity
-from sim.assets import load_catalog
+from learn.segments import (
+    NO_AUGMENT,
+    Augment,
+    Translation,
+    finish,
+    image_segment,
+    visible_points,
+)
+from sim.assets import Asset, load_catalog
+from sim.core.classes import YCBV_CLASSES, YCBV_IDS, canonical_name
 from sim.core.flags import check_choice
-from sim.core.geometry import backproject
 from sim.dataset.instances import read_instances
 from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_reader import YCBVideo
@@ -32,10 +39,6 @@ from sim.formats.ycbv_reader import YCBVideo
 
 class DataError(ValueError):
     """Bad data options or inputs: names the flag or path and what was expected."""
-
-
-#: the translation removed from a segment's points: the ground truth's, or their centroid
-Translation = Literal["gt", "centroid"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,76 +56,6 @@ class SegmentOptions:
         check_choice("--translation", self.translation, Translation, DataError)
 
 
-@dataclass(frozen=True)
-class Augment:
-    """Training augmentations that imitate test-time segmentation and translation errors
-    (the paper's dominant error sources); all off by default.
-
-    mask_px: erode or dilate the target mask by up to this many pixels (uniform, signed);
-    bleed: fraction of the points replaced by points of whatever lies in a 7-pixel band
-        around the mask (neighbouring objects, the support);
-    centroid_sigma: metres, Gaussian error added to the translation that is removed.
-    """
-
-    mask_px: int = 0
-    bleed: float = 0.0
-    centroid_sigma: float = 0.0
-
-    @property
-    def needs_images(self) -> bool:
-        return self.mask_px > 0 or self.bleed > 0
-
-
-def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """n of the (P, 3) points at random (with replacement only when P < n)."""
-    idx = rng.choice(len(points), n, replace=len(points) < n)
-    return points[idx]
-
-
-def finish(points: np.ndarray, pose: np.ndarray, options: SegmentOptions, augment: Augment,
-           rng: np.random.Generator, rotvec: np.ndarray | None = None
-           ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Sample n points, remove the translation, and make the axis-angle label (``rotvec``,
-    the (3,) axis-angle of ``pose``'s rotation, when the caller has it already)."""
-    pts = sample_points(points, options.points, rng).astype(np.float64)
-    match options.translation:
-        case "gt":
-            t = pose[:3, 3]
-        case "centroid":
-            t = points.mean(axis=0)
-        case _:
-            assert_never(options.translation)
-    if augment.centroid_sigma > 0:
-        t = t + rng.normal(0.0, augment.centroid_sigma, 3)
-    label = Rotation.from_matrix(pose[:3, :3]).as_rotvec() if rotvec is None else rotvec
-    return torch.from_numpy((pts - t).astype(np.float32)), torch.from_numpy(
-        label.astype(np.float32))
-
-
-def augmented_mask(mask: np.ndarray, augment: Augment, rng: np.random.Generator) -> np.ndarray:
-    r = int(rng.integers(-augment.mask_px, augment.mask_px + 1)) if augment.mask_px else 0
-    if r == 0:
-        return mask
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * abs(r) + 1, 2 * abs(r) + 1))
-    op = cv2.dilate if r > 0 else cv2.erode
-    out = op(mask.astype(np.uint8), kernel).astype(bool)
-    return out if out.any() else mask
-
-
-def image_segment(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, augment: Augment,
-                  rng: np.random.Generator, n: int) -> np.ndarray:
-    """Points of an (augmented) mask, with ``bleed`` of them from the band around it."""
-    m = augmented_mask(mask, augment, rng)
-    pts = backproject(depth_m, K, m & (depth_m > 0))
-    if augment.bleed > 0 and len(pts):
-        band = cv2.dilate(m.astype(np.uint8), np.ones((15, 15), np.uint8)).astype(bool)
-        around = backproject(depth_m, K, band & ~m & (depth_m > 0))
-        k = int(rng.binomial(n, augment.bleed))
-        if len(around) and k:
-            pts = np.concatenate([sample_points(pts, n - k, rng), sample_points(around, k, rng)])
-    return pts
-
-
 def read_manifest(root: str | Path) -> dict:
     """A sim-generate dataset's manifest.json; DataError naming ``--data`` when absent."""
     path = Path(root) / "manifest.json"
@@ -136,6 +69,33 @@ def read_manifest(root: str | Path) -> dict:
     if missing:
         raise DataError(f"--data {path}: malformed manifest, no {' or '.join(missing)}")
     return manifest
+
+
+def dataset_object(manifest: dict, object_name: str) -> tuple[Asset, str]:
+    """The asset of ``object_name`` in the catalogue of a sim-generate dataset (``manifest``:
+    its manifest.json, whose config names the ``--assets``) and where the catalogue has it
+    from (``ObjectIdentity.asset_source``)."""
+    catalog = load_catalog(manifest["config"].get("assets"))
+    asset = catalog.get(object_name)
+    return asset, catalog.source(asset.name)
+
+
+def ycbv_class_id(object_name: str) -> int:
+    """The YCB-Video class id of a name or alias; DataError when it is not a YCB-Video
+    object."""
+    name = canonical_name(object_name)
+    if name not in YCBV_IDS:
+        raise DataError(f"--object {object_name}: not a YCB-Video object")
+    return YCBV_IDS[name]
+
+
+def ycbv_model(data: YCBVideo, class_id: int) -> tuple[Asset, str]:
+    """The model of YCB-Video class ``class_id`` in the root's ``models/`` and its source
+    (``ObjectIdentity.asset_source``)."""
+    from sim.assets.loader import load_ycbv_model
+
+    return (load_ycbv_model(data.models_dir() / YCBV_CLASSES[class_id], class_id),
+            f"ycbv:{data.root}")
 
 
 class SegmentDataset(torch.utils.data.Dataset):
@@ -167,6 +127,13 @@ class SegmentDataset(torch.utils.data.Dataset):
     def read(self, index: int, rng: np.random.Generator):
         raise NotImplementedError
 
+    def finish(self, points: np.ndarray, pose: np.ndarray, rng: np.random.Generator,
+               rotvec: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The item's input and label from its segment's points (learn/segments.py
+        ``finish``, with this dataset's point count, translation and augmentations)."""
+        return finish(points, pose, self.options.points, self.options.translation,
+                      self.augment, rng, rotvec)
+
     def identity(self) -> ObjectIdentity:
         """The object frame the labels are in (for checkpoints and eval)."""
         return ObjectIdentity.of_asset(self.asset, self.asset_source)
@@ -193,14 +160,12 @@ class ShardSegments(SegmentDataset):
     """
 
     def __init__(self, root: str | Path, object_name: str,
-                 options: SegmentOptions = SegmentOptions(), augment: Augment = Augment(),
+                 options: SegmentOptions = SegmentOptions(), augment: Augment = NO_AUGMENT,
                  shards: list[int] | None = None):
         super().__init__(options, augment)
         self.root = Path(root)
         manifest = read_manifest(self.root)
-        catalog = load_catalog(manifest["config"].get("assets"))
-        self.asset = catalog.get(object_name)
-        self.asset_source = catalog.source(self.asset.name)
+        self.asset, self.asset_source = dataset_object(manifest, object_name)
         self.paths = [self.root / s["name"] for s in manifest["shards"]]
         self.shards = list(range(len(self.paths))) if shards is None else list(shards)
         rows = []
@@ -263,7 +228,7 @@ class ShardSegments(SegmentDataset):
                                 self.options.points)
         else:
             pts = self.stored_points(index)
-        points, label = finish(pts, item.pose, self.options, self.augment, rng, item.rotvec)
+        points, label = self.finish(pts, item.pose, rng, item.rotvec)
         meta = {"source": self.source(index), "occlusion": item.occlusion, "index": index}
         return points, label, meta
 
@@ -302,16 +267,11 @@ class YCBVSegments(SegmentDataset):
     """
 
     def __init__(self, root: str | Path, object_name: str, frame_ids: list[str],
-                 options: SegmentOptions = SegmentOptions(), augment: Augment = Augment()):
+                 options: SegmentOptions = SegmentOptions(), augment: Augment = NO_AUGMENT):
         super().__init__(options, augment)
-        from sim.assets.loader import load_ycbv_model
-        from sim.core.classes import YCBV_IDS, canonical_name
-
         self.data = YCBVideo(root)
-        name = canonical_name(object_name)
-        if name not in YCBV_IDS:
-            raise DataError(f"--object {object_name}: not a YCB-Video object")
-        self.class_id = YCBV_IDS[name]
+        self.class_id = ycbv_class_id(object_name)
+        name = YCBV_CLASSES[self.class_id]
         self.data.check_frames(frame_ids)
         shown, self.skipped = self.data.frames_with(frame_ids, self.class_id)
         if not shown:
@@ -322,8 +282,7 @@ class YCBVSegments(SegmentDataset):
             raise DataError(f"--ycbv {root}: no segment of {name} with at least "
                             f"{max(1, options.min_points)} points and occlusion in [{lo}, {hi}] "
                             f"({', '.join(f'{n} {r}' for r, n in self.dropped.items())})")
-        self.asset = load_ycbv_model(self.data.models_dir() / name, self.class_id)
-        self.asset_source = f"ycbv:{self.data.root}"
+        self.asset, self.asset_source = ycbv_model(self.data, self.class_id)
 
     def _filter(self, frame_ids: list[str]) -> tuple[list[str], dict[str, int]]:
         """The frames whose segment passes the options' filters, and the dropped counts."""
@@ -351,8 +310,8 @@ class YCBVSegments(SegmentDataset):
             pts = image_segment(frame.label == self.class_id, frame.depth, frame.K,
                                 self.augment, rng, self.options.points)
         if not self.augment.needs_images or len(pts) == 0:  # eroded away: the segment itself
-            pts = frame.segment(self.class_id)
-        points, label = finish(pts, pose, self.options, self.augment, rng)
+            pts = visible_points(frame.label == self.class_id, frame.depth, frame.K)
+        points, label = self.finish(pts, pose, rng)
         return points, label, {"source": frame.frame_id, "occlusion": float("nan"),
                                "index": index}
 

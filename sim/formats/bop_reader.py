@@ -129,14 +129,6 @@ class BOPSplit:
                 / f"{inst.im_id:06d}_{inst.gt_id:06d}.png")
         return _imread(path, cv2.IMREAD_GRAYSCALE) > 0
 
-    def segment(self, inst: BOPInstance, depth_m: np.ndarray | None = None) -> np.ndarray:
-        """(P, 3) float32 camera-frame points of the visible mask with depth (metres)."""
-        from sim.formats.ycbv_reader import backproject
-
-        depth = self.depth_m(inst.scene_id, inst.im_id) if depth_m is None else depth_m
-        K, _ = self.camera(inst.scene_id, inst.im_id)
-        return backproject(depth, K, self.mask_visib(inst) & (depth > 0))
-
     def occlusion(self, instances: list[BOPInstance], variant: OcclusionVariant,
                   models: dict[int, Asset] | None = None) -> np.ndarray:
         """(N,) O of the instances: ``trunc`` from visib_fract, ``inframe`` by rendering each

@@ -19,7 +19,6 @@ import scipy.io
 from scipy.spatial.transform import Rotation
 
 from sim.core.classes import YCBV_CLASSES
-from sim.core.geometry import backproject
 
 SUFFIXES = ("-color.png", "-depth.png", "-label.png", "-meta.mat")
 
@@ -50,12 +49,6 @@ class YCBVFrame:
     def pose_of(self, class_id: int) -> np.ndarray | None:
         rows = np.flatnonzero(self.class_ids == class_id)
         return self.poses[rows[0]] if len(rows) else None
-
-    def segment(self, class_id: int, label: np.ndarray | None = None) -> np.ndarray:
-        """(P, 3) float32 camera-frame points of the pixels labelled ``class_id`` (in ``label``,
-        default the ground truth) with valid depth."""
-        mask = ((self.label if label is None else label) == class_id) & (self.depth > 0)
-        return backproject(self.depth, self.K, mask)
 
 
 def read_meta(path: Path) -> dict:

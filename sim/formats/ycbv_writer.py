@@ -38,8 +38,8 @@ from tqdm import tqdm
 from sim.assets import Asset
 from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
+from sim.core.geometry import backproject
 from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models, ycbv_camera
-from sim.formats.ycbv_reader import backproject
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059
 DEFAULT_FRAMES_PER_SEQUENCE = 1000

@@ -4,13 +4,14 @@ it, translations follow their poses, symmetries turn with the frame."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from eval.registration import in_registered_frame, read_registration, rotated_symmetry
-from eval.sources import Case, TestSet
+from eval.testsets import Case, TestSet, YCBVFrameRef
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError
 from sim.core.geometry import transform_points
@@ -30,10 +31,11 @@ def scan_frame_test_set(rng) -> TestSet:
     for i in range(3):
         pose = rigid(rng.normal(size=3), [0.1 * i, 0.0, 0.8])
         detected = rigid(rng.normal(size=3), [0.1 * i, 0.01, 0.8])
-        cases.append(Case(f"f{i}", 0.1 * i, transform_points(points, pose), pose[:3, 3].copy(),
-                          pose, baselines={"PoseCNN": detected, "PoseCNN+ICP": None}))
+        cases.append(Case(YCBVFrameRef(Path("ycbv"), f"0048/{i:06d}"), 0.1 * i,
+                          transform_points(points, pose), pose[:3, 3].copy(), pose,
+                          baselines={"PoseCNN": detected, "PoseCNN+ICP": None}))
     identity = ObjectIdentity("035_power_drill", 15, "ycbv/models", "scan", NONE, points)
-    return TestSet(cases, identity, points, {}, None, "fixture")
+    return TestSet(cases, identity, points, {}, "fixture")
 
 
 REGISTRATION = {"transform": rigid([0.0, 0.0, np.pi / 2], [0.01, 0.02, 0.03]).tolist(),
@@ -65,10 +67,10 @@ def test_every_point_stays_where_the_camera_sees_it(translation):
 def test_data_of_the_registered_copy_stay_and_other_models_are_refused():
     test = scan_frame_test_set(np.random.default_rng(1))
     copy = TestSet(test.cases, ObjectIdentity("035_power_drill", 15, "m", "registered", NONE),
-                   test.model_points, {}, None, "copy")
+                   test.model_points, {}, "copy")
     assert in_registered_frame(copy, REGISTRATION, "gt") is copy
     other = TestSet(test.cases, ObjectIdentity("035_power_drill", 15, "m", "other", NONE),
-                    test.model_points, {}, None, "other")
+                    test.model_points, {}, "other")
     with pytest.raises(DataError, match="neither the registered scan nor"):
         in_registered_frame(other, REGISTRATION, "gt")
 

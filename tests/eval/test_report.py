@@ -21,7 +21,7 @@ from eval.cli import main as eval_main
 from eval.evaluate import evaluate
 from eval.metrics import accuracy_curve, add, adds, rotation_error_deg, vocap_auc
 from eval.report import write_report
-from eval.sources import ycbv_test_set
+from eval.testsets import ycbv_test_set
 from learn.cli import main as train_main
 from sim.assets import Symmetry, builtin_asset
 from tests.ycbv_fixture import MISSED

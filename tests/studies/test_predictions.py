@@ -10,7 +10,7 @@ import pytest
 
 from eval.evaluate import evaluate
 from eval.metrics import rotation_error_deg
-from eval.sources import shard_test_set
+from eval.testsets import shard_test_set
 from learn.data import DataError
 from tests.helpers import study_module
 

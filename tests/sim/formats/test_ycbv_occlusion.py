@@ -51,21 +51,6 @@ def test_single_object_meta_is_3x4(ycbv):
     assert read_meta(data.frame_paths("0048/000002")[3])["poses"].shape == (1, 4, 4)
 
 
-def test_segment_points_lie_on_the_object(ycbv):
-    data, truth = ycbv
-    frame = data.read_frame("0060/000001")
-    pts = frame.segment(10)
-    assert len(pts) == np.count_nonzero((frame.label == 10) & (frame.depth > 0)) > 100
-    T = truth["poses"]["0060/000001"][10]
-    obj = (pts - T[:3, 3]) @ T[:3, :3]  # into the model frame
-    from scipy.spatial import cKDTree
-
-    from sim.assets import builtin_asset
-
-    surface = builtin_asset("011_banana").model_points
-    assert np.median(cKDTree(surface).query(obj)[0]) < 0.004
-
-
 def test_posecnn_results(ycbv):
     data, truth = ycbv
     result = read_posecnn(data.root / "results_PoseCNN_RSS2018", 0)

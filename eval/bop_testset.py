@@ -1,4 +1,4 @@
-"""Test cases from a BOP dataset split (``eval-run --bop ROOT --split test``): the visible
+"""The test set of a BOP dataset split (``eval-run --bop ROOT --split test``): the visible
 segments (``mask_visib``) of one object with ground-truth translation or the segment centroid,
 O as BOP defines it (``trunc``: 1 - visib_fract) or as the paper does (``inframe``, rendered),
 restricted to a targets file's images when given (``test_targets_bop19.json``)."""
@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.sources import Case, TestSet
+from eval.testsets import BOPInstanceRef, Case, TestSet
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError
+from learn.segments import centroid, visible_points
 from sim.formats.bop_reader import BOPSplit, bop_object_id, load_models, read_targets
 
 
@@ -31,20 +32,17 @@ def bop_test_set(root: str | Path, split: str, object_name: str,
     skipped = {"not segmented": 0}
     cases = []
     for inst, o in zip(instances, occ):
-        pts = data.segment(inst).astype(np.float64)
+        K, _ = data.camera(inst.scene_id, inst.im_id)
+        pts = visible_points(data.mask_visib(inst), data.depth_m(inst.scene_id, inst.im_id),
+                             K).astype(np.float64)
         if len(pts) == 0:
             skipped["not segmented"] += 1
             continue
-        t = inst.pose[:3, 3] if translation == "gt" else pts.mean(axis=0)
-        cases.append(Case(f"{inst.frame_id}:{inst.gt_id}", float(o), pts, np.asarray(t, float),
-                          inst.pose))
-
-    def image_of(case: Case):
-        scene, im = (int(x) for x in case.frame_id.split(":")[0].split("/"))
-        return data.rgb(scene, im), data.camera(scene, im)[0]
-
+        t = inst.pose[:3, 3] if translation == "gt" else centroid(pts)
+        ref = BOPInstanceRef(data.root, split, inst.scene_id, inst.im_id, inst.gt_id)
+        cases.append(Case(ref, float(o), pts, np.asarray(t, float), inst.pose))
     asset = models[obj_id]
     identity = ObjectIdentity.of_asset(asset, f"bop:{Path(root).resolve()}")
-    return TestSet(cases, identity, asset.model_points, skipped, image_of,
+    return TestSet(cases, identity, asset.model_points, skipped,
                    f"BOP {root} ({split}{', targets ' + str(targets) if targets else ''}, "
                    f"O {occlusion}, translation {translation})")

@@ -1,6 +1,6 @@
-"""BOP datasets as a source: learn-train --bop and eval-run --bop on a fixture in BOP's exact
-layout (written by sim-export --format bop from the tiny reference dataset and checked here
-against bop_toolkit's path templates)."""
+"""BOP datasets as test and training sets: eval-run --bop and learn-train --bop on a fixture in
+BOP's exact layout (written by sim-export --format bop from the tiny reference dataset and
+checked here against bop_toolkit's path templates)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from eval.bop_source import bop_test_set
+from eval.bop_testset import bop_test_set
 from eval.cli import main as eval_main
 from learn.bop_data import BOPSegments
 from learn.cli import main as train_main
-from learn.data import Augment, DataError, SegmentOptions
+from learn.data import DataError, SegmentOptions
+from learn.segments import Augment, visible_points
 from sim.cli.export import main as export_main
 from sim.dataset.shards import open_shard
 
@@ -71,7 +72,9 @@ def test_segments_poses_and_o_are_the_shards(bop, reference):
         assert 1 - item.info["visib_fract"] == pytest.approx(t["occlusion_trunc"][r], abs=1e-6)
         if t["is_target"][r]:  # stored points are a subset of the segment's
             stored = t["points"][t["points_offsets"][r]:t["points_offsets"][r + 1]]
-            segment = data.data.segment(item)
+            K, _ = data.data.camera(item.scene_id, item.im_id)
+            segment = visible_points(data.data.mask_visib(item),
+                                     data.data.depth_m(item.scene_id, item.im_id), K)
             assert len(stored) <= len(segment) <= t["visible_px"][r]
             assert cKDTree(segment).query(stored)[0].max() < 1e-4  # shards keep 0.1 mm
 

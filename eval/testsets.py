@@ -1,9 +1,11 @@
 """Test cases for eval: target segments of one object from our shards (or every level of a
 sim-sweep), or from YCB-Video frames with ground-truth or PoseCNN segmentation and translation.
 
-A case is one target instance: its camera-frame segment points, the translation the network's
-input is centred with, its true pose and occlusion factor; a source also gives the image of a
-case (for overlays) and, for YCB-Video with PoseCNN results, PoseCNN's own poses.
+A case is one target instance: where it is (``ref``: a ShardFrameRef, YCBVFrameRef or
+BOPInstanceRef, which also reads the image of the case for overlays), its camera-frame segment
+points (cut as for training: learn/segments.py), the translation the network's input is centred
+with, its true pose and occlusion factor, and, for YCB-Video with PoseCNN results, PoseCNN's own
+poses.
 
 Every target instance is a case, as in the YCB-Video toolbox (every object of a keyframe's
 meta): one without segment points (no label pixels, or PoseCNN's labels miss it), without a
@@ -20,23 +22,85 @@ from pathlib import Path
 import numpy as np
 
 from learn.checkpoint import ObjectIdentity
-from learn.data import DataError, SegmentOptions, ShardSegments, read_manifest
+from learn.data import DataError, dataset_object, read_manifest, ycbv_class_id, ycbv_model
+from learn.segments import centroid, stored_points, visible_points
+from sim.core.classes import YCBV_CLASSES
 from sim.dataset.instances import frame_occluders, read_instances
 from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_occlusion import occlusion_table
 from sim.formats.ycbv_reader import YCBVideo, read_posecnn
 
+#: (H, W, 3) uint8 RGB and its (3, 3) K
+Image = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class ShardFrameRef:
+    """Frame ``frame`` of the shard file ``shard`` of a sim-generate dataset."""
+
+    shard: Path
+    frame: int
+
+    def __str__(self) -> str:
+        return f"{self.shard.name}:{self.frame}"
+
+    def image(self) -> Image:
+        with open_shard(self.shard) as h5:
+            if "rgb" not in h5:
+                raise DataError(f"{self.shard}: no rgb stored (needed for overlays)")
+            return h5["rgb"][self.frame], frame_K(h5, self.frame)
+
+
+@dataclass(frozen=True)
+class YCBVFrameRef:
+    """Frame ``frame_id`` (``SSSS/FFFFFF``, as YCB-Video's lists name it) of the YCB-Video
+    root ``root``."""
+
+    root: Path
+    frame_id: str
+
+    def __str__(self) -> str:
+        return self.frame_id
+
+    def image(self) -> Image:
+        frame = YCBVideo(self.root).read_frame(self.frame_id)
+        return frame.color, frame.K
+
+
+@dataclass(frozen=True)
+class BOPInstanceRef:
+    """Instance ``gt_id`` (its row in scene_gt) of image ``im_id`` of scene ``scene_id`` of the
+    split ``split`` of the BOP dataset ``root``."""
+
+    root: Path
+    split: str
+    scene_id: int
+    im_id: int
+    gt_id: int
+
+    def __str__(self) -> str:
+        return f"{self.scene_id:06d}/{self.im_id:06d}:{self.gt_id}"
+
+    def image(self) -> Image:
+        from sim.formats.bop_reader import BOPSplit
+
+        data = BOPSplit(self.root, self.split)
+        return data.rgb(self.scene_id, self.im_id), data.camera(self.scene_id, self.im_id)[0]
+
+
+CaseRef = ShardFrameRef | YCBVFrameRef | BOPInstanceRef
+
 
 @dataclass
 class Case:
-    """frame_id: where it comes from; points (P, 3) camera frame, metres (P = 0: no segment);
+    """ref: where it comes from; points (P, 3) camera frame, metres (P = 0: no segment);
     translation (3,): what is subtracted from the points (the estimate; None: none, e.g.
     PoseCNN missed the object); pose (4, 4): ground truth; group: the sweep level;
     occluder: how a sweep frame reached its level (``none``, ``resting``, ``floating``; ""
     when not recorded); baselines: method name -> (4, 4) pose of another method (PoseCNN) for
     this case, None where that method produced none."""
 
-    frame_id: str
+    ref: CaseRef
     occlusion: float
     points: np.ndarray
     translation: np.ndarray | None
@@ -50,18 +114,27 @@ class Case:
         """Whether a point-cloud method can run on it: points and a translation."""
         return len(self.points) > 0 and self.translation is not None
 
+    @property
+    def frame_id(self) -> str:
+        """The ref as samples.csv writes it: ``shard-NNNNN.h5:frame``, YCB-Video's
+        ``SSSS/FFFFFF``, BOP's ``scene/im:gt_id``."""
+        return str(self.ref)
+
 
 @dataclass
 class TestSet:
     """The cases of one object, the identity of the object frame they are in, the model
-    points (for ADD), skipped counts by reason, and how to fetch a case's image."""
+    points (for ADD), skipped counts by reason."""
 
     cases: list[Case]
     identity: ObjectIdentity
     model_points: np.ndarray
     skipped: dict[str, int]
-    image_of: object  # callable (Case) -> ((H, W, 3) uint8 RGB, (3, 3) K)
     description: str
+
+    def image_of(self, case: Case) -> Image:
+        """The case's (H, W, 3) uint8 RGB image and its (3, 3) K (for overlays)."""
+        return case.ref.image()
 
 
 def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
@@ -70,32 +143,24 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
     segmentation; translation ``gt`` or ``centroid``), those without points included."""
     if translation not in ("gt", "centroid"):
         raise DataError(f"--translation {translation}: synthetic data has gt or centroid")
-    ds = ShardSegments(root, object_name, SegmentOptions(min_points=1))
-    stored = {(item.shard, item.frame, item.instance_id): index
-              for index, item in enumerate(ds.items)}
+    manifest = read_manifest(root)
+    asset, asset_source = dataset_object(manifest, object_name)
     cases = []
-    for k, path in enumerate(ds.paths):
+    for shard in manifest["shards"]:
+        path = Path(root) / shard["name"]
         with open_shard(path) as h5:
             t = read_instances(h5)
-        occluders = frame_occluders(t)
-        for r in np.flatnonzero((t["class_id"] == ds.asset.class_id) & t["is_target"]):
-            frame, pose = int(t["frame"][r]), t["pose"][r].astype(np.float64)
-            index = stored.get((k, frame, int(t["instance_id"][r])))
-            pts = (np.zeros((0, 3)) if index is None
-                   else ds.stored_points(index).astype(np.float64))
-            centre = pose[:3, 3] if translation == "gt" else (
-                pts.mean(axis=0) if len(pts) else None)
-            cases.append(Case(f"{path.name}:{frame}", float(t["occlusion"][r]), pts, centre,
-                              pose, group, occluder=occluders.get(frame, "")))
-
-    def image_of(case: Case):
-        name, frame = case.frame_id.split(":")
-        with open_shard(Path(root) / name) as h5:
-            if "rgb" not in h5:
-                raise DataError(f"{root}/{name}: no rgb stored (needed for overlays)")
-            return h5["rgb"][int(frame)], frame_K(h5, int(frame))
-
-    return TestSet(cases, ds.identity(), ds.asset.model_points, {}, image_of,
+            occluders = frame_occluders(t)
+            for r in np.flatnonzero((t["class_id"] == asset.class_id) & t["is_target"]):
+                frame, pose = int(t["frame"][r]), t["pose"][r].astype(np.float64)
+                pts = stored_points(h5["instances/points"], t["points_offsets"], r).astype(
+                    np.float64)
+                centre = pose[:3, 3] if translation == "gt" else centroid(pts)
+                cases.append(Case(ShardFrameRef(path, frame), float(t["occlusion"][r]), pts,
+                                  centre, pose, group, occluder=occluders.get(frame, "")))
+    if not cases:
+        raise DataError(f"--data {root}: no target instances of {asset.name}")
+    return TestSet(cases, ObjectIdentity.of_asset(asset, asset_source), asset.model_points, {},
                    f"synthetic {root}")
 
 
@@ -115,13 +180,8 @@ def synthetic_test_set(root: str | Path, object_name: str, translation: str = "g
         read_manifest(root)
         return shard_test_set(root, object_name, translation)
     parts = [shard_test_set(d, object_name, translation, f"O={lv:.2f}") for lv, d in levels]
-    by_group = {p.cases[0].group: p for p in parts if p.cases}
-
-    def image_of(case: Case):
-        return by_group[case.group].image_of(case)
-
     return TestSet([c for p in parts for c in p.cases], parts[0].identity,
-                   parts[0].model_points, {}, image_of, f"sweep {root}")
+                   parts[0].model_points, {}, f"sweep {root}")
 
 
 def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyframe",
@@ -134,8 +194,6 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
     line, so with ``posecnn_results`` every frame of the list must be a keyframe; PoseCNN's
     poses with and without ICP then become baseline methods, a missed detection a miss.
     Every frame whose meta lists the object is a case, one without label pixels included."""
-    from learn.data import SegmentOptions, YCBVSegments
-
     data = YCBVideo(root)
     ids = data.frame_list(frame_list)
     if segmentation not in ("gt", "posecnn"):
@@ -151,9 +209,11 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         raise DataError(f"--posecnn-results: PoseCNN's results cover keyframe.txt only; "
                         f"{len(outside)} frames of --list {frame_list} are not keyframes "
                         f"(first: {outside[0]})")
-    segments = YCBVSegments(root, object_name, ids, SegmentOptions(min_points=1))
-    cid = segments.class_id
-    shown, absent = data.frames_with(ids, cid)  # segments.items leaves out empty segments
+    cid = ycbv_class_id(object_name)
+    data.check_frames(ids)
+    shown, absent = data.frames_with(ids, cid)
+    if not shown:
+        raise DataError(f"--ycbv {root}: no frame of the list shows {YCBV_CLASSES[cid]}")
     occ = occlusion_table(data, shown, progress=progress)
     cases = []
     for fid in shown:
@@ -162,25 +222,22 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         result = (read_posecnn(posecnn_results, keyframe_index[fid])
                   if posecnn_results is not None else None)
         detected = None if result is None else result.pose_of(cid)
-        pts = frame.segment(cid, result.labels if segmentation == "posecnn" else None)
+        labels = result.labels if segmentation == "posecnn" else frame.label
+        pts = visible_points(labels == cid, frame.depth, frame.K)
         if translation == "gt":
             t = pose[:3, 3]
         elif translation == "centroid":
-            t = pts.mean(axis=0).astype(float) if len(pts) else None
+            t = centroid(pts)
         else:
             t = None if detected is None else detected[:3, 3]
         occlusion = next(r["occlusion"] for r in occ[fid] if r["class_id"] == cid)
         baselines = ({} if result is None else
                      {"PoseCNN": detected, "PoseCNN+ICP": result.pose_of(cid, icp=True)})
-        cases.append(Case(fid, occlusion, pts.astype(np.float64),
+        cases.append(Case(YCBVFrameRef(data.root, fid), occlusion, pts.astype(np.float64),
                           None if t is None else np.asarray(t, float), pose,
                           baselines=baselines))
-
-    def image_of(case: Case):
-        frame = data.read_frame(case.frame_id)
-        return frame.color, frame.K
-
-    return TestSet(cases, segments.identity(), segments.asset.model_points,
-                   {"target absent": absent}, image_of,
+    asset, asset_source = ycbv_model(data, cid)
+    return TestSet(cases, ObjectIdentity.of_asset(asset, asset_source), asset.model_points,
+                   {"target absent": absent},
                    f"YCB-Video {root} ({frame_list}, segmentation {segmentation}, "
                    f"translation {translation})")
