@@ -24,7 +24,7 @@ import numpy as np
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, dataset_object, read_manifest, ycbv_class_id, ycbv_model
 from learn.segments import centroid, stored_points, visible_points
-from sim.core.classes import YCBV_CLASSES
+from sim.core.ycbv_classes import YCBV_CLASSES
 from sim.dataset.instances import frame_occluders, read_instances
 from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_occlusion import occlusion_table

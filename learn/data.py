@@ -30,8 +30,8 @@ from learn.segments import (
     visible_points,
 )
 from sim.assets import Asset, load_catalog
-from sim.core.classes import YCBV_CLASSES, YCBV_IDS, canonical_name
 from sim.core.flags import check_choice
+from sim.core.ycbv_classes import YCBV_CLASSES, YCBV_IDS, canonical_name
 from sim.dataset.instances import read_instances
 from sim.dataset.shards import frame_K, open_shard
 from sim.formats.ycbv_reader import YCBVideo

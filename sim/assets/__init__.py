@@ -11,7 +11,7 @@ from functools import cache
 from pathlib import Path
 
 from sim.assets.asset import Asset, AssetError, Symmetry
-from sim.core.classes import ALIAS_OF, YCBV_IDS, canonical_name
+from sim.core.ycbv_classes import ALIAS_OF, YCBV_IDS, canonical_name
 
 __all__ = ["Asset", "AssetError", "Catalog", "Symmetry", "builtin_asset", "load_catalog"]
 
@@ -39,14 +39,14 @@ def builtin_asset(name: str) -> Asset:
 
 class Catalog:
     """Objects by name: the built-ins, overridden and extended by the models of a folder, with
-    one class id each (sim/assets/classes.py)."""
+    one class id each (sim/assets/class_table.py)."""
 
     def __init__(self, assets_dir: str | Path | None = None):
         self.assets_dir = Path(assets_dir) if assets_dir else None
         self._loaded: dict[str, Asset] = {}
         self._replaces: dict[str, str] = {}  # built-in name -> the loaded model in its place
         if self.assets_dir is not None:
-            from sim.assets.classes import class_table
+            from sim.assets.class_table import class_table
             from sim.assets.loader import is_bop_folder, load_models_folder
 
             table = class_table(load_models_folder(self.assets_dir), self.assets_dir,

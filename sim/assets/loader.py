@@ -29,8 +29,8 @@ from sim.assets.asset import Asset, AssetError, Symmetry
 from sim.assets.builtin import BUILTIN_SPECS
 from sim.assets.symmetry import check_symmetry
 from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
-from sim.core.classes import FIRST_EXTRA_ID, YCBV_IDS
 from sim.core.quiet import output_to, quiet_import
+from sim.core.ycbv_classes import FIRST_EXTRA_ID, YCBV_IDS
 
 DENSITY = 500.0  # kg/m^3: an unknown model weighs its hull volume x density; known ones as YCB
 POINTS = 2620

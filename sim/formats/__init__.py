@@ -5,6 +5,7 @@
 - ``bop_reader`` / ``bop_writer``: BOP's scene-wise layout, as bop_toolkit documents it and
   BlenderProc writes it.
 
-``source`` is what the writers read from a sim-generate dataset (frames in order, cameras, the
-models to export); ``silhouettes`` renders objects alone where a file holds no mask or count.
+``dataset_frames`` is what the writers read from a sim-generate dataset (frames in order,
+cameras, the models to export); ``ycbv_occlusion`` gives YCB-Video frames their O by rendering.
+Objects rendered alone, where a file holds no mask or count: ``sim.annotate.silhouettes``.
 """

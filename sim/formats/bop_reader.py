@@ -183,7 +183,7 @@ def _imread(path: Path, flags: int) -> np.ndarray:
 def bop_object_id(name: str) -> int:
     """An object id from ``15``, ``obj_000015`` or a YCB-Video name or alias (``drill``): BOP's
     YCB-Video release numbers its objects as YCB-Video's classes."""
-    from sim.core.classes import YCBV_IDS, canonical_name
+    from sim.core.ycbv_classes import YCBV_IDS, canonical_name
 
     text = name.removeprefix("obj_")
     if text.isdigit():

@@ -43,11 +43,11 @@ from tqdm import tqdm
 
 from sim.annotate.amodal import decode_rle, paste_crop
 from sim.annotate.silhouettes import Silhouettes
-from sim.assets.classes import CLASS_NAMES
+from sim.assets.class_table import CLASS_NAMES
 from sim.core.camera import Intrinsics
-from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
-from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models
+from sim.core.ycbv_classes import YCBV_CLASSES
+from sim.formats.dataset_frames import Dataset, DatasetFrame, ShardInfo, export_models
 
 NO_BOX = [-1, -1, -1, -1]
 JPEG_QUALITY = 95  # BlenderProc's default
@@ -125,7 +125,7 @@ class SceneFiles:
             (self.folder / f"{name}.json").write_text(_json_by_id(content))
         self.folder = None
 
-    def add(self, frame: SourceFrame, silhouettes: Silhouettes) -> None:
+    def add(self, frame: DatasetFrame, silhouettes: Silhouettes) -> None:
         h5, f, t, rows = frame.h5, frame.index, frame.table, frame.rows
         im_id = len(self.camera)
         info = frame.shard
@@ -170,7 +170,7 @@ class SceneFiles:
         self.gt_info[im_id] = infos
 
     @staticmethod
-    def _amodal(frame: SourceFrame, shape) -> list[np.ndarray] | None:
+    def _amodal(frame: DatasetFrame, shape) -> list[np.ndarray] | None:
         t = frame.table
         if "amodal_rle" not in t:
             return None
@@ -195,7 +195,7 @@ def write_camera(path: Path, info: ShardInfo) -> None:
 def write_models(folder: Path, assets) -> None:
     """``obj_NNNNNN.ply`` (mm, ASCII, vertex normals), ``models_info.json``, and our addition
     ``class_names.json`` (obj_id -> object name, which BOP's tools ignore): what lets
-    ``--assets`` give these models their YCB-Video classes (sim/assets/classes.py)."""
+    ``--assets`` give these models their YCB-Video classes (sim/assets/class_table.py)."""
     folder.mkdir(parents=True, exist_ok=True)
     info = {}
     for asset in assets:
@@ -205,7 +205,7 @@ def write_models(folder: Path, assets) -> None:
             mesh.export(file_type="ply", encoding="ascii", vertex_normal=True))
         info[asset.class_id] = model_info(mesh, asset.symmetry)
     (folder / "models_info.json").write_text(_json_by_id(info))
-    # ids 1-21 are YCB-Video's classes in every class table of ours (sim/assets/classes.py)
+    # ids 1-21 are YCB-Video's classes in every class table of ours (sim/assets/class_table.py)
     (folder / CLASS_NAMES).write_text(_json_by_id({a.class_id: YCBV_CLASSES.get(a.class_id, a.name)
                                                    for a in assets}))
 

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.io
 from scipy.spatial.transform import Rotation
 
-from sim.core.classes import YCBV_CLASSES
+from sim.core.ycbv_classes import YCBV_CLASSES
 
 SUFFIXES = ("-color.png", "-depth.png", "-label.png", "-meta.mat")
 

@@ -36,10 +36,10 @@ import scipy.io
 from tqdm import tqdm
 
 from sim.assets import Asset
-from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
 from sim.core.geometry import backproject
-from sim.formats.source import Dataset, ShardInfo, SourceFrame, export_models, ycbv_camera
+from sim.core.ycbv_classes import YCBV_CLASSES
+from sim.formats.dataset_frames import Dataset, DatasetFrame, ShardInfo, export_models, ycbv_camera
 
 CAMERA_1_SEQUENCES = 60  # 0000-0059
 DEFAULT_FRAMES_PER_SEQUENCE = 1000
@@ -195,7 +195,7 @@ def write_models(folder: Path, assets: Iterable[Asset],
     info = {}
     for asset in assets:
         # a YCB-Video class's folder has the class's name, whatever model stands in for it
-        # (a BOP model keeps its own name in the catalogue: sim/assets/classes.py)
+        # (a BOP model keeps its own name in the catalogue: sim/assets/class_table.py)
         name = YCBV_CLASSES.get(asset.class_id, asset.name)
         target, tmp = folder / name, folder / f".{name}.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
@@ -212,7 +212,7 @@ def write_models(folder: Path, assets: Iterable[Asset],
     (folder / "models_info.json").write_text(json.dumps(info, indent=1))
 
 
-def write_frame(base: Path, frame: SourceFrame) -> None:
+def write_frame(base: Path, frame: DatasetFrame) -> None:
     """The four files of one frame (objects with visible pixels only in the meta)."""
     h5, f, t = frame.h5, frame.index, frame.table
     K = frame.K

@@ -15,7 +15,7 @@ from sim.assets import BUILTIN_NAMES, AssetError, builtin_asset, load_catalog
 from sim.assets.builtin import BUILTIN_SPECS
 from sim.assets.symmetry import check_symmetry, rotation_about
 from sim.assets.ycbv_symmetry import YCBV_SYMMETRIES
-from sim.core.classes import PAPER_TARGETS, YCBV_CLASSES, YCBV_IDS
+from sim.core.ycbv_classes import PAPER_TARGETS, YCBV_CLASSES, YCBV_IDS
 
 # Published YCB dimensions (Calli et al. 2015), metres, for objects not in tests/data.
 PUBLISHED = {"052_extra_large_clamp": (0.037, 0.165, 0.213), "037_scissors": (0.014, 0.087, 0.200)}

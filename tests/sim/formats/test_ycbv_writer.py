@@ -12,7 +12,7 @@ import scipy.io
 from scipy.spatial import cKDTree
 
 from sim.cli.export import main as export_main
-from sim.core.classes import YCBV_CLASSES
+from sim.core.ycbv_classes import YCBV_CLASSES
 from sim.dataset.shards import open_shard
 from tests.formats_fixture import write_hand_dataset
 

@@ -13,8 +13,8 @@ import numpy as np
 
 from sim.assets import Asset, Catalog, load_catalog
 from sim.core.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
-from sim.core.classes import YCBV_CLASSES
 from sim.core.errors import ExportError
+from sim.core.ycbv_classes import YCBV_CLASSES
 from sim.dataset.instances import read_instances
 from sim.dataset.shards import frame_intrinsics, open_shard
 
@@ -62,7 +62,7 @@ class ShardInfo:
 
 
 @dataclass
-class SourceFrame:
+class DatasetFrame:
     """One frame of a shard: the open file, the frame index, and its instance rows.
 
     rows : (n,) indices into the shard's instance table.  table : the whole table as arrays.
@@ -111,14 +111,14 @@ class Dataset:
     def catalog(self) -> Catalog:
         return load_catalog(self.manifest["config"].get("assets"))
 
-    def frames(self, shards: list[ShardInfo] | None = None) -> Iterator[SourceFrame]:
+    def frames(self, shards: list[ShardInfo] | None = None) -> Iterator[DatasetFrame]:
         """Every frame of the given shards (default all), in order."""
         for info in self.shards if shards is None else shards:
             with open_shard(info.path) as h5:
                 table = read_instances(h5)
                 for f in range(info.frames):
                     rows = np.flatnonzero(table["frame"] == f)
-                    yield SourceFrame(h5, f, rows, table, info)
+                    yield DatasetFrame(h5, f, rows, table, info)
 
 
 def export_models(catalog: Catalog, classes: dict[int, str]) -> list[Asset]:

@@ -1,4 +1,4 @@
-"""One class table (sim/assets/classes.py): models loaded with --assets never share a class id
+"""One class table (sim/assets/class_table.py): models loaded with --assets never share a class id
 with the built-ins or with each other; a model of a YCB-Video object replaces that built-in."""
 
 import shutil
@@ -6,7 +6,7 @@ import shutil
 import pytest
 
 from sim.assets import load_catalog
-from sim.assets.classes import CLASS_NAMES
+from sim.assets.class_table import CLASS_NAMES
 from sim.formats.bop_writer import write_models
 
 OBJECTS = ("035_power_drill", "011_banana", "052_extra_large_clamp")

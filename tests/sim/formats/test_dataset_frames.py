@@ -1,5 +1,5 @@
-"""The exporters' view of a dataset (sim/formats/source.py): every frame with its own instance
-rows, checked against h5py; YCB-Video's camera recognised from K."""
+"""The exporters' view of a dataset (sim/formats/dataset_frames.py): every frame with its own
+instance rows, checked against h5py; YCB-Video's camera recognised from K."""
 
 import h5py
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 
 from sim.core.camera import YCBV_CAMERA_1, YCBV_CAMERA_2
 from sim.core.errors import ExportError
-from sim.formats.source import Dataset, export_models, ycbv_camera
+from sim.formats.dataset_frames import Dataset, export_models, ycbv_camera
 
 
 def K_of(fx, fy, cx, cy) -> np.ndarray:

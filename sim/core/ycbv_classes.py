@@ -1,4 +1,5 @@
-"""Object identity: YCB-Video names, class ids and command-line aliases (docs/design.md)."""
+"""YCB-Video's objects: names, class ids (1..21, the first id after them for other objects),
+command-line aliases and the paper's targets (docs/design.md, "Object identity")."""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sim.assets.asset import Asset, AssetError
-from sim.core.classes import FIRST_EXTRA_ID, YCBV_CLASSES, YCBV_IDS
+from sim.core.ycbv_classes import FIRST_EXTRA_ID, YCBV_CLASSES, YCBV_IDS
 
 #: our exports' obj_id -> object name, beside models_info.json
 CLASS_NAMES = "class_names.json"
