@@ -4,16 +4,16 @@ Runs the command itself (``sim-generate --objects drill --frames N --workers W``
 interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for each of
 --workers (default 1 and 2), in fresh folders, and prints a table; writes JSON (--json).
 
-Start-up is measured apart, from what the command itself records in its manifest
-(``startup``, sim/generate/driver.py ``StartupClock``): seconds from its launch to the end of its
-imports, to the catalogue, to the pool's start and to every worker of the pool initialised
-(imports, catalogue, renderer and OpenGL context): ``startup_s``, the start-up proper, and the
-CPU seconds of that path (the driver's until the pool starts plus the slowest worker's until
-it is ready), which other load on the machine hardly changes. Taken from --startup-runs runs
-of 2 frames on 2 workers (the one with the least ``startup_s``), together with their whole
-wall time (start-up plus one first scene and frame per worker), and from each timed run.
-Worker memory is sampled every 0.5 s (resident set of each worker process, from 5 s after it
-was first seen, past its imports, to its last sample; workers are recycled every 8 shards).
+Start-up is measured from outside the command, apart: the imports of ``sim.cli.generate`` in a
+fresh interpreter (best of 3, wall and CPU seconds), and --startup-runs runs of 2 frames on 2
+workers, each timed from its launch to its first frame (the first count above 0 on its
+progress bar: imports, catalogue, the pool's spawn, each worker's catalogue, renderer and
+OpenGL context, then one scene and its first frame; the bar hears of frames every 0.2 s) and
+to its exit, with the CPU seconds of the command and its workers, which other load on the
+machine hardly changes; the run with the earliest first frame is reported. Each timed run
+reports its first frame too. Worker memory is sampled every 0.5 s (resident set of each worker
+process, from 5 s after it was first seen, past its imports, to its last sample; workers are
+recycled every 8 shards).
 
     .venv/bin/python scripts/bench_generate.py [--frames 2000] [--workers 1 2] [--keep DIR]
         [--startup-runs 3]
@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -36,6 +38,33 @@ import numpy as np
 import psutil
 
 COMMAND = [sys.executable, "-m", "sim.cli.generate", "--objects", "drill"]
+#: a count above 0 on sim-generate's progress bar ("... | 1/2000 [00:03<...")
+FRAMES_DONE = re.compile(rb"\| *([1-9][0-9]*)/[0-9]+ \[")
+
+
+def timed_run(args: list[str]) -> dict[str, float]:
+    """Run sim-generate with ``args``: seconds from its launch to its first frame (read from
+    its progress bar) and to its exit (``run_s``), and the CPU seconds of it and its workers
+    (``cpu_s``). SystemExit with its last output when it fails."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    proc = subprocess.Popen([*COMMAND, *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    first: list[float] = []
+    tail = bytearray()
+    while chunk := proc.stderr.read1(4096):
+        if not first and FRAMES_DONE.search(bytes(tail[-200:] + chunk)):
+            first.append(time.perf_counter() - start)
+        tail = (tail + chunk)[-4000:]
+    code = proc.wait()
+    run_s = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if code != 0 or not first:
+        text = tail.decode(errors="replace").replace("\r", "\n").strip().splitlines()
+        raise SystemExit(f"bench_generate: sim-generate {' '.join(args)} failed (exit {code}): "
+                         + (text[-1] if text else "no output"))
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"first_frame_s": first[0], "run_s": run_s, "cpu_s": cpu}
 
 
 def sample_workers(stop: threading.Event, samples: dict[int, list[tuple[float, int]]]) -> None:
@@ -82,31 +111,24 @@ def bench(frames: int, workers: int, root: Path) -> dict:
     stop, samples = threading.Event(), {}
     thread = threading.Thread(target=sample_workers, args=(stop, samples), daemon=True)
     thread.start()
-    start = time.perf_counter()
-    subprocess.run([*COMMAND, "--frames", str(frames), "--workers", str(workers), "--out",
-                    str(out)], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    wall = time.perf_counter() - start
+    timed = timed_run(["--frames", str(frames), "--workers", str(workers), "--out", str(out)])
     stop.set()
     thread.join()
     workers_rss = [r for r in map(warm_rss, samples.values()) if len(r) > 2 and r.max() > 50]
     return {
-        "workers": workers, "frames": frames, "wall_s": wall, "fps": frames / wall,
-        "startup": manifest_startup(out),
+        "workers": workers, "frames": frames, "wall_s": timed["run_s"],
+        "fps": frames / timed["run_s"], "first_frame_s": timed["first_frame_s"],
+        "cpu_s": timed["cpu_s"],
         "bytes_per_frame": bytes_per_frame(out, frames),
         "worker_rss_mb": [{"first": float(r[0]), "peak": float(r.max()), "final": float(r[-1])}
                           for r in workers_rss],
     }
 
 
-def manifest_startup(out: Path) -> dict[str, float]:
-    """The start-up a run recorded in its manifest (seconds; see the module docstring)."""
-    return json.loads((out / "manifest.json").read_text())["startup"]
-
-
 def startup(root: Path, runs: int) -> dict:
     """The command's imports in a fresh interpreter (best of 3: wall and CPU seconds), and the
-    run of 2 frames on 2 workers, out of ``runs``, with the least start-up: what its manifest
-    recorded and its whole wall time."""
+    run of 2 frames on 2 workers, out of ``runs``, with the earliest first frame
+    (``timed_run``)."""
     imports, cpu = [], []
     for _ in range(3):
         start = time.perf_counter()
@@ -115,15 +137,9 @@ def startup(root: Path, runs: int) -> dict:
                               text=True)
         imports.append(time.perf_counter() - start)
         cpu.append(float(done.stdout.split()[-1]))
-    two_frame = []
-    for i in range(runs):
-        out = root / f"startup-{i}"
-        start = time.perf_counter()
-        subprocess.run([*COMMAND, "--frames", "2", "--frames-per-shard", "1", "--workers", "2",
-                        "--out", str(out)], check=True, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL)
-        two_frame.append({**manifest_startup(out), "run_s": time.perf_counter() - start})
-    best = min(two_frame, key=lambda r: r["startup_s"])
+    two_frame = [timed_run(["--frames", "2", "--frames-per-shard", "1", "--workers", "2",
+                            "--out", str(root / f"startup-{i}")]) for i in range(runs)]
+    best = min(two_frame, key=lambda r: r["first_frame_s"])
     return {"imports_s": min(imports), "imports_cpu_s": min(cpu), "two_frame_runs": two_frame,
             "best": best}
 
@@ -147,23 +163,20 @@ def main() -> None:
     finally:
         if args.keep is None:
             shutil.rmtree(root, ignore_errors=True)
-    print("| workers | frames/s | 80,000 frames take | start-up (s) | "
+    print("| workers | frames/s, start-up included | 80,000 frames take | first frame (s) | "
           "worker RSS warm / peak / final (MB) |")
     print("|---|---|---|---|---|")
     for r in results:
         rss = "; ".join(f"{m['first']:.0f} / {m['peak']:.0f} / {m['final']:.0f}"
                         for m in r["worker_rss_mb"])
         print(f"| {r['workers']} | {r['fps']:.1f} | {80000 / r['fps'] / 60:.0f} min | "
-              f"{r['startup']['startup_s']:.2f} | {rss} |")
+              f"{r['first_frame_s']:.2f} | {rss} |")
     b = start["best"]
     print(f"\nstart-up, from launch (best of {args.startup_runs} runs of 2 frames on 2 workers)"
-          "\n\n| imports | catalogue | pool started | workers ready (start-up) | CPU of that "
-          "path: driver + slowest worker | whole 2-frame run |\n|---|---|---|---|---|---|")
-    print(f"| {b['imports_s']:.2f} s | {b['catalogue_s']:.2f} s | {b['pool_s']:.2f} s | "
-          f"**{b['startup_s']:.2f} s** | {b['driver_cpu_s']:.2f} + {b['worker_cpu_s']:.2f} = "
-          f"{b['driver_cpu_s'] + b['worker_cpu_s']:.2f} s | {b['run_s']:.2f} s |")
-    print(f"\nimports of sim-generate alone, fresh interpreter (best of 3): "
-          f"{start['imports_s']:.2f} s ({start['imports_cpu_s']:.2f} s of CPU)")
+          "\n\n| imports, fresh interpreter | first frame (start-up, a scene and its frame) "
+          "| whole 2-frame run | CPU of that run: command and workers |\n|---|---|---|---|")
+    print(f"| {start['imports_s']:.2f} s ({start['imports_cpu_s']:.2f} s CPU) | "
+          f"**{b['first_frame_s']:.2f} s** | {b['run_s']:.2f} s | {b['cpu_s']:.2f} s |")
     print("\n| stored | KB per frame |\n|---|---|")
     for k, v in results[-1]["bytes_per_frame"].items():
         print(f"| {k} | {v / 1e3:.1f} |")

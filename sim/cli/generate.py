@@ -18,13 +18,11 @@ from sim.cli.common import add_generate_flags, generate_options
 from sim.core.errors import ConfigError
 from sim.dataset.instances import target_occlusion
 from sim.generate.config import GenerateConfig, build_config, load_config_file
-from sim.generate.driver import GenerateError, StartupClock, run
+from sim.generate.driver import GenerateError, run
 from sim.generate.progress import GenerateProgress
 
 
 def main(argv: list[str] | None = None) -> int:
-    startup = StartupClock()
-    startup.mark("imports_s")
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="sim-generate", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -34,8 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         config = build_config(load_config_file(args.config) if args.config else {},
                               generate_options(args))
         check_objects(config)
-        startup.mark("catalogue_s")
-        generate_with_progress(config, ["sim-generate", *argv], startup,
+        generate_with_progress(config, ["sim-generate", *argv],
                                bool(args.allow_version_change))
     except (ConfigError, AssetError, GenerateError) as exc:
         print(f"sim-generate: error: {exc}", file=sys.stderr)
@@ -52,13 +49,12 @@ def check_objects(config: GenerateConfig) -> None:
 
 
 def generate_with_progress(config: GenerateConfig, command: list[str],
-                           startup: StartupClock | None = None,
                            allow_version_change: bool = False) -> None:
     """The driver's run with a progress bar (frames, rate, ETA)."""
     progress = GenerateProgress(config)
     try:
         run(config, command, on_frames=progress.on_frames, on_plan=progress.on_plan,
-            startup=startup, allow_version_change=allow_version_change)
+            allow_version_change=allow_version_change)
     finally:
         progress.close()
 

@@ -3,8 +3,7 @@
 Resume is the default: shards that pass their check (sidecar, size, sha256, frame count) are
 kept; missing, damaged or stale ones are regenerated. Only the driver writes ``manifest.json``:
 at the start (status ``running``, so a crashed run can be resumed and checked against its
-config hash) and at the end (status ``complete``, with the run's start-up when it was timed:
-``StartupClock``).
+config hash) and at the end (status ``complete``).
 """
 
 from __future__ import annotations
@@ -38,45 +37,6 @@ RECORDED_PACKAGES = (*DATA_PACKAGES, "h5py")
 
 class GenerateError(RuntimeError):
     """A run that cannot go on (disk full, a worker failed): the message says what to do."""
-
-
-class StartupClock:
-    """Moments of a run's start-up, in seconds since this process started (interpreter start-up
-    and imports included), and CPU seconds: the manifest's ``startup``.
-
-    ``startup_s``, when every worker of the first local pool has its catalogue and renderer
-    (``run``), is the start-up proper: from the launch of ``sim-generate`` to a pool ready to
-    render. ``driver_cpu_s`` + ``worker_cpu_s`` (the driver's CPU until it starts the pool, the
-    slowest worker's until it is ready) is that path's CPU time, which other load on the
-    machine hardly changes.
-    """
-
-    def __init__(self) -> None:
-        self.origin = process_start_time()
-        self.marks: dict[str, float] = {}
-
-    def mark(self, name: str, at: float | None = None) -> None:
-        """Record moment ``name`` (e.g. "imports_s") at epoch time ``at``, now when None."""
-        self.marks[name] = round((time.time() if at is None else at) - self.origin, 3)
-
-    def mark_cpu(self, name: str, seconds: float) -> None:
-        """Record ``seconds`` of CPU time as ``name`` (e.g. "driver_cpu_s")."""
-        self.marks[name] = round(seconds, 3)
-
-
-def process_start_time() -> float:
-    """When this process started, epoch seconds, to a clock tick (10 ms): its start in
-    /proc/self/stat (ticks since boot) against the boot-time clock. (psutil's create_time adds
-    /proc/stat's boot time, which is whole seconds, so it can be up to a second early; it is
-    the fallback where there is no /proc.)"""
-    try:
-        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        import psutil
-
-        return psutil.Process().create_time()
-    since_boot = int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22, starttime
-    return time.time() - (time.clock_gettime(time.CLOCK_BOOTTIME) - since_boot)
 
 
 @dataclass(frozen=True)
@@ -148,10 +108,10 @@ def check_versions(config: GenerateConfig, kept: int, allow: bool) -> list[Versi
 
 
 def write_manifest(config: GenerateConfig, command: list[str], status: str,
-                   gl_renderer: str = "", startup: dict[str, float] | None = None,
-                   allowed_change: dict | None = None, generating: bool = True) -> Path:
-    """Write ``manifest.json`` atomically: provenance, the shard list (complete shards) and,
-    when given, the run's start-up moments (``StartupClock.marks``). ``versions`` are this
+                   gl_renderer: str = "", allowed_change: dict | None = None,
+                   generating: bool = True) -> Path:
+    """Write ``manifest.json`` atomically: provenance and the shard list (complete shards).
+    ``versions`` are this
     install's when the run generates shards (``generating``), else the ones recorded there;
     ``gl_renderer`` is kept as recorded unless given. The record of version changes allowed on
     resume (``allowed_version_changes``) is carried over, with ``allowed_change`` appended."""
@@ -193,8 +153,6 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "git_revision": _git_revision(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    if startup:
-        manifest["startup"] = startup
     if allowed:
         manifest["allowed_version_changes"] = allowed
     path = out / "manifest.json"
@@ -207,12 +165,10 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
 def run(config: GenerateConfig, command: list[str],
         on_frames: Callable[[int], None] = lambda n: None,
         on_plan: Callable[[Plan], None] = lambda plan: None,
-        startup: StartupClock | None = None, allow_version_change: bool = False) -> list[int]:
+        allow_version_change: bool = False) -> list[int]:
     """Plan, generate what is missing, write the manifest; returns the shards generated.
     A resume made by other versions than the kept shards is refused unless
-    ``allow_version_change`` (``check_versions``). With ``startup``, the moments the pool
-    starts ("pool_s") and is ready ("startup_s", local backend), and the CPU time before each,
-    are marked on it and its marks go into the manifest."""
+    ``allow_version_change`` (``check_versions``)."""
     work = plan(config)
     todo, kept = list(work.todo), work.kept
     changes = check_versions(config, len(kept), allow_version_change) if todo else []
@@ -227,14 +183,6 @@ def run(config: GenerateConfig, command: list[str],
     renderer = next((c.installed for c in changes if c.package == GL_RENDERER), "") or ""
     write_manifest(config, command, "running", gl_renderer=renderer, allowed_change=allowed,
                    generating=bool(todo))
-    clock = startup if startup is not None else StartupClock()  # its marks kept if asked
-    clock.mark("pool_s")
-    clock.mark_cpu("driver_cpu_s", time.process_time())
-
-    def on_ready(t: float, worker_cpu: float) -> None:
-        clock.mark("startup_s", t)
-        clock.mark_cpu("worker_cpu_s", worker_cpu)
-
     try:
         if config.backend == "ray":
             from sim.generate.backends.ray_backend import run_ray
@@ -243,7 +191,7 @@ def run(config: GenerateConfig, command: list[str],
         else:
             from sim.generate.backends.local import run_local
 
-            run_local(config, todo, on_frames, on_ready)
+            run_local(config, todo, on_frames)
     except (ShardFailure, OSError) as exc:
         done = len(plan(config).kept)
         if exc.errno == errno.ENOSPC or "No space left" in str(exc):
@@ -253,8 +201,7 @@ def run(config: GenerateConfig, command: list[str],
             raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
                                 "command to resume") from None
         raise
-    write_manifest(config, command, "complete", gl_renderer=renderer,
-                   startup=startup.marks if startup is not None else None, generating=bool(todo))
+    write_manifest(config, command, "complete", gl_renderer=renderer, generating=bool(todo))
     return todo
 
 

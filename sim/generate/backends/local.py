@@ -9,8 +9,7 @@ Workers stay in the driver's process group and die with the driver: the kernel k
 it exits (``PR_SET_PDEATHSIG``), and a watchdog thread exits when the parent changes.
 
 A worker builds its state (catalogue, renderer and OpenGL context:
-``sim.generate.shard.worker_state``) when it starts and then says so on the progress queue, so
-the driver learns when the first pool is ready to render (its start-up, in the manifest).
+``sim.generate.shard.worker_state``) when it starts, before its first task.
 """
 
 from __future__ import annotations
@@ -53,39 +52,26 @@ def _init_worker(progress_queue, parent_pid: int, config: GenerateConfig) -> Non
         worker_state(config)
     except Exception:  # tried again by the first task, whose ShardFailure names the shard
         return
-    progress_queue.put(("ready", time.time(), time.process_time()))
 
 
 def _task(config: GenerateConfig, k: int) -> dict:
     return run_shard(config, k, progress=lambda n: _PROGRESS.put(("frames", n)))
 
 
-OnReady = Callable[[float, float], None]
-
-
-def run_local(config: GenerateConfig, todo: list[int], on_frames: Callable[[int], None],
-              on_ready: OnReady = lambda t, cpu: None) -> None:
-    """Generate the shards ``todo`` on pools of spawned workers. ``on_frames(n)``: n more
-    frames are done; ``on_ready(t, cpu)``: every worker of the first pool has built its state,
-    the last at epoch time t (seconds), the slowest after cpu seconds of its CPU time."""
+def run_local(config: GenerateConfig, todo: list[int],
+              on_frames: Callable[[int], None]) -> None:
+    """Generate the shards ``todo`` on pools of spawned workers; ``on_frames(n)``: n more
+    frames are done."""
     workers = min(config.workers or os.cpu_count() or 1, max(1, len(todo)))
     batch = workers * TASKS_PER_WORKER
     for start in range(0, len(todo), batch):
-        _run_pool(config, todo[start:start + batch], workers, on_frames,
-                  on_ready if start == 0 else lambda t, cpu: None)
+        _run_pool(config, todo[start:start + batch], workers, on_frames)
 
 
 def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
-              on_frames: Callable[[int], None], on_ready: OnReady) -> None:
+              on_frames: Callable[[int], None]) -> None:
     ctx = mp.get_context("spawn")
     progress = ctx.Queue()
-    ready: list[tuple[float, float]] = []
-
-    def on_worker_ready(t: float, cpu: float) -> None:
-        ready.append((t, cpu))
-        if len(ready) == workers:
-            on_ready(max(t for t, _ in ready), max(cpu for _, cpu in ready))
-
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(progress, os.getpid(), config)) as pool:
         shard_of = {pool.submit(_task, config, k): k for k in shards}
@@ -93,7 +79,7 @@ def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
         try:
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                _drain(progress, on_frames, on_worker_ready)
+                _drain(progress, on_frames)
                 for future in done:
                     try:
                         future.result()  # raises the worker's ShardFailure
@@ -104,12 +90,11 @@ def _run_pool(config: GenerateConfig, shards: list[int], workers: int,
             for future in pending:
                 future.cancel()
             raise
-        _drain(progress, on_frames, on_worker_ready)
+        _drain(progress, on_frames)
 
 
-def _drain(progress, on_frames: Callable[[int], None], on_ready: OnReady) -> None:
-    """Hand the workers' messages so far to their callbacks: ("frames", n), ("ready", t,
-    cpu)."""
+def _drain(progress, on_frames: Callable[[int], None]) -> None:
+    """Hand the workers' messages so far (("frames", n)) to ``on_frames``."""
     while True:
         try:
             message = progress.get_nowait()
@@ -118,7 +103,5 @@ def _drain(progress, on_frames: Callable[[int], None], on_ready: OnReady) -> Non
         match message:
             case ("frames", int(n)):
                 on_frames(n)
-            case ("ready", float(t), float(cpu)):
-                on_ready(t, cpu)
             case _:
                 raise ValueError(f"unexpected message from a worker: {message!r}")

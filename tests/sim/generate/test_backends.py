@@ -29,15 +29,14 @@ def arrays(path) -> dict[str, np.ndarray]:
 def local_shard(tmp_path_factory):
     out = tmp_path_factory.mktemp("local") / "d"
     out.mkdir()
-    frames, ready = [], []
-    run_local(config(out), [0], frames.append, lambda t, cpu: ready.append((t, cpu)))
-    return out, frames, ready
+    frames = []
+    run_local(config(out), [0], frames.append)
+    return out, frames
 
 
 def test_local_pool_writes_the_shard_and_reports(local_shard):
-    out, frames, ready = local_shard
+    out, frames = local_shard
     assert sum(frames) == 2
-    assert len(ready) == 1 and ready[0][1] > 0  # the worker's CPU until ready
     assert check_shard(out / shard_name(0), 2).ok
 
 

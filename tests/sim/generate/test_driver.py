@@ -70,29 +70,6 @@ def test_dataset_follows_the_shard_contract(reference):
         assert np.mean(h5["instance"][f][v, u] == iid) > 0.99
 
 
-def test_manifest_records_the_start_up_in_order(reference):
-    """The run's start-up (sim/generate/driver.py StartupClock): the driver's imports, its
-    catalogue, the pool's start and every worker initialised, in that order, and the CPU of
-    that path."""
-    startup = json.loads((reference / "manifest.json").read_text())["startup"]
-    assert 0 < startup["imports_s"] <= startup["catalogue_s"] <= startup["pool_s"] \
-        < startup["startup_s"]
-    assert startup["driver_cpu_s"] > 0 and startup["worker_cpu_s"] > 0
-
-
-def test_process_start_time_lies_between_launch_and_first_line():
-    """The start-up clock's origin (sim/generate/driver.py process_start_time) is the process's own
-    start: after its parent launched it, before its first line ran (to the 10 ms tick;
-    psutil's create_time, which adds whole-second boot time, missed by up to a second)."""
-    launched = time.time()
-    run = subprocess.run([sys.executable, "-c", "import time; first = time.time(); "
-                          "from sim.generate.driver import process_start_time; "
-                          "print(process_start_time(), first)"],
-                         capture_output=True, text=True, check=True)
-    start, first = map(float, run.stdout.split())
-    assert launched - 0.011 <= start <= first
-
-
 def test_the_driver_starts_without_the_mesh_and_render_libraries():
     """sim-generate's driver lists and resolves the catalogue without building meshes, so its
     imports leave out trimesh, scipy, manifold3d, pyrender, OpenGL and pybullet (its workers
