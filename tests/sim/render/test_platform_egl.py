@@ -22,15 +22,19 @@ from tests.helpers import ROOT
 
 EGL_TESTS = ["tests/sim/render/test_renderer.py", "tests/sim/annotate/test_occlusion.py",
              "tests/sim/control/test_controller.py", "tests/sim/render/test_pyrender_adapter.py"]
+#: the reduced twin of the default run: the renderer itself (passes, projection, memory) and
+#: the adapter's contract with pyrender's internals, where EGL's own framebuffer matters
+EGL_TESTS_REDUCED = ["tests/sim/render/test_renderer.py",
+                     "tests/sim/render/test_pyrender_adapter.py"]
 SKIP_UNDER_EGL = "uniform or sweep"  # minutes each; their code paths are covered above
 
 
-def collected(env: dict) -> set[tuple[str, str]]:
-    """(junit classname, name) of every test pytest selects from EGL_TESTS (collection
+def collected(env: dict, tests: list[str]) -> set[tuple[str, str]]:
+    """(junit classname, name) of every test pytest selects from ``tests`` (collection
     only): ``tests/a/test_b.py::C::test_d[x]`` is ("tests.a.test_b.C", "test_d[x]")."""
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only",
                           "-p", "no:cacheprovider", "-k", f"not ({SKIP_UNDER_EGL})",
-                          *EGL_TESTS], cwd=ROOT, env=env, capture_output=True, text=True,
+                          *tests], cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     ids = [line.strip().split("::") for line in run.stdout.splitlines() if "::" in line]
@@ -40,9 +44,14 @@ def collected(env: dict) -> set[tuple[str, str]]:
 
 @pytest.mark.skipif(os.environ.get("PYOPENGL_PLATFORM") == "egl",
                     reason="this is the EGL run already")
-def test_render_and_occlusion_tests_pass_under_egl(tmp_path):
+@pytest.mark.parametrize("tests, at_least", [
+    pytest.param(EGL_TESTS, 25, marks=pytest.mark.slow, id="render-occlusion-control"),
+    pytest.param(EGL_TESTS_REDUCED, 15, id="render"),
+])
+def test_render_and_occlusion_tests_pass_under_egl(tmp_path, tests, at_least):
     """Every selected test passes under EGL: none fails, none is skipped, and the passed ids
-    are exactly those collected (a renamed or deselected test is noticed)."""
+    are exactly those collected (a renamed or deselected test is noticed). The default run
+    takes the renderer's tests; the slow one adds occlusion and its control."""
     if ctypes.util.find_library("EGL") is None:
         pytest.fail("libEGL is missing: run scripts/setup.sh as root (it installs libegl1 "
                     "libegl-mesa0 libgbm1)")
@@ -50,7 +59,7 @@ def test_render_and_occlusion_tests_pass_under_egl(tmp_path):
     report = tmp_path / "egl.xml"
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                           "-k", f"not ({SKIP_UNDER_EGL})", f"--junitxml={report}",
-                          *EGL_TESTS], cwd=ROOT, env=env, capture_output=True, text=True,
+                          *tests], cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=280)
     tail = run.stdout[-4000:] + run.stderr[-2000:]
     assert run.returncode == 0, f"under EGL:\n{tail}"
@@ -62,5 +71,6 @@ def test_render_and_occlusion_tests_pass_under_egl(tmp_path):
         else:
             passed.add(key)
     assert not other, f"not passed under EGL: {other}"
-    expected = collected({k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"})
-    assert len(expected) >= 25 and passed == expected, (sorted(expected ^ passed), tail)
+    expected = collected({k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"},
+                         tests)
+    assert len(expected) >= at_least and passed == expected, (sorted(expected ^ passed), tail)
