@@ -1,5 +1,6 @@
-"""Test cases for eval: target segments of one object from our shards (or every level of a
-sim-sweep), or from YCB-Video frames with ground-truth or PoseCNN segmentation and translation.
+"""The test sets eval-run scores: the target instances of one object in our shards (or every
+level of a sim-sweep), or in YCB-Video frames with ground-truth or PoseCNN segmentation and
+translation (a BOP split's: eval/bop_testset.py).
 
 A case is one target instance: where it is (``ref``: a ShardFrameRef, YCBVFrameRef or
 BOPInstanceRef, which also reads the image of the case for overlays), its camera-frame segment
