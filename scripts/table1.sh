@@ -6,8 +6,8 @@
 # frames (seed 1); the drill and banana scans of tests/data/ycb_sample registered to their
 # built-ins and 2,000 held-out frames of each scan (seed 1, only --assets differs); PN and DG
 # 15 epochs each (the clamp also with the symmetric loss); then scripts/table1_rows.py writes
-# docs/results/table1.json, the weights/ files and the tables of docs/learning.md and
-# weights/README.md. Sizes: FRAMES, TEST_FRAMES, EPOCHS, OBJECTS.
+# docs/results/table1.json, the weights/ files and the tables of docs/results.md and
+# weights/README.md, and scripts/plot_table1.py the figure. Sizes: FRAMES, TEST_FRAMES, EPOCHS, OBJECTS.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 WORK=${1:-table1_out}
@@ -39,4 +39,6 @@ for obj in $OBJECTS; do
   fi
 done
 $BIN/python "$REPO/scripts/table1_rows.py" --runs runs --data data --reports reports
+$BIN/python "$REPO/scripts/plot_table1.py" "$REPO/docs/results/table1.json" \
+  --out "$REPO/docs/img/table1.png"
 echo "table1: ALL DONE"

@@ -35,11 +35,9 @@ def test_table1_rows_writes_rows_weights_and_both_tables(tmp_path, drill80, tiny
     write_table(table, [banana])
     script = [sys.executable, str(ROOT / "scripts/table1_rows.py"), "--runs", str(runs),
               "--data", str(data), "--reports", str(tmp_path / "reports"), "--table", str(table),
-              "--doc", str(doc), "--weights", str(tmp_path / "w"), "--weights-doc", str(wdoc),
-              "--figure", str(tmp_path / "t.png")]
+              "--doc", str(doc), "--weights", str(tmp_path / "w"), "--weights-doc", str(wdoc)]
     out = subprocess.run(script, capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    assert (tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "dg_drill: not finished, skipped" in out.stderr and "warning" not in out.stderr
     kept, row = json.loads(table.read_text())["rows"]
     assert kept == banana.to_json()
