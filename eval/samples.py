@@ -1,6 +1,6 @@
 """eval-run's samples.csv: one row per (method, case), a Score of eval/results.py less its
 predicted pose. ``write_samples`` writes it (eval/report.py); ``read_samples`` reads it back for
-the scripts that study errors case by case (scripts/error_tail.py, scripts/paired_compare.py).
+what compares errors case by case (scripts/paired_compare.py, and the studies of studies/).
 
 Columns, in order: SAMPLES_FIELDS. Errors are in degrees (rotations) and metres (ADD, ADD-S,
 translation), ``inf`` for a miss (``output`` False).

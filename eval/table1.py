@@ -376,6 +376,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{row.low:.1f} / {row.moderate:.1f} deg (n = {row.n_low} / "
                   f"{row.n_moderate}) -> {args.table}")
         elif args.command_name == "markdown":
+            if not Path(args.table).is_file():
+                raise Table1Error(f"{args.table}: no such table (docs/results/table1.json's "
+                                  "format)")
             print(markdown(read_table(Path(args.table))))
         else:
             print(paper_layout([read_metrics(path) for path in args.metrics]))

@@ -172,7 +172,7 @@ class OptimiserConfig:
 
 @dataclass(frozen=True)
 class AugmentConfig:
-    """The training augmentations (learn/data.py ``Augment``): masks eroded or dilated by up
+    """The training augmentations (learn/segments.py ``Augment``): masks eroded or dilated by up
     to ``mask_px`` pixels, ``bleed`` of the points from around the mask, a translation error
     of ``centroid_sigma`` metres."""
 

@@ -1,16 +1,14 @@
 """The training and evaluation processes' allocator policy: freed memory is kept for reuse.
 
 glibc hands every block over its mmap threshold (32 MB at most) back to the kernel when it is
-freed, so each step's large tensors (DG's (B N, C) activations are 33 MB and more at batch
-128) come back as fresh pages, faulted in one page at a time on first touch: about 290,000
-faults a DG training step on this machine (scripts/bench_memory.py; docs/learning.md,
-"Speed"). ``mallopt(M_MMAP_MAX, 0)`` serves them from the heap and a high ``M_TRIM_THRESHOLD``
-keeps the freed heap, which the following steps reuse (none in the last three of 12 steps).
-The price is memory: the heap keeps its fragments, and a DG training step at batch 128 holds
-1.8 GB instead of 0.9 GB. Called by learn-train, eval-run and
-the benchmarks; ``ROTSIM_KEEP_FREED_MEMORY=0`` leaves glibc's default; glibc only, elsewhere
-nothing changes.
-"""
+freed, so each step's large tensors (DG's (B N, C) activations are 33 MB and more at batch 128)
+come back as fresh pages, faulted in one page at a time on first touch: about 290,000 faults a
+DG training step on this machine (scripts/bench_memory.py; studies/03_network_speed/README.md).
+``mallopt(M_MMAP_MAX, 0)`` serves them from the heap and a high ``M_TRIM_THRESHOLD`` keeps the
+freed heap, which the following steps reuse (none in the last three of 12 steps). The price is
+memory: the heap keeps its fragments, and a DG training step at batch 128 holds 1.8 GB instead
+of 0.9 GB. Called by learn-train, eval-run and the benchmarks; ``ROTSIM_KEEP_FREED_MEMORY=0``
+leaves glibc's default; glibc only, elsewhere nothing changes."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-# Resumable steps of the long run scripts (scripts/table1.sh, scripts/table1_studies.sh), sourced
+# Resumable steps of the long run scripts (scripts/table1.sh, studies/table1_studies.sh), sourced
 # by them with BIN set to a .venv/bin: each step is skipped when done and resumed when begun, and
 # a failure prints FAILED and lets the next step run.
 data() {  # data OUT FLAGS...: a sim-generate dataset, resumed when its folder exists

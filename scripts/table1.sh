@@ -38,7 +38,7 @@ for obj in $OBJECTS; do
     done
   fi
 done
-$BIN/python "$REPO/scripts/table1_rows.py" --runs runs --data data --reports reports
-$BIN/python "$REPO/scripts/plot_table1.py" "$REPO/docs/results/table1.json" \
+$BIN/python "$REPO/scripts/table1_rows.py" --runs runs --data data --reports reports &&
+  $BIN/python "$REPO/scripts/plot_table1.py" "$REPO/docs/results/table1.json" \
   --out "$REPO/docs/img/table1.png"
 echo "table1: ALL DONE"

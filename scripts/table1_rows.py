@@ -1,14 +1,14 @@
 """Table 1's rows from the finished runs of scripts/table1.sh, and the released
 weights behind them.
 
-For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file
-(``python -m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on
-the object's held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test
-scenes (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as
-scripts/table1.sh makes them) the "real-scan" row. The rows (the float32 figures, the file's
-path, sha256 and float16 figures, the test set's digest) replace those of their key in --table,
-and the rows of runs not here are kept (a warning names an object whose rows were scored on
-different test sets); from the whole table, the table beside the paper's goes into --doc (docs/results.md)
+For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file (``python
+-m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on the object's
+held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test scenes
+(``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as scripts/table1.sh
+makes them) the "real-scan" row. The rows (the float32 figures, the file's path, sha256 and
+float16 figures, the test set's digest) replace those of their key in --table, and the rows of
+runs not here are kept (a warning names an object whose rows were scored on different test
+sets); from the whole table, the table beside the paper's goes into --doc (docs/results.md)
 between its table1 markers (scripts/plot_table1.py draws it as a figure), and the float32 /
 float16 comparison into --weights-doc between its precision markers. Rerunning redoes every
 finished run (cheap: evaluation only, and an existing report or weights file newer than its

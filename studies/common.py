@@ -1,6 +1,6 @@
 """What the studies share: a training run of a variant, its score on a held-out test set by
-the paper's occlusion bins, the cells of a study's table, and the section of a write-up a study
-rewrites between its markers (each study writes its own README.md)."""
+the paper's occlusion bins, the cells of a study's table, and the link from a study's README
+to its figure (eval/markdown.py's ``replace_section`` rewrites the README's marked section)."""
 
 from __future__ import annotations
 

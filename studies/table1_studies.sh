@@ -22,7 +22,7 @@
 #    loss DG pitcher ends at after 15, scored on the same test set (scripts/plot_run.py tables
 #    the runs' curves).
 # Reports go into WORK/reports/{occmix,scan,screen5,confirm,twist,fit} (screen5_lN with SCREEN_LIMIT=N);
-# docs/learning.md reads them.
+# the studies' write-ups (studies/07-10) read them.
 set -uo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 WORK=${1:-table1_out}
@@ -117,7 +117,7 @@ for pair in pitcher:z banana:x; do
   obj=${pair%:*}
   for seed in 0 1; do
     name=reports/twist/${obj}_seed$seed
-    [ -f "$name.json" ] || $BIN/python "$REPO/studies/10_error_tails/axis_twist.py" --object "$obj" \
+    [ -f "$name.json" ] || PYTHONPATH="$REPO" $BIN/python -m studies.10_error_tails.axis_twist --object "$obj" \
       --axis "${pair#*:}" --data "data/${obj}_test" --checkpoint "$(table_checkpoint pn "$obj")" \
       --checkpoint "$(table_checkpoint dg "$obj")" --checkpoint "runs/dg_${obj}_tf/last.pt" \
       --seed $seed --json "$name.json" --plot "$name.png" > "$name.md" || echo "FAILED $name"

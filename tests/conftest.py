@@ -48,9 +48,9 @@ def ycb_sample() -> Path:
     return YCB_SAMPLE
 
 
-#: A tiny generation job: 6 frames in 2 shards, 2 workers.
+#: A tiny generation job: 6 frames in 2 shards, one worker (a worker costs seconds to start).
 TINY = ["--objects", "drill", "--frames", "6", "--frames-per-shard", "3",
-        "--views-per-scene", "3", "--distractors", "2:3", "--workers", "2"]
+        "--views-per-scene", "3", "--distractors", "2:3", "--workers", "1"]
 
 
 def generate(out: Path, *extra: str) -> int:
@@ -70,7 +70,7 @@ def reference(tmp_path_factory) -> Path:
 
 #: A drill dataset with 80 target segments in 2 shards of 40 (the learn tests).
 DRILL80 = ["--objects", "drill", "--frames", "80", "--frames-per-shard", "40",
-           "--views-per-scene", "20", "--distractors", "2:3", "--workers", "2"]
+           "--views-per-scene", "20", "--distractors", "2:3", "--workers", "1"]
 
 
 @pytest.fixture(scope="session")
@@ -132,7 +132,7 @@ def mixed(tmp_path_factory) -> Path:
 
     def build(root: Path) -> None:
         assert main(["--objects", "drill", "--frames", "12", "--frames-per-shard", "6",
-                     "--views-per-scene", "2", "--distractors", "1:2", "--workers", "2",
+                     "--views-per-scene", "2", "--distractors", "1:2", "--workers", "1",
                      "--seed", "3", "--camera", "ycbv", "--out", str(root / "ds")]) == 0
 
     return made_once(tmp_path_factory, "mixed", build) / "ds"

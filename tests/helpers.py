@@ -4,6 +4,7 @@ paths."""
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -47,6 +48,17 @@ def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
                 + rng.uniform(0, 0.01, (n, 3, 1)) * [0, 0, 1]).reshape(-1, 3)
     faces = np.arange(3 * n).reshape(-1, 3)
     return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)
+
+
+def script_main(script: str):
+    """``main`` of the tool ``scripts/<SCRIPT>.py``, to call in the test's process (a script
+    run as a command costs seconds of imports; one call in each test stays a command)."""
+    spec = importlib.util.spec_from_file_location(f"scripts_{script}",
+                                                  ROOT / "scripts" / f"{script}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while it executes
+    spec.loader.exec_module(module)
+    return module.main
 
 
 def study_module(script: str):

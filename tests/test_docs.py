@@ -49,13 +49,10 @@ CODE_PATH = re.compile(
 
 
 def test_every_code_path_named_in_the_docs_exists():
-    """A file of the repository named in the README or docs/ (``sim/control/rootfind.py``)
-    exists: a move that leaves a page behind is noticed."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
-             *sorted((ROOT / "studies").rglob("README.md"))]
-    missing = sorted({f"{p.relative_to(ROOT)}: {m.group()}" for p in pages
-                      for m in CODE_PATH.finditer(p.read_text())
-                      if not (ROOT / m.group()).exists()})
+    """A file of the repository named in the README, a page, a docstring or a comment
+    (``sim/control/rootfind.py``) exists: a move that leaves a page behind is noticed."""
+    missing = sorted({f"{p.relative_to(ROOT)}: {m.group()}" for p, text in texts().items()
+                      for m in CODE_PATH.finditer(text) if not (ROOT / m.group()).exists()})
     assert not missing, "paths that do not exist:\n" + "\n".join(missing)
 
 
@@ -103,3 +100,22 @@ def test_the_results_page_is_short_linked_and_its_table_is_the_commands_output()
     assert "docs/results.md" in (ROOT / "README.md").read_text()
     section = text.split("<!-- table1:begin -->\n", 1)[1].split("\n<!-- table1:end -->", 1)[0]
     assert section.strip() == markdown(read_table(ROOT / "docs/results/table1.json")).strip()
+
+
+def test_the_readmes_drill_rows_are_the_tables():
+    """The README's short table (drill, PN and DG, synthetic and real-scan) holds the figures
+    of docs/results/table1.json: low / 0.2 <= O < 0.5 / O >= 0.2, to one decimal."""
+    from eval.table1 import read_table
+
+    rows = {(r.method, r.test): r for r in read_table(ROOT / "docs/results/table1.json")
+            if r.object == "drill" and r.loss == "geodesic"}
+    lines = {"synthetic": "| ours, synthetic test |",
+             "real-scan": "| ours, scenes of the real YCB scan"}
+    readme = (ROOT / "README.md").read_text().splitlines()
+    for test, start in lines.items():
+        (line,) = [x for x in readme if x.startswith(start)]
+        cells = [c.strip() for c in line.strip("|").split("|")][1:]
+        for method, cell in zip(("pn", "dg"), cells):
+            r = rows[(method, test)]
+            assert cell == f"{r.low:.1f} / {r.moderate_under_half:.1f} / {r.moderate:.1f}", (
+                method, test, cell)

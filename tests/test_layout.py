@@ -204,7 +204,7 @@ STUDY_SECTIONS = ("## Question", "## Commands", "## Result", "## Verdict")
 
 
 def test_every_study_has_a_write_up_with_its_question_commands_result_verdict_and_date():
-    """studies/NN_topic/README.md: a title, ``Date: YYYY-MM-DD`` and the four sections; the
+    """studies/<NN_topic>/README.md: a title, ``Date: YYYY-MM-DD`` and the four sections; the
     studies' index (studies/README.md) links every one."""
     import re
 

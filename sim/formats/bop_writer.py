@@ -1,7 +1,7 @@
 """Write a synthetic dataset in BOP's scene-wise format (``sim-export --format bop``), as
 BlenderProc's BOP writer produces it for ``train_pbr``.
 
-Facts from bop_toolkit's ``bop_datasets_format.md`` and ``scripts/calc_gt_info.py`` and
+Facts from bop_toolkit's ``bop_datasets_format.md`` and ``bop_toolkit/scripts/calc_gt_info.py`` and
 BlenderProc's ``BopWriterUtility.py``::
 
     OUT/camera.json                       cx, cy, depth_scale, fx, fy, height, width

@@ -1,6 +1,6 @@
-"""The recipe comparison of docs/learning.md: train PN (and DG) with the paper's recipe and
-with variants of the default one on the same small dataset, one run at a time, and score each
-on one held-out test set (another seed) by occlusion bin.
+"""The recipe comparison behind the default recipe (docs/learning.md): train PN (and DG) with
+the paper's recipe and with variants of the default one on the same small dataset, one run at a
+time, and score each on one held-out test set (another seed) by occlusion bin.
 
     .venv/bin/sim-generate --objects drill --frames 600 --views-per-scene 5 \\
         --frames-per-shard 100 --modalities points --seed 0 --out study/train
@@ -11,9 +11,9 @@ on one held-out test set (another seed) by occlusion bin.
         --runs study/runs [--quick]
 
 Writes ``results.json`` in --runs, the plots into --plots (default docs/img) and the results
-section of --doc (default docs/learning.md, between its study markers). ``--quick``: narrow
-networks, few epochs, into a scratch document (a check that the script works, not a result).
-"""
+section of --doc (default: the README.md beside this script, between its study markers).
+``--quick``: narrow networks, few epochs, into a scratch document (a check that the script
+works, not a result)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The learning curve against the number of distinct scenes at a fixed frame count
-(docs/learning.md, "Scenes or views"): PN with the demo's settings (default recipe, full
+(this folder's README.md): PN with the demo's settings (default recipe, full
 width, 256 points, 25 epochs) trained on training sets of the same number of frames rendered
 from more or fewer scenes (``--views-per-scene``), each scored on one held-out test set
 (another seed).
@@ -12,10 +12,9 @@ from more or fewer scenes (``--views-per-scene``), each scored on one held-out t
         --test demo_out/drill_test --runs scenes/runs [--arch pn] [--epochs 25] \
         [--batch-size 128]
 
-Writes ``results.json`` in --runs (a rerun skips the sets already done), the plot into
---plots (default docs/img) and the section of --doc (default docs/learning.md) between its
-scenes markers.
-"""
+Writes ``results.json`` in --runs (a rerun skips the sets already done), the plot into --plots
+(default docs/img) and the section of --doc (default: the README.md beside this script) between
+its scenes markers."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ the thickness (the extent along z, 2nd to 98th percentile of surface points, mm)
 centreline's y (the mean y of the points, mm: the curve of a banana) in ten equal slices along
 x, and the thickness in 5 mm steps in from each end. Where the two profiles differ says which
 cues a network trained on the built-in finds the other way round on the scan (the banana:
-docs/learning.md, "Table 1 in full").
+studies/08_scan_upper_bounds/README.md).
 
     .venv/bin/python -m studies.08_scan_upper_bounds.thickness_profile \
         data/scans/banana/011_banana --object banana

@@ -1,6 +1,6 @@
 """The shape of one method's errors in one of the paper's bins, low O (< 0.2, the default) or
 moderate (>= 0.2), in eval-run's samples.csv: median, 90th percentile and the shares over 30,
-90 and 150 degrees (docs/learning.md, "Table 1 in full").
+90 and 150 degrees (studies/10_error_tails/README.md).
 
     .venv/bin/python -m studies.10_error_tails.error_tail \
         reports/table1/pn_drill_real-scan/samples.csv \

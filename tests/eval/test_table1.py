@@ -199,6 +199,9 @@ def test_add_writes_a_row_from_a_real_report(tiny_runs, drill80, tmp_path, capsy
     assert "\n" not in err and read_table(table) == [r]
     assert main(["markdown", str(table)]) == 0
     assert "| PN | drill | geodesic |" in capsys.readouterr().out
+    assert main(["markdown", str(tmp_path / "none.json")]) == 2  # not an empty table
+    assert capsys.readouterr().err.strip() == (f"eval.table1: {tmp_path / 'none.json'}: no such "
+                                               "table (docs/results/table1.json's format)")
 
 
 def report(name: str = "035_power_drill") -> dict:

@@ -43,22 +43,27 @@ def read_losses(run: Path, column: str = "train_loss_deg") -> list[float]:
         return [float(r[column]) for r in csv.DictReader(fh)]
 
 
-@pytest.mark.parametrize("arch, steps, lr", [("pn", 500, 0.008), ("dg", 500, 0.003)])
-def test_overfits_64_segments_in_eval_mode(drill80, tmp_path, arch, steps, lr):
-    """A narrow copy of the model (width 0.25, 64 points) learns 64 real segments: one
-    full batch per step, a fixed step budget; the error is measured in eval mode."""
+@pytest.mark.parametrize("arch, segments, steps, lr", [
+    ("pn", 32, 200, 0.008), ("dg", 32, 200, 0.003),
+    pytest.param("pn", 64, 500, 0.008, marks=pytest.mark.slow),
+    pytest.param("dg", 64, 500, 0.003, marks=pytest.mark.slow),
+])
+def test_overfits_real_segments_in_eval_mode(drill80, tmp_path, arch, segments, steps, lr):
+    """A narrow copy of the model (width 0.25, 64 points) learns 32 (slow: 64) real segments:
+    one full batch per step, a fixed step budget; the error is measured in eval mode."""
     config = TrainConfig.of(object="drill", out=str(tmp_path / arch), data=str(drill80),
-                            arch=arch, epochs=steps, batch_size=64, lr=lr, points=64,
-                            width=0.25, val_fraction=0, limit=64, workers=0)
+                            arch=arch, epochs=steps, batch_size=segments, lr=lr,
+                            points=64, width=0.25, val_fraction=0, limit=segments,
+                            workers=0)
     run = Run.create(config)
     history = run.fit()
     assert history[0]["train_loss_deg"] > 60
-    geodesic, _ = validation_error_deg(run.model, run.train_set, 64, run.world)
+    geodesic, _ = validation_error_deg(run.model, run.train_set, segments, run.world)
     print(f"\n{arch}: {geodesic:.2f} deg after {steps} steps (eval mode)")  # pytest -s shows it
     assert geodesic < 5.0
     # the same metric on uniformly random guesses of these labels: about 126.5 degrees
-    truth = rotvec_to_rotmat(torch.stack([run.train_set[i][1] for i in range(64)]))
-    guesses = torch.from_numpy(Rotation.random(64, random_state=0).as_matrix()).to(truth)
+    truth = rotvec_to_rotmat(torch.stack([run.train_set[i][1] for i in range(segments)]))
+    guesses = torch.from_numpy(Rotation.random(segments, random_state=0).as_matrix()).to(truth)
     random_deg = math.degrees(float(geodesic_distance(guesses, truth).mean()))
     assert 110 < random_deg < 140
     assert geodesic < random_deg / 20
@@ -93,12 +98,13 @@ def test_resume_after_kill_continues_exactly(drill80, tmp_path):
         assert all(torch.equal(a[k], b[k]) for k in a)
 
 
-def test_torchrun_two_processes_match_one(drill80, tmp_path):
+@pytest.mark.parametrize("epochs", [1, pytest.param(3, marks=pytest.mark.slow)])
+def test_torchrun_two_processes_match_one(drill80, tmp_path, epochs):
     """Two ranks, each with half of every global batch of 16 and batch norm synchronised,
-    follow the one-process run. Epoch 1 agrees within 1e-3 degrees; later epochs within 1%,
-    because Adam amplifies float rounding: the one-process run itself, on 1 thread instead
-    of 2, moves by 0.15 degrees (0.2%) in epoch 2."""
-    common = [*TRAIN_ARGS, "--data", str(drill80), "--epochs", "3"]
+    follow the one-process run. Epoch 1 agrees within 1e-3 degrees; later epochs (the slow
+    run's 3) within 1%, because Adam amplifies float rounding: the one-process run itself, on
+    1 thread instead of 2, moves by 0.15 degrees (0.2%) in epoch 2."""
+    common = [*TRAIN_ARGS, "--data", str(drill80), "--epochs", str(epochs)]
     assert train_main([*common, "--out", str(tmp_path / "one")]) == 0
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run(
@@ -107,9 +113,9 @@ def test_torchrun_two_processes_match_one(drill80, tmp_path):
         timeout=240)
     assert result.returncode == 0, result.stderr[-3000:]
     one, two = read_losses(tmp_path / "one"), read_losses(tmp_path / "two")
-    assert len(two) == len(one) == 3
+    assert len(two) == len(one) == epochs
     # each rank trained on half: all ranks together saw each epoch's 2 batches of 16 once
-    assert read_losses(tmp_path / "two", "samples") == [32.0] * 3
+    assert read_losses(tmp_path / "two", "samples") == [32.0] * epochs
     assert abs(two[0] - one[0]) < 1e-3
     np.testing.assert_allclose(two, one, rtol=1e-2)
 

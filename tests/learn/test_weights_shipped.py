@@ -5,19 +5,22 @@ folder by default) scores under 20 degrees at low occlusion on scenes the test g
 (random rotations score 126.5). For an object with a declared symmetry (the clamp) the score is
 the symmetry-aware error; a model whose own synthetic row is above 20 degrees there (the clamp
 trained with the paper's plain loss, which cannot tell the two poses of the half turn apart:
-docs/learning.md) must score under its row's figure plus 10 degrees instead."""
+docs/results.md) must score under its row's figure plus 10 degrees instead."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from eval.cli import main as eval_main
 from eval.table1 import judged, read_table
 from learn.checkpoint import read_torch_file
+from learn.config import TrainConfig
+from learn.predict import Predictor
 from learn.weights import (
     FORMAT,
     MAX_BYTES,
@@ -107,3 +110,19 @@ def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_
     low = next(b for b in method[error]["paper_bins"] if b["label"] == "low")
     own = row.low_sym if error == "rot_err_sym_deg" else row.low
     assert low["n"] >= 10 and low["mean"] < (own + 10.0 if own > 20.0 else 20.0)
+
+
+BEFORE = ROOT / "tests/data/before_nested_config"  # written by older code (its README)
+RECORDED = dict(np.load(BEFORE / "predictions.npz"))
+
+
+@pytest.mark.parametrize("path", [*FILES, "tests/data/before_nested_config/dg_drill_tiny_last.pt"])
+def test_each_file_predicts_what_it_predicted_before_the_config_was_nested(path):
+    """Each weights file, and a learn-train checkpoint with its optimiser state, written by
+    the code before the nested TrainConfig and the split of the networks' module, loads with
+    its recorded config hash and gives the rotations that code gave on the same segments."""
+    ckpt = read_torch_file(ROOT / path)
+    assert TrainConfig.from_dict(ckpt["config"]).hash() == ckpt["config_hash"]
+    segments = list(RECORDED["segments"])
+    R = Predictor.load(ROOT / path).predict(segments, seed=0)
+    np.testing.assert_allclose(R, RECORDED[Path(path).stem], atol=1e-5, rtol=0)

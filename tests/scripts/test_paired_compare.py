@@ -4,10 +4,10 @@ import json
 import subprocess
 import sys
 
-from tests.helpers import ROOT, samples_csv
+from tests.helpers import ROOT, samples_csv, script_main
 
 
-def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
+def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path, capsys):
     # f0 twice, in two groups (a sim-sweep set repeats frame ids at every level)
     samples_csv(tmp_path / "a.csv", [("pn", "f0", "0.0", 0.1, 1.0), ("pn", "f0", "0.2", 0.1, 2.0),
                                      ("pn", "f2", "0.0", 0.5, 10.0),
@@ -30,18 +30,18 @@ def test_paired_compare_pairs_two_samples_csv_by_case(tmp_path):
     samples_csv(tmp_path / "a_sym.csv", [("pn", "f0", "0.0", 0.1, 1.0),
                                          ("pn", "f0", "0.2", 0.1, 2.0),
                                          ("pn", "f2", "0.0", 0.5, 170.0, 1.0)])
-    sym = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
-                          str(tmp_path / "a_sym.csv"), str(tmp_path / "b.csv"), "--error",
-                          "rot_err_sym_deg"], capture_output=True, text=True, check=True)
-    assert "rot_err_sym_deg, degrees" in sym.stdout
-    assert "| moderate | 1 | 0 / 0 | 1.00 | 4.00 | +3.00 [+3.00, +3.00] | 0 % |" in sym.stdout
+    main = script_main("paired_compare")
+    capsys.readouterr()
+    assert main([str(tmp_path / "a_sym.csv"), str(tmp_path / "b.csv"), "--error",
+                 "rot_err_sym_deg"]) == 0
+    sym = capsys.readouterr().out
+    assert "rot_err_sym_deg, degrees" in sym
+    assert "| moderate | 1 | 0 / 0 | 1.00 | 4.00 | +3.00 [+3.00, +3.00] | 0 % |" in sym
     samples_csv(tmp_path / "c.csv", [("dg", "f0", "0.0", 0.1, 2.0)])
     samples_csv(tmp_path / "d.csv", [("dg", "f0", "0.0", 0.1, 2.0), ("dg", "f0", "0.0", 0.1, 3.0)])
     (tmp_path / "e.csv").write_text("method,occlusion,rot_err_deg\ndg,0.1,2.0\n")
     for other, message in (("c.csv", "not the same cases"), ("d.csv", "1 repeated"),
                            ("e.csv", "B " + str(tmp_path / "e.csv") + ": expected eval-run's")):
-        bad = subprocess.run([sys.executable, str(ROOT / "scripts/paired_compare.py"),
-                              str(tmp_path / "a.csv"), str(tmp_path / other)],
-                             capture_output=True, text=True, cwd=ROOT)
-        assert bad.returncode == 2 and message in bad.stderr
-        assert "Traceback" not in bad.stderr
+        assert main([str(tmp_path / "a.csv"), str(tmp_path / other)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1

@@ -4,7 +4,7 @@ weights file."""
 import subprocess
 import sys
 
-from tests.helpers import ROOT
+from tests.helpers import ROOT, script_main
 
 
 def test_plot_run_tables_a_runs_epochs_cumulatively(tmp_path):
@@ -19,7 +19,7 @@ def test_plot_run_tables_a_runs_epochs_cumulatively(tmp_path):
     assert (tmp_path / "c.png").stat().st_size > 0
 
 
-def test_plot_run_reads_the_history_a_checkpoint_or_weights_file_records(tmp_path):
+def test_plot_run_reads_the_history_a_checkpoint_or_weights_file_records(tmp_path, capsys):
     """A learn-train checkpoint's history and a shipped weights file's (its run's 15 epochs
     of 140 steps of 128 segments) are tabled like a run folder's metrics.csv, the
     symmetry-aware validation error in a column of its own where it differs; a file that is
@@ -31,10 +31,9 @@ def test_plot_run_reads_the_history_a_checkpoint_or_weights_file_records(tmp_pat
     save_checkpoint(tmp_path / "last.pt", {"history": [
         epoch, {**epoch, "epoch": 2, "train_loss_deg": 45.04, "val_sym_error_deg": 20.0}]})
     shipped = ROOT / "weights/pn_drill.pt"
-    out = subprocess.run([sys.executable, str(ROOT / "scripts/plot_run.py"),
-                          str(tmp_path / "last.pt"), str(shipped), "--out",
-                          str(tmp_path / "c.png")], capture_output=True, text=True, check=True)
-    lines = out.stdout.splitlines()
+    main = script_main("plot_run")
+    assert main([str(tmp_path / "last.pt"), str(shipped), "--out", str(tmp_path / "c.png")]) == 0
+    lines = capsys.readouterr().out.splitlines()
     assert "| 2 | 200 | 45.0 | 100.0 | 20.0 | 50 | 0.1 |" in lines
     assert lines[lines.index("pn_drill:") + 2] == ("| epoch | samples seen | train loss (deg) | "
                                                    "val error (deg) | samples/s | minutes |")
@@ -45,8 +44,6 @@ def test_plot_run_reads_the_history_a_checkpoint_or_weights_file_records(tmp_pat
     for path, why in ((bad, "not a readable checkpoint, truncated or damaged (UnpicklingError)"),
                       (tmp_path / "empty.pt", "records no epoch (not a learn-train checkpoint "
                                               "or weights file)")):
-        out = subprocess.run([sys.executable, str(ROOT / "scripts/plot_run.py"), str(path),
-                              "--out", str(tmp_path / "d.png")], capture_output=True, text=True)
-        assert out.returncode == 2
-        assert out.stderr.strip() == f"plot_run: RUN {path}: {why}"
+        assert main([str(path), "--out", str(tmp_path / "d.png")]) == 2
+        assert capsys.readouterr().err.strip() == f"plot_run: RUN {path}: {why}"
     assert not (tmp_path / "d.png").exists()

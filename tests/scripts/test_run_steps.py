@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.helpers import ROOT
 
 
@@ -16,6 +18,26 @@ def run_steps(work: Path, steps: str) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", "-c", script], cwd=work, capture_output=True, text=True)
 
 
+def test_a_done_step_is_skipped_and_a_failed_one_lets_the_next_run(tmp_path):
+    """The reduced twin of the test below (which trains, resumes and reports): a second pass
+    rewrites nothing, and a failed data or train step prints FAILED, leaves no DONE or
+    manifest and the next step still runs."""
+    data = "data ds --objects drill --frames 6 --frames-per-shard 3 --views-per-scene 3 " \
+           "--distractors 2:3 --seed 0"
+    first = run_steps(tmp_path, f"{data}; data bad --objects nosuch --frames 2; "
+                                f"train pn drill {tmp_path / 'none'} badrun 1; echo next")
+    assert "FAILED bad" in first.stdout and "FAILED badrun" in first.stdout
+    assert first.stdout.rstrip().endswith("next") and not (tmp_path / "badrun/DONE").exists()
+    assert "Traceback" not in first.stderr and not (tmp_path / "bad/manifest.json").exists()
+    manifest = tmp_path / "ds/manifest.json"
+    assert json.loads(manifest.read_text())["status"] == "complete"
+    stamp = manifest.stat().st_mtime_ns
+    again = run_steps(tmp_path, data)
+    assert again.returncode == 0 and again.stdout == "", again.stdout + again.stderr
+    assert manifest.stat().st_mtime_ns == stamp
+
+
+@pytest.mark.slow
 def test_run_steps_skip_what_is_done_resume_what_is_begun_and_go_on_after_a_failure(
         tmp_path, drill80):
     """The steps of scripts/table1.sh and table1_studies.sh on real tools: a second pass

@@ -105,8 +105,11 @@ def near_threshold_rotations(count: int, rng) -> np.ndarray:
     return Rotation.from_rotvec(axes * np.deg2rad(10)).as_matrix()
 
 
-@pytest.mark.parametrize("name", ["035_power_drill", "011_banana", "019_pitcher_base",
-                                  "052_extra_large_clamp", "037_scissors"])
+@pytest.mark.parametrize("name", [
+    "035_power_drill", "019_pitcher_base", "052_extra_large_clamp",
+    pytest.param("011_banana", marks=pytest.mark.slow),  # the slowest two: 11-13 s each
+    pytest.param("037_scissors", marks=pytest.mark.slow),
+])
 def test_no_rotational_self_symmetry_beyond_the_declared_group(name):
     rng = np.random.default_rng(1)
     distance = SurfaceDistance(name)

@@ -18,7 +18,7 @@ from sim.control.request import OcclusionRequest
 from sim.control.rootfind import regula_falsi
 from sim.dataset.instances import target_occlusion
 
-SMALL = ["--objects", "drill", "--views-per-scene", "6", "--workers", "2"]
+SMALL = ["--objects", "drill", "--views-per-scene", "6", "--workers", "1"]
 
 
 def instance_rows(path):
@@ -95,7 +95,7 @@ def test_uniform_distribution_is_flat(tmp_path):
     out = tmp_path / "uniform"
     assert generate_main([*SMALL, "--frames", "120", "--frames-per-shard", "60",
                           "--views-per-scene", "15", "--occlusion-dist", "uniform:0:0.6",
-                          "--out", str(out)]) == 0
+                          "--modalities", "points", "--out", str(out)]) == 0  # O needs no rgb
     o = target_occlusion(out)
     counts, _ = np.histogram(np.clip(o, 0, 0.6), bins=6, range=(0, 0.6))
     assert stats.chisquare(counts).pvalue > 0.01

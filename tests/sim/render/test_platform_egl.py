@@ -31,7 +31,7 @@ SKIP_UNDER_EGL = "uniform or sweep"  # minutes each; their code paths are covere
 
 def collected(env: dict, tests: list[str]) -> set[tuple[str, str]]:
     """(junit classname, name) of every test pytest selects from ``tests`` (collection
-    only): ``tests/a/test_b.py::C::test_d[x]`` is ("tests.a.test_b.C", "test_d[x]")."""
+    only): ``tests/<a>/test_b.py::C::test_d[x]`` is ("tests.a.test_b.C", "test_d[x]")."""
     run = subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only",
                           "-p", "no:cacheprovider", "-k", f"not ({SKIP_UNDER_EGL})",
                           *tests], cwd=ROOT, env=env, capture_output=True, text=True,
