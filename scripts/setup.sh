@@ -49,5 +49,17 @@ if [ ! -f .venv/.rotsim-project ] || [ "$(cat .venv/.rotsim-project)" != "$proje
   $PY -m pip install -q --no-deps --no-build-isolation -e .
   echo "$project_sha" > .venv/.rotsim-project
 fi
+# Bytecode, made once for the installed packages and kept fresh for the project's own: pip
+# installs with --no-compile, and where PYTHONDONTWRITEBYTECODE is set (as on the machines this
+# is tested on) Python would otherwise compile every module it imports again in every process:
+# `import torch` took 3.9 s without the bytecode and 1.7 s with it, a tiny sim-generate worker
+# spent 1.7 of its 4.2 CPU seconds compiling. compileall exits 1 when a package ships a file
+# that is no Python 3 (templates, test data): that is expected, so its status is not checked.
+if [ ! -f .venv/.rotsim-bytecode ]; then
+  echo "setup: compiling the packages' bytecode"
+  $PY -m compileall -q -j 0 .venv/lib/python3.11/site-packages >/dev/null 2>&1 || true
+  touch .venv/.rotsim-bytecode
+fi
+$PY -m compileall -q -j 0 sim learn eval >/dev/null
 $PY -m pip check >/dev/null || { $PY -m pip check >&2; echo "setup: pip check failed" >&2; exit 1; }
 echo "setup: ok ($($PY -c 'import sys; print(sys.version.split()[0])'), $($PY -c 'import torch; print("torch", torch.__version__)'), the lock's $(grep -c '^[a-zA-Z0-9_.-]*==' requirements.lock) packages)"
