@@ -40,6 +40,8 @@ def test_local_pool_writes_the_shard_and_reports(local_shard):
     assert check_shard(out / shard_name(0), 2).ok
 
 
+@pytest.mark.slow  # a Ray cluster's start-up (about a minute here); the default run keeps
+# test_nothing_to_do_starts_no_cluster, the backend's path without a cluster
 def test_ray_writes_the_same_shard(local_shard, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "d"

@@ -213,7 +213,7 @@ def test_disk_full_is_a_clear_error_and_complete_shards_stay(small_disk, capsys)
     assert not list(out.glob(".*.tmp"))
 
 
-@pytest.mark.slow  # a Ray cluster's start-up; tests/sim/generate/test_backends.py is its twin
+@pytest.mark.slow  # a Ray cluster's start-up, as test_backends.py's Ray test (slow too)
 def test_ray_backend_gives_the_local_dataset(reference, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "ray"
