@@ -95,7 +95,8 @@ def test_uniform_distribution_is_flat(tmp_path):
     out = tmp_path / "uniform"
     assert generate_main([*SMALL, "--frames", "120", "--frames-per-shard", "60",
                           "--views-per-scene", "15", "--occlusion-dist", "uniform:0:0.6",
-                          "--modalities", "points", "--out", str(out)]) == 0  # O needs no rgb
+                          "--modalities", "points", "--workers", "2",  # O needs no rgb; two
+                          "--out", str(out)]) == 0  # workers: the run's longest test
     o = target_occlusion(out)
     counts, _ = np.histogram(np.clip(o, 0, 0.6), bins=6, range=(0, 0.6))
     assert stats.chisquare(counts).pvalue > 0.01
