@@ -49,17 +49,19 @@ if [ ! -f .venv/.rotsim-project ] || [ "$(cat .venv/.rotsim-project)" != "$proje
   $PY -m pip install -q --no-deps --no-build-isolation -e .
   echo "$project_sha" > .venv/.rotsim-project
 fi
-# Bytecode of what rotsim's processes import, written once: pip installs with --no-compile, and
-# where PYTHONDONTWRITEBYTECODE is set (as on the machines this is tested on) Python would
-# otherwise compile every module it imports again in every process: `import torch` took 3.9 s
-# without the bytecode and 1.7 s with it, a tiny sim-generate worker spent 1.7 of its 4.2 CPU
-# seconds compiling. One process that imports the commands, a generation worker's modules and
-# the test runner writes the bytecode of exactly those modules (compiling all of site-packages
-# took 20 s more); anything else is compiled when imported, as before.
+# Bytecode, made once for the installed packages and kept fresh for the project's own: pip
+# installs with --no-compile, and where PYTHONDONTWRITEBYTECODE is set (as on the machines this
+# is tested on) Python would otherwise compile every module it imports again in every process:
+# `import torch` took 3.9 s without the bytecode and 1.7 s with it, a tiny sim-generate worker
+# spent 1.7 of its 4.2 CPU seconds compiling. Left out: what only installs or builds (pip,
+# setuptools), what rotsim never imports (pybullet's example envs) and the two largest trees
+# that only optional paths load (Ray's backend, sympy under torch's compiler); they compile as
+# before when imported. compileall exits 1 when a package ships a file that is no Python 3
+# (templates, test data): that is expected, so its status is not checked.
 if [ ! -f .venv/.rotsim-bytecode ]; then
-  env -u PYTHONDONTWRITEBYTECODE $PY -c "import sim.cli.assets, sim.cli.generate, sim.cli.sweep, \
-sim.cli.inspect, sim.cli.export, sim.generate.shard, learn.cli, learn.train, eval.cli, \
-matplotlib.pyplot, pytest, xdist, scipy.stats, torch.distributed.run"
+  echo "setup: compiling the packages' bytecode"
+  $PY -m compileall -q -j 0 -x '/site-packages/(pip|setuptools|pybullet_envs|ray|sympy)/' \
+    .venv/lib/python3.11/site-packages >/dev/null 2>&1 || true
   touch .venv/.rotsim-bytecode
 fi
 $PY -m compileall -q -j 0 sim learn eval >/dev/null

@@ -96,7 +96,14 @@ def low_occlusion_scenes(tmp_path_factory):
     return scenes
 
 
-@pytest.mark.parametrize("path", FILES)
+#: the files the default run scores on fresh scenes: one PN and one DG, and the symmetric clamp
+#: (the symmetry-aware branch); the slow run scores every file. Every file's predictions are
+#: pinned by the test below either way.
+SCORED_BY_DEFAULT = {"weights/pn_drill.pt", "weights/dg_drill.pt", "weights/pn_clamp_sym.pt"}
+
+
+@pytest.mark.parametrize("path", [p if p in SCORED_BY_DEFAULT else
+                                  pytest.param(p, marks=pytest.mark.slow) for p in FILES])
 def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_scenes,
                                                             tmp_path, monkeypatch):
     (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
