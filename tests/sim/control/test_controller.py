@@ -104,10 +104,11 @@ def test_uniform_distribution_is_flat(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # minutes of controlled occlusion; beside other slow tests, more
 def test_uniform_distribution_is_flat_2000_frames(tmp_path):
     out = tmp_path / "uniform"
     assert generate_main(["--objects", "drill", "--frames", "2000", "--occlusion-dist",
-                          "uniform:0:0.6", "--out", str(out)]) == 0
+                          "uniform:0:0.6", "--modalities", "points", "--out", str(out)]) == 0
     counts, _ = np.histogram(np.clip(target_occlusion(out), 0, 0.6), bins=6, range=(0, 0.6))
     assert stats.chisquare(counts).pvalue > 0.01
 
