@@ -126,7 +126,7 @@ def read_errors(path: Path, method: str | None, flag: str, error: str = "rot_err
     cases = {(s.frame_id, s.group): (s.occlusion, s.error(error)) for s in scores}
     if len(cases) != len(scores):
         raise PairingError(f"{flag} {path}: method {scores[0].method!r} has "
-                         f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
+                           f"{len(scores) - len(cases)} repeated (frame_id, group) cases")
     return scores[0].method, cases
 
 
@@ -135,7 +135,7 @@ def check_same_cases(a: dict[CaseKey, tuple[float, float]], b: dict[CaseKey, tup
     """PairingError unless the two files hold the same cases."""
     if a.keys() != b.keys():
         raise PairingError(f"{path_a} and {path_b}: not the same cases "
-                         f"({len(a.keys() ^ b.keys())} cases in one only)")
+                           f"({len(a.keys() ^ b.keys())} cases in one only)")
 
 
 def check_output_folders(outputs: dict[str, Path | None]) -> None:

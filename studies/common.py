@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval.binning import PAPER_BINS, bin_errors
+from eval.binning import PAPER_BINS, bin_errors, in_bin
 from eval.evaluate import evaluate
 from eval.testsets import synthetic_test_set
 from learn.config import TrainConfig
@@ -43,7 +43,7 @@ def score(checkpoint: Path, test_dir: Path) -> dict:
     occ = np.array([s.occlusion for s in scores])
     out = {}
     for stats, (label, lo, hi) in zip(bin_errors(err, occ, PAPER_BINS), PAPER_BINS):
-        sel = err[(occ >= lo) & ((occ < hi) | (hi >= 1.0))]
+        sel = err[in_bin(occ, lo, hi)]
         out[label] = {"n": stats.n, "mean": stats.mean, "median": stats.median,
                       **{f"acc{t}": float((sel < t).mean()) if len(sel) else math.nan
                          for t in (10, 20, 30)}}

@@ -4,7 +4,7 @@ The datasets and the tiny trained models are made once per test run, not once pe
 worker: ``made_once`` builds each under a file lock in the run's common temporary folder, and
 the other workers wait for it and read the same files (the fixtures are read-only).
 
-Under pytest-xdist (``scripts/test.sh`` runs one worker per core) each worker computes on one
+Under pytest-xdist (``scripts/test.sh`` runs two workers per core) each worker computes on one
 thread: torch's OpenMP threads of two workers on two cores wait on each other, which made the
 training tests four times slower than run alone. Set before torch is imported, so that the
 processes the tests start (learn-train, torchrun) inherit it too.

@@ -61,18 +61,22 @@ def script_main(script: str):
     return module.main
 
 
-def study_module(script: str):
-    """The module of the study script ``studies/*/SCRIPT.py`` (its folder's name begins with
-    a number, so it is imported by name: ``studies.NN_topic.SCRIPT``)."""
+def study_name(script: str) -> str:
+    """``studies.NN_topic.SCRIPT``, the module name of the study script
+    ``studies/*/SCRIPT.py`` (its folder's name begins with a number: imported by name)."""
     path = next((ROOT / "studies").glob(f"*/{script}.py"))
-    return importlib.import_module(f"studies.{path.parent.name}.{script}")
+    return f"studies.{path.parent.name}.{script}"
+
+
+def study_module(script: str):
+    """The module of the study script ``studies/*/SCRIPT.py``."""
+    return importlib.import_module(study_name(script))
 
 
 def study_command(script: str) -> list[str]:
-    """The command line that runs the study script ``studies/*/SCRIPT.py`` from the repository's
-    root, as its write-up says: ``python -m studies.NN_topic.SCRIPT``."""
-    path = next((ROOT / "studies").glob(f"*/{script}.py"))
-    return [sys.executable, "-m", f"studies.{path.parent.name}.{script}"]
+    """The command line that runs the study script from the repository's root, as its
+    write-up says: ``python -m studies.NN_topic.SCRIPT``."""
+    return [sys.executable, "-m", study_name(script)]
 
 
 def samples_csv(path: Path, rows: list[tuple]) -> Path:
