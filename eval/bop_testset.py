@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eval.bop_model import BOPObject
 from eval.testsets import BOPInstanceRef, Case, TestSet
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError
@@ -33,16 +34,18 @@ def bop_test_set(root: str | Path, split: str, object_name: str,
     cases = []
     for inst, o in zip(instances, occ):
         K, _ = data.camera(inst.scene_id, inst.im_id)
-        pts = visible_points(data.mask_visib(inst), data.depth_m(inst.scene_id, inst.im_id),
-                             K).astype(np.float64)
+        depth = data.depth_m(inst.scene_id, inst.im_id)
+        pts = visible_points(data.mask_visib(inst), depth, K).astype(np.float64)
         if len(pts) == 0:
             skipped["not segmented"] += 1
             continue
         t = inst.pose[:3, 3] if translation == "gt" else centroid(pts)
         ref = BOPInstanceRef(data.root, split, inst.scene_id, inst.im_id, inst.gt_id)
-        cases.append(Case(ref, float(o), pts, np.asarray(t, float), inst.pose))
+        cases.append(Case(ref, float(o), pts, np.asarray(t, float), inst.pose, K=K,
+                          size=(depth.shape[1], depth.shape[0]),
+                          bop_id=(inst.scene_id, inst.im_id, inst.gt_id)))
     asset = models[obj_id]
     identity = ObjectIdentity.of_asset(asset, f"bop:{Path(root).resolve()}")
     return TestSet(cases, identity, asset.model_points, skipped,
                    f"BOP {root} ({split}{', targets ' + str(targets) if targets else ''}, "
-                   f"O {occlusion}, translation {translation})")
+                   f"O {occlusion}, translation {translation})", BOPObject.of_bop(root, asset))

@@ -70,6 +70,39 @@ def error_tables(methods: tuple[MethodSummary, ...], key: str) -> list[str]:
     return lines + [""]
 
 
+def _score(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.3f}"
+
+
+def bop_tables(methods: tuple[MethodSummary, ...]) -> list[str]:
+    """The BOP section: each method's AR by the paper's bins and overall, its three average
+    recalls and median re / te overall, then AR by bins of 0.1 (none when no method has BOP
+    scores)."""
+    scored = [m for m in methods if m.bop is not None]
+    if not scored:
+        return []
+    lines = ["### BOP scores (average recall, BOP 2019+ protocol)", "",
+             "AR = mean of AR_VSD, AR_MSSD and AR_MSPD, each the mean recall over its "
+             "thresholds (MSSD 0.05-0.5 of the diameter, MSPD 5-50 px x width / 640, VSD "
+             "tau 0.05-0.5 of the diameter and thresholds 0.05-0.5, delta 15 mm); a case "
+             "without an estimate is a miss. Cells: AR (n).", "",
+             "| method | low (O < 0.2) | moderate (O ≥ 0.2) | all | AR_VSD | AR_MSSD | "
+             "AR_MSPD | median re (°) | median te (mm) |", "|---|---|---|---|---|---|---|---|---|"]
+    for m in scored:
+        b = m.bop
+        cells = [f"{_score(x.ar)} ({x.n})" for x in (b.paper_bin("low"),
+                                                     b.paper_bin("moderate"), b.all)]
+        lines.append(f"| {m.method} | " + " | ".join(cells) + f" | {_score(b.all.ar_vsd)} | "
+                     f"{_score(b.all.ar_mssd)} | {_score(b.all.ar_mspd)} | "
+                     f"{_number(b.all.re_median_deg)} | {_number(b.all.te_median_m * 1e3)} |")
+    fine = [label for label, _, _ in FINE_BINS]
+    lines += ["", "AR by occlusion factor, bins of 0.1:", "",
+              "| method | " + " | ".join(fine) + " |", "|---|" + "---|" * len(fine)]
+    lines += [f"| {m.method} | " + " | ".join(f"{_score(x.ar)} ({x.n})"
+                                              for x in m.bop.fine_bins) + " |" for m in scored]
+    return lines + [""]
+
+
 def occluder_counts(cases: list[tuple[str, str]]) -> str:
     """Which frames used which occluder, per sweep level, from (group, occluder) per case
     (empty when not recorded)."""
@@ -90,6 +123,7 @@ def report_markdown(result: EvalResult, cases: list[tuple[str, str]],
     case of the test set."""
     skipped = {k: v for k, v in result.skipped.items() if v}
     tables = [line for key in result.error_keys for line in error_tables(result.methods, key)]
+    tables += bop_tables(result.methods)
     figures = [line for method, name in overlays.items() for line in (
         f"Overlays, {method} (best, median and worst case per occlusion bin):", "",
         f"![overlays {method}]({name})", "")]

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from eval.bop_summary import BOPSummary  # noqa: E402
 from eval.markdown import report_markdown  # noqa: E402
 from eval.metrics import accuracy_curve, vocap_auc  # noqa: E402
 from eval.overlay import overlay_figure  # noqa: E402
@@ -38,11 +39,13 @@ def method_colours(methods: list[str]) -> dict[str, str]:
     return colours
 
 
-def write_report(out: Path, test: TestSet, scores: list[Score]) -> dict:
-    """Compute the result of ``scores`` on ``test`` and write every output into ``out``;
-    returns metrics.json's per-method summaries (method -> error kind -> statistics)."""
+def write_report(out: Path, test: TestSet, scores: list[Score],
+                 bop: dict[str, BOPSummary] | None = None) -> dict:
+    """Compute the result of ``scores`` (and the methods' BOP scores ``bop``, when given) on
+    ``test`` and write every output into ``out``; returns metrics.json's per-method summaries
+    (method -> error kind, and ``bop`` -> statistics)."""
     result = evaluation_result(test.identity.to_dict(), test.description,
-                               [c.occlusion for c in test.cases], test.skipped, scores)
+                               [c.occlusion for c in test.cases], test.skipped, scores, bop)
     out.mkdir(parents=True, exist_ok=True)
     overlays = {}
     for i, m in enumerate(result.methods):

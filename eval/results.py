@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from eval.binning import FINE_BINS, PAPER_BINS, BinStats, bin_errors, clip_occlusion, describe
+from eval.bop_summary import BOPSummary
 from eval.metrics import ADD_MAX, vocap_auc
 from sim.dataset.instances import OCCLUDERS
 
@@ -115,13 +116,15 @@ class ErrorSummary:
 @dataclass(frozen=True)
 class MethodSummary:
     """A method's ErrorSummary per error kind (``rot_err_deg``, and ``rot_err_sym_deg`` for
-    a symmetric object)."""
+    a symmetric object), and its BOP scores when computed (under ``bop`` in metrics.json)."""
 
     method: str
     errors: dict[str, ErrorSummary]
+    bop: BOPSummary | None = None
 
     def to_json(self) -> dict:
-        return {k: s.to_json() for k, s in self.errors.items()}
+        out = {k: s.to_json() for k, s in self.errors.items()}
+        return out if self.bop is None else {**out, "bop": self.bop.to_json()}
 
 
 @dataclass(frozen=True)
@@ -180,13 +183,15 @@ def summarise(scores: list[Score], key: str) -> ErrorSummary:
 
 
 def evaluation_result(identity: dict, test_data: str, occlusion: list[float],
-                      skipped: dict[str, int], scores: list[Score]) -> EvalResult:
-    """Every method's summary over its scores (in the order the methods first appear); the
-    symmetry-aware error is summarised for an object with a declared symmetry."""
+                      skipped: dict[str, int], scores: list[Score],
+                      bop: dict[str, BOPSummary] | None = None) -> EvalResult:
+    """Every method's summary over its scores (in the order the methods first appear), with
+    its BOP scores from ``bop`` (method -> BOPSummary) when given; the symmetry-aware error
+    is summarised for an object with a declared symmetry."""
     keys = ROTATION_ERRORS if identity["symmetry"]["kind"] != "none" else ROTATION_ERRORS[:1]
     methods = list(dict.fromkeys(s.method for s in scores))
     summaries = tuple(MethodSummary(m, {k: summarise([s for s in scores if s.method == m], k)
-                                        for k in keys}) for m in methods)
+                                        for k in keys}, (bop or {}).get(m)) for m in methods)
     clipped = clip_occlusion(occlusion)[1]
     below = int(sum(o < 0 for o in occlusion))
     return EvalResult(identity, test_data, len(occlusion), dict(skipped), below,

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eval.bop_model import BOPObject
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError, dataset_object, read_manifest, ycbv_class_id, ycbv_model
 from learn.segments import centroid, stored_points, visible_points
@@ -51,6 +52,14 @@ class ShardFrameRef:
                 raise DataError(f"{self.shard}: no rgb stored (needed for overlays)")
             return h5["rgb"][self.frame], frame_K(h5, self.frame)
 
+    def depth(self) -> np.ndarray:
+        """(H, W) float32 z-depth in metres, 0 = none (for VSD)."""
+        with open_shard(self.shard) as h5:
+            if "depth" not in h5:
+                raise DataError(f"{self.shard}: no depth stored (VSD needs it)")
+            return h5["depth"][self.frame].astype(np.float32) * np.float32(
+                h5.attrs["depth_scale"])
+
 
 @dataclass(frozen=True)
 class YCBVFrameRef:
@@ -66,6 +75,10 @@ class YCBVFrameRef:
     def image(self) -> Image:
         frame = YCBVideo(self.root).read_frame(self.frame_id)
         return frame.color, frame.K
+
+    def depth(self) -> np.ndarray:
+        """(H, W) float32 z-depth in metres, 0 = none (for VSD)."""
+        return YCBVideo(self.root).read_frame(self.frame_id).depth
 
 
 @dataclass(frozen=True)
@@ -88,6 +101,12 @@ class BOPInstanceRef:
         data = BOPSplit(self.root, self.split)
         return data.rgb(self.scene_id, self.im_id), data.camera(self.scene_id, self.im_id)[0]
 
+    def depth(self) -> np.ndarray:
+        """(H, W) float32 z-depth in metres, 0 = none (for VSD)."""
+        from sim.formats.bop_reader import BOPSplit
+
+        return BOPSplit(self.root, self.split).depth_m(self.scene_id, self.im_id)
+
 
 CaseRef = ShardFrameRef | YCBVFrameRef | BOPInstanceRef
 
@@ -99,7 +118,10 @@ class Case:
     PoseCNN missed the object); pose (4, 4): ground truth; group: the sweep level;
     occluder: how a sweep frame reached its level (``none``, ``resting``, ``floating``; ""
     when not recorded); baselines: method name -> (4, 4) pose of another method (PoseCNN) for
-    this case, None where that method produced none."""
+    this case, None where that method produced none; K (3, 3) and size (width, height): the
+    image's camera; bop_id: (scene_id, im_id, gt_id), the instance in BOP's numbering (of
+    ``sim-export --format bop`` for our shards: frame n of the dataset is image n % 1000 of
+    scene n // 1000, its instances numbered in the shard's order)."""
 
     ref: CaseRef
     occlusion: float
@@ -109,6 +131,9 @@ class Case:
     group: str = ""
     baselines: dict[str, np.ndarray | None] = field(default_factory=dict)
     occluder: str = ""
+    K: np.ndarray | None = None
+    size: tuple[int, int] | None = None
+    bop_id: tuple[int, int, int] | None = None
 
     @property
     def has_input(self) -> bool:
@@ -125,17 +150,23 @@ class Case:
 @dataclass
 class TestSet:
     """The cases of one object, the identity of the object frame they are in, the model
-    points (for ADD), skipped counts by reason."""
+    points (for ADD), skipped counts by reason, and the object as BOP's errors see it (None:
+    BOP scores cannot be computed)."""
 
     cases: list[Case]
     identity: ObjectIdentity
     model_points: np.ndarray
     skipped: dict[str, int]
     description: str
+    bop_object: BOPObject | None = None
 
     def image_of(self, case: Case) -> Image:
         """The case's (H, W, 3) uint8 RGB image and its (3, 3) K (for overlays)."""
         return case.ref.image()
+
+
+#: frames per scene folder of ``sim-export --format bop`` (its default), for BOP's image ids
+EXPORT_FRAMES_PER_SCENE = 1000
 
 
 def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
@@ -146,23 +177,30 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
         raise DataError(f"--translation {translation}: synthetic data has gt or centroid")
     manifest = read_manifest(root)
     asset, asset_source = dataset_object(manifest, object_name)
-    cases = []
-    for shard in manifest["shards"]:
+    cases, first = [], 0  # first: the dataset's number of the shard's first frame
+    for shard in sorted(manifest["shards"], key=lambda s: s["name"]):
         path = Path(root) / shard["name"]
         with open_shard(path) as h5:
             t = read_instances(h5)
             occluders = frame_occluders(t)
+            size = (int(h5.attrs["width"]), int(h5.attrs["height"]))
             for r in np.flatnonzero((t["class_id"] == asset.class_id) & t["is_target"]):
                 frame, pose = int(t["frame"][r]), t["pose"][r].astype(np.float64)
                 pts = stored_points(h5["instances/points"], t["points_offsets"], r).astype(
                     np.float64)
                 centre = pose[:3, 3] if translation == "gt" else centroid(pts)
+                n = first + frame
+                gt_id = int(np.count_nonzero(t["frame"][:r] == frame))
                 cases.append(Case(ShardFrameRef(path, frame), float(t["occlusion"][r]), pts,
-                                  centre, pose, group, occluder=occluders.get(frame, "")))
+                                  centre, pose, group, occluder=occluders.get(frame, ""),
+                                  K=np.asarray(frame_K(h5, frame), float), size=size,
+                                  bop_id=(n // EXPORT_FRAMES_PER_SCENE,
+                                          n % EXPORT_FRAMES_PER_SCENE, gt_id)))
+        first += int(shard["frames"])
     if not cases:
         raise DataError(f"--data {root}: no target instances of {asset.name}")
     return TestSet(cases, ObjectIdentity.of_asset(asset, asset_source), asset.model_points, {},
-                   f"synthetic {root}")
+                   f"synthetic {root}", BOPObject.of_asset(asset))
 
 
 def sweep_levels(root: str | Path) -> list[tuple[float, Path]] | None:
@@ -182,7 +220,7 @@ def synthetic_test_set(root: str | Path, object_name: str, translation: str = "g
         return shard_test_set(root, object_name, translation)
     parts = [shard_test_set(d, object_name, translation, f"O={lv:.2f}") for lv, d in levels]
     return TestSet([c for p in parts for c in p.cases], parts[0].identity,
-                   parts[0].model_points, {}, f"sweep {root}")
+                   parts[0].model_points, {}, f"sweep {root}", parts[0].bop_object)
 
 
 def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyframe",
@@ -234,11 +272,14 @@ def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyfram
         occlusion = next(r["occlusion"] for r in occ[fid] if r["class_id"] == cid)
         baselines = ({} if result is None else
                      {"PoseCNN": detected, "PoseCNN+ICP": result.pose_of(cid, icp=True)})
+        scene, image = fid.split("/")
         cases.append(Case(YCBVFrameRef(data.root, fid), occlusion, pts.astype(np.float64),
                           None if t is None else np.asarray(t, float), pose,
-                          baselines=baselines))
+                          baselines=baselines, K=np.asarray(frame.K, float),
+                          size=(frame.depth.shape[1], frame.depth.shape[0]),
+                          bop_id=(int(scene), int(image), 0)))
     asset, asset_source = ycbv_model(data, cid)
     return TestSet(cases, ObjectIdentity.of_asset(asset, asset_source), asset.model_points,
                    {"target absent": absent},
                    f"YCB-Video {root} ({frame_list}, segmentation {segmentation}, "
-                   f"translation {translation})")
+                   f"translation {translation})", BOPObject.of_asset(asset))
