@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sim.annotate.amodal import crop_to_rle
-from sim.annotate.depth_noise import DepthNoise
+from sim.annotate.depth_models import DepthModel
 from sim.annotate.occlusion import (
     SilhouetteCounts,
     count_silhouettes,
@@ -40,7 +40,12 @@ DEPTH_SCALE = 1e-4  # metres per uint16 unit (YCB-Video's factor_depth 10000)
 @dataclass(frozen=True)
 class Appearance:
     """How views look and what they keep, fixed for a shard: RGB or not, flat or ``realistic``
-    shading, Kinect-style ``depth_noise`` or none, amodal masks or not.
+    shading, a depth sensor model (``depth_noise``, sim/annotate/depth_models.py) or none,
+    amodal masks or not.
+
+    A model that ``uses_colour`` (structured-light's dark-surface holes) gets the view's flat
+    colour: the RGB image when it is flat, else a flat colour pass rendered for it alone (with
+    realistic shading or without rgb among the modalities).
 
     The two generators feed what only changes a view's appearance: ``lights_rng`` the
     realistic lights (fixed lights without it), ``noise_rng`` the depth noise (needed with
@@ -50,7 +55,7 @@ class Appearance:
 
     rgb: bool = True
     realistic: bool = False
-    depth_noise: DepthNoise | None = None
+    depth_noise: DepthModel | None = None
     amodal: bool = False
     lights_rng: np.random.Generator | None = None
     noise_rng: np.random.Generator | None = None
@@ -89,8 +94,8 @@ class SceneViews:
     with ``load``. ``meshes`` (asset name -> render mesh of the renderer's context) is a cache
     that outlives this object when given (a worker's, across shards).
 
-    ``timings`` accumulates seconds per stage (rgb, instances, silhouettes, annotation) over
-    all views rendered, for the benchmarks.
+    ``timings`` accumulates seconds per stage (rgb, instances, depth noise, silhouettes,
+    annotation) over all views rendered, for the benchmarks.
     """
 
     def __init__(self, renderer: Renderer, appearance: Appearance = DEFAULT_APPEARANCE,
@@ -195,8 +200,13 @@ class SceneViews:
                 colour = self.renderer.rgb(T_world_cam, realistic=look.realistic)
         with self._timed("instances+depth"):
             instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
-            if look.depth_noise is not None:
-                depth_m = look.depth_noise.apply(depth_m, K, look.noise_rng)
+        if look.depth_noise is not None:
+            with self._timed("depth noise"):
+                flat = None
+                if look.depth_noise.uses_colour:
+                    flat = colour if look.rgb and not look.realistic else self.renderer.rgb(
+                        T_world_cam)
+                depth_m = look.depth_noise.apply(depth_m, K, look.noise_rng, flat)
         T_cam_world = np.linalg.inv(T_world_cam)
         poses = T_cam_world[None] @ poses_world
         with self._timed("silhouettes"):

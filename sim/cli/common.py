@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from sim.annotate.depth_models import DEPTH_NOISE_MODELS
+
 
 def add_generate_flags(parser: argparse.ArgumentParser) -> None:
     """sim-generate's options. Every default is None: unset flags leave the config file's."""
@@ -20,7 +22,12 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
     add("--assets", metavar="DIR", help="YCB-Video or BOP models folder beside the built-ins")
     add("--modalities", metavar="LIST",
         help="some of rgb,depth,instance,points,amodal (default all but amodal)")
-    add("--depth-noise", action="store_const", const=True, help="add Kinect-style depth noise")
+    add("--depth-noise", nargs="?", const="structured-light", choices=DEPTH_NOISE_MODELS,
+        metavar="MODEL",
+        help="depth sensor model: none (default), structured-light (the flag alone: shadows "
+             "beside near surfaces, holes on dark surfaces, disparity steps, axial noise; "
+             "fitted to real frames) or edge-dropout (axial noise, random drops at edges and "
+             "grazing angles: the model of datasets made before the choice)")
     add("--shading", choices=["flat", "realistic"], help="RGB shading (default flat)")
     add("--support", choices=["random", "table", "bin"], help="what objects rest on")
     add("--max-points", type=int, help="points stored per target segment (default 2048)")

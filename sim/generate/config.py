@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Literal
 
+from sim.annotate.depth_models import DepthNoiseName
 from sim.control.request import OccluderMode
 from sim.core.bins import OcclusionVariant
 from sim.core.camera import CAMERA_SETS, Intrinsics, camera_choices
@@ -26,6 +27,7 @@ MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
 DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
 DEFAULT_CAMERA = "ycbv1"
+OLD_DEPTH_NOISE = {"none": False, "edge-dropout": True}  # depth_noise as data_config records it
 
 
 Shading = Literal["flat", "realistic"]
@@ -45,7 +47,7 @@ class GenerateConfig:
     distractors: tuple[int, int] = (3, 8)
     assets: str | None = None
     modalities: tuple[str, ...] = DEFAULT_MODALITIES
-    depth_noise: bool = False
+    depth_noise: DepthNoiseName = "none"  # sim/annotate/depth_models.py; true = edge-dropout
     shading: Shading = "flat"
     support: Support = "random"
     max_points: int = 2048
@@ -60,6 +62,8 @@ class GenerateConfig:
     camera: str = DEFAULT_CAMERA  # ycbv1, ycbv2, ycbv (each scene one of both) or a file
 
     def __post_init__(self):
+        if isinstance(self.depth_noise, bool):  # configs and manifests before the named models
+            object.__setattr__(self, "depth_noise", "edge-dropout" if self.depth_noise else "none")
         if self.assets is not None:  # recorded absolute, so readers find it from anywhere
             object.__setattr__(self, "assets", str(Path(self.assets).resolve()))
         if self.frames < 1:
@@ -84,6 +88,7 @@ class GenerateConfig:
                                      ("--occlusion-variant", self.occlusion_variant,
                                       OcclusionVariant),
                                      ("--occluder", self.occluder, OccluderMode),
+                                     ("--depth-noise", self.depth_noise, DepthNoiseName),
                                      ("--compression", self.compression, ImageCodec)):
             check_choice(flag, value, literal, ConfigError)
         if not self.objects:
@@ -121,6 +126,9 @@ class GenerateConfig:
             d.pop("camera")
         elif self.camera not in CAMERA_SETS:
             d["camera"] = asdict(camera_choices(self.camera)["file"])
+        # the two models from before the named ones are recorded as the flag was, false and
+        # true, so that their datasets keep their hash
+        d["depth_noise"] = OLD_DEPTH_NOISE.get(self.depth_noise, self.depth_noise)
         return d
 
     def cameras(self) -> dict[str, Intrinsics]:

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.annotate.depth_models import describe
 from sim.core.errors import ConfigError
 from sim.dataset.shards import check_shard, shard_name, sidecar_path, temporary_path
 from sim.generate.config import GenerateConfig
@@ -143,6 +144,7 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "command": command,
         "config": config.data_config(),
         "config_hash": config.hash(),
+        "depth_noise_model": describe(config.depth_noise),
         "frames": config.frames,
         "frames_per_shard": config.frames_per_shard,
         "compression": config.compression,

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.annotate.depth_noise import DepthNoise
+from sim.annotate.depth_models import depth_noise_model, describe
 from sim.annotate.views import DEPTH_SCALE, Appearance, SceneViews, View
 from sim.assets import Catalog, load_catalog
 from sim.control.controller import ControlRecord, OcclusionController
@@ -99,7 +99,8 @@ def appearance(config: GenerateConfig, streams: ShardStreams) -> Appearance:
     """The Appearance of every view of a shard: what ``--modalities``, ``--shading`` and
     ``--depth-noise`` ask for, drawing from the shard's own lights and noise streams."""
     return Appearance(rgb="rgb" in config.modalities, realistic=config.shading == "realistic",
-                      depth_noise=DepthNoise() if config.depth_noise else None,
+                      depth_noise=None if config.depth_noise == "none"
+                      else depth_noise_model(config.depth_noise),
                       amodal="amodal" in config.modalities, lights_rng=streams.lights,
                       noise_rng=streams.depth_noise)
 
@@ -148,6 +149,7 @@ def shard_attrs(config: GenerateConfig, size: tuple[int, int], catalog: Catalog,
         "config": json.dumps(config.data_config()),
         "config_hash": config.hash(),
         "physics": json.dumps(PhysicsSettings().to_json()),
+        "depth_noise_model": json.dumps(describe(config.depth_noise)),
         "seed": config.seed,
         "shard": k,
     }

@@ -25,5 +25,14 @@ def test_flags_win_over_the_file():
     args = parser().parse_args(["--objects", "drill,clamp", "--seed", "3", "--depth-noise",
                                 "--occlusion", "0.2:0.4", "--distractors", "1:2"])
     config = build_config({"objects": "banana", "seed": 7}, generate_options(args))
-    assert config.objects == ("drill", "clamp") and config.seed == 3 and config.depth_noise
+    assert config.objects == ("drill", "clamp") and config.seed == 3
+    assert config.depth_noise == "structured-light"  # the flag alone
     assert config.occlusion == (0.2, 0.4) and config.distractors == (1, 2)
+
+
+def test_depth_noise_takes_a_model_name():
+    for flags, model in ((["--depth-noise", "edge-dropout"], "edge-dropout"),
+                         (["--depth-noise", "none"], "none"), ([], "none")):
+        options = generate_options(parser().parse_args(flags))
+        assert build_config({}, options).depth_noise == model
+    assert build_config({"depth_noise": True}, {}).depth_noise == "edge-dropout"  # old files

@@ -57,3 +57,25 @@ def test_assets_are_recorded_absolute_so_readers_find_them_from_anywhere(tmp_pat
     assert config.assets == str((tmp_path / "models").resolve())
     assert config.data_config()["assets"] == config.assets
     assert GenerateConfig().assets is None
+
+
+def test_depth_noise_is_a_named_model_and_old_datasets_keep_their_hash():
+    """Hashes of datasets made when --depth-noise was a switch (false and true)."""
+    old = {GenerateConfig(): "d6a83665763dc819",
+           GenerateConfig(depth_noise=True): "d2761432d3a421e9",
+           GenerateConfig(objects=("011_banana",), seed=3, depth_noise=True,
+                          shading="realistic"): "ab40ca0d78299f65"}
+    for config, pinned in old.items():
+        assert config.hash() == pinned
+    assert GenerateConfig(depth_noise=True).depth_noise == "edge-dropout"
+    assert GenerateConfig(depth_noise=False).depth_noise == "none"
+    assert GenerateConfig(depth_noise="edge-dropout").hash() == "d2761432d3a421e9"
+    assert GenerateConfig(depth_noise="edge-dropout").data_config()["depth_noise"] is True
+    assert GenerateConfig().data_config()["depth_noise"] is False
+    sl = GenerateConfig(depth_noise="structured-light")
+    assert sl.data_config()["depth_noise"] == "structured-light"
+    assert sl.hash() not in old.values()
+    assert GenerateConfig(**sl.data_config()) == sl  # a manifest's config reads back
+    with pytest.raises(ConfigError, match="^--depth-noise: expected none, edge-dropout or "
+                                          "structured-light, got kinect$"):
+        GenerateConfig(depth_noise="kinect")

@@ -219,3 +219,21 @@ def test_ray_backend_gives_the_local_dataset(reference, tmp_path):
     out = tmp_path / "ray"
     assert generate(out, "--backend", "ray") == 0
     assert_same(arrays(reference), arrays(out))
+
+
+def test_the_depth_noise_model_is_recorded_in_the_manifest_and_shards(reference, tmp_path):
+    from sim.annotate.depth_models import describe
+
+    assert json.loads((reference / "manifest.json").read_text())["depth_noise_model"] == {
+        "name": "none", "params": {}}
+    out = tmp_path / "sl"
+    assert generate(out, "--frames", "4", "--depth-noise", "structured-light") == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["config"]["depth_noise"] == "structured-light"
+    assert manifest["depth_noise_model"] == describe("structured-light")
+    assert manifest["depth_noise_model"]["params"]["baseline_right_m"] > 0
+    with open_shard(out / "shard-00000.h5") as h5, \
+            open_shard(reference / "shard-00000.h5") as ref:
+        assert json.loads(h5.attrs["depth_noise_model"]) == manifest["depth_noise_model"]
+        np.testing.assert_array_equal(h5["instance"][()], ref["instance"][()])  # same views
+        assert (h5["depth"][()] == 0).sum() > (ref["depth"][()] == 0).sum()  # bands, holes

@@ -1,0 +1,124 @@
+"""A structured-light depth sensor (Kinect v1 / Asus Xtion kind), its depth registered to the
+colour camera, with parameters fitted to real frames (studies/12_sensor_fit/README.md).
+
+What it does to a rendered (H, W) z-depth, in this order:
+
+1. Shadows. The colour camera sits between the projector and the IR camera, so a point it
+   sees is lost when the projector cannot light it or the IR camera cannot see it: a band of
+   missing depth beside every near surface, on both sides, of width
+   fx * b * (1/z_near - 1/z_far) for the viewpoint b metres to that side, plus ``edge_px``
+   pixels more on the far surface (the matching window's margin at a discontinuity).
+   Disparity-space rule, per row: a second viewpoint ``baseline_right_m`` to the right sees
+   pixel u at column u - fx b / z; u is shadowed where a pixel to its right lands at a
+   smaller or equal column (it is nearer and covers u from there). A reversed running minimum
+   per row; the viewpoint to the left, ``baseline_left_m``, mirrors it with a running maximum.
+   Pixels without depth (background) shadow nothing.
+2. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
+   probability ``dark_missing`` * exp(-L / ``dark_scale``), drawn from the generator. Without
+   a colour image this step is skipped.
+3. Axial noise: Gaussian, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 metres (Nguyen, Izadi and
+   Lovell 2012; ``DepthNoise.axial_sigma``).
+4. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
+   depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
+
+float32 throughout; about 5 ms a 640x480 frame on one core (the study's timing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from sim.annotate.depth_noise import DepthNoise
+from sim.core.camera import Intrinsics
+
+
+@dataclass(frozen=True)
+class StructuredLight:
+    """The fitted sensor (studies/12_sensor_fit/README.md); ``apply`` adds its artefacts."""
+
+    baseline_right_m: float = 0.042  # the viewpoint right of the colour camera: bands on the
+    #                                  left of near surfaces
+    baseline_left_m: float = 0.029  # the viewpoint to its left: bands on their right
+    edge_px: int = 3  # missing pixels added to each band on the far surface
+    dark_missing: float = 0.23  # probability of missing depth at luminance 0
+    dark_scale: float = 18.0  # luminance over which that probability falls by e
+    inverse_depth_step: float = 0.0029  # 1/m: quantisation of 1/z
+
+    name = "structured-light"
+    uses_colour = True
+
+    def params(self) -> dict:
+        return asdict(self)
+
+    def apply(self, depth: np.ndarray, K: Intrinsics, rng: np.random.Generator,
+              colour: np.ndarray | None = None) -> np.ndarray:
+        """(H, W) float32 z-depth in metres (0 = none) and optional (H, W, 3) uint8 RGB of the
+        same view -> (H, W) float32 sensor depth, 0 where missing."""
+        z = np.asarray(depth, np.float32)
+        valid = z > 0
+        lost = self.shadows(z, valid, K.fx)
+        if colour is not None:
+            lost |= self.dark(colour, rng)
+        noisy = standard_normal(z.shape, rng)
+        noisy *= DepthNoise.axial_sigma(z)
+        noisy += z
+        lost |= ~valid | (noisy <= 0)
+        noisy[lost] = 1.0
+        # 1/z to the nearest level k step, then back: z = 1 / (k step)
+        levels = np.rint(np.float32(1.0 / self.inverse_depth_step) / noisy)
+        np.maximum(levels, 1.0, out=levels)
+        levels *= np.float32(self.inverse_depth_step)
+        out = np.reciprocal(levels, out=levels)
+        out[lost] = 0.0
+        return out
+
+    def shadows(self, z: np.ndarray, valid: np.ndarray, fx: float) -> np.ndarray:
+        """(H, W) bool: the pixels of float32 depth ``z`` (``valid`` where > 0) that either
+        viewpoint cannot see, each band widened by ``edge_px`` on its far side."""
+        inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
+        lost = covered_from_left(inv, valid, fx * self.baseline_left_m, self.edge_px)
+        # the viewpoint on the right is the one on the left of the mirrored rows
+        lost |= covered_from_left(inv[:, ::-1], valid[:, ::-1], fx * self.baseline_right_m,
+                                  self.edge_px)[:, ::-1]
+        return lost
+
+    def dark(self, colour: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``."""
+        table = (self.dark_missing * np.exp(-np.arange(256) / self.dark_scale)).astype(
+            np.float32)
+        p = cv2.LUT(cv2.cvtColor(np.ascontiguousarray(colour), cv2.COLOR_RGB2GRAY), table)
+        return rng.random(p.shape, dtype=np.float32) < p
+
+
+def standard_normal(shape: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
+    """(H, W) float32 standard normal samples: OpenCV's generator (a quarter of numpy's cost),
+    seeded with one draw of ``rng``, so that the result depends on ``rng`` alone."""
+    cv2.setRNGSeed(int(rng.integers(2**31)))
+    out = np.empty(shape, np.float32)
+    cv2.randn(out, 0.0, 1.0)
+    return out
+
+
+def covered_from_left(inv_z: np.ndarray, valid: np.ndarray, shift: float, edge_px: int
+                      ) -> np.ndarray:
+    """(H, W) bool: the pixels a viewpoint ``shift`` / fx metres to the left cannot see, plus
+    ``edge_px`` more to the right of each such run. inv_z: (H, W) float32 1/z (1/m), valid:
+    (H, W) bool, shift: fx times that baseline (pixel metres).
+
+    The viewpoint sees pixel u at column u + shift / z; u is covered where a pixel to its left
+    lands at a larger or equal column (a running maximum per row). Invalid pixels cover none.
+    """
+    seen = np.multiply(inv_z, np.float32(shift))
+    seen += np.arange(seen.shape[1], dtype=np.float32)
+    seen[~valid] = -np.inf
+    cover = np.maximum.accumulate(seen, axis=1)
+    shadow = np.zeros(valid.shape, bool)
+    np.greater_equal(cover[:, :-1], seen[:, 1:], out=shadow[:, 1:])
+    shadow &= valid
+    grown = shadow.copy()
+    for k in range(1, edge_px + 1):
+        grown[:, k:] |= shadow[:, :-k]
+    return grown

@@ -1,0 +1,93 @@
+"""The structured-light model: shadow bands of the width the baselines give, on the right
+side, quantised levels, dark-surface holes, seeded, float32."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.annotate.depth_stats import missing_bands
+from sim.annotate.structured_light import StructuredLight, standard_normal
+from sim.core.camera import Intrinsics
+
+K = Intrinsics.ycbv()
+
+
+def step_edge(z_near: float = 1.0, z_far: float = 2.0) -> np.ndarray:
+    """(48, 640) float32: a far plane with a near strip over columns 300-399."""
+    z = np.full((48, 640), z_far, np.float32)
+    z[:, 300:400] = z_near
+    return z
+
+
+@pytest.mark.parametrize("z_near, z_far", [(1.0, 2.0), (0.7, 1.1)])
+def test_a_step_edge_gets_a_band_of_the_baselines_width_on_each_side(z_near, z_far):
+    model = StructuredLight()
+    out = model.apply(step_edge(z_near, z_far), K, np.random.default_rng(0))
+    bands = missing_bands(out)
+    gap = 1 / z_near - 1 / z_far
+    left = bands.width[~bands.near_left]  # left of the strip: cast from the right viewpoint
+    right = bands.width[bands.near_left]
+    assert len(left) == len(right) == 48
+    assert np.all(np.abs(left - (K.fx * model.baseline_right_m * gap + model.edge_px)) <= 1)
+    assert np.all(np.abs(right - (K.fx * model.baseline_left_m * gap + model.edge_px)) <= 1)
+    assert np.all(bands.col[~bands.near_left] + left == 300)  # it ends at the near strip
+    assert np.all(bands.col[bands.near_left] == 400)
+
+
+def test_one_viewpoint_shadows_one_side_only():
+    model = StructuredLight(baseline_left_m=0.0, edge_px=0)
+    lost = model.shadows(step_edge(), step_edge() > 0, K.fx)
+    assert lost[:, 400:].sum() == 0
+    width = K.fx * model.baseline_right_m * 0.5
+    assert np.all(np.abs(lost[:, :300].sum(axis=1) - width) <= 1)
+
+
+def test_background_without_depth_shadows_nothing():
+    z = np.full((8, 640), 2.0, np.float32)
+    z[:, 300:400] = 0.0
+    out = StructuredLight().apply(z, K, np.random.default_rng(0))
+    np.testing.assert_array_equal(out == 0, z == 0)
+
+
+def test_depths_take_only_the_quantised_levels():
+    model = StructuredLight()
+    z = np.linspace(0.5, 3.0, 640 * 8, dtype=np.float32).reshape(8, 640)
+    out = model.apply(z, K, np.random.default_rng(1))
+    k = 1.0 / (out[out > 0].astype(np.float64) * model.inverse_depth_step)
+    assert np.abs(k - np.round(k)).max() < 1e-3
+    step = model.inverse_depth_step  # the levels of 0.45 to 3.1 m (noise included), no others
+    assert len(np.unique(out[out > 0])) <= 1 / (0.45 * step) - 1 / (3.1 * step) < 0.2 * out.size
+
+
+def test_axial_noise_keeps_its_spread_under_quantisation():
+    out = StructuredLight().apply(np.full((200, 640), 1.0, np.float32), K,
+                                  np.random.default_rng(2))
+    sigma = 0.0012 + 0.0019 * 0.6 ** 2  # 1.9 mm at 1 m; quantised to 2.9 mm levels
+    assert abs(out.mean() - 1.0) < 5e-4
+    assert sigma < out.std() < 1.3 * sigma
+
+
+def test_a_dark_patch_loses_depth_and_a_bright_one_keeps_it():
+    model = StructuredLight()
+    z = np.full((100, 200), 1.0, np.float32)
+    colour = np.full((100, 200, 3), 255, np.uint8)
+    colour[:, :100] = 0
+    out = model.apply(z, K, np.random.default_rng(3), colour)
+    dark_lost = (out[:, :100] == 0).mean()
+    assert abs(dark_lost - model.dark_missing) < 0.02
+    assert (out[:, 100:] == 0).sum() == 0
+    assert (model.apply(z, K, np.random.default_rng(3)) == 0).sum() == 0  # no colour: no holes
+
+
+def test_seeded_and_float32():
+    z = step_edge()
+    colour = np.random.default_rng(0).integers(0, 60, (*z.shape, 3), dtype=np.uint8)
+    a = StructuredLight().apply(z, K, np.random.default_rng(5), colour)
+    b = StructuredLight().apply(z, K, np.random.default_rng(5), colour)
+    c = StructuredLight().apply(z, K, np.random.default_rng(6), colour)
+    assert a.dtype == np.float32 and a.shape == z.shape
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    n = standard_normal((300, 400), np.random.default_rng(0))
+    assert n.dtype == np.float32 and abs(n.mean()) < 0.01 and abs(n.std() - 1) < 0.01
