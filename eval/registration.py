@@ -35,7 +35,37 @@ def read_registration(path: str | Path) -> dict:
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise DataError(f"--registration {path}: expected the registration.json of "
                         f"sim-assets register ({exc.__class__.__name__})") from exc
+    doc["folder"] = str(Path(path).parent)  # the registered copy's model folder
     return doc
+
+
+def registered_side(ident: ObjectIdentity, registration: dict) -> str | None:
+    """Which model of ``registration`` the test object is: "registered" (the copy in the
+    built-in frame), "scan" (the scan in its own frame) or None. By the points hashes, else,
+    for a model whose points were sampled anew (a BOP export's PLY of it, e.g. sim-annotate's
+    dataset), by the surface (``ObjectIdentity.frame_mismatch``) against the registered copy
+    in registration.json's folder and that copy moved back to the scan's frame."""
+    if ident.points_hash == registration["registered_points_hash"]:
+        return "registered"
+    if ident.points_hash == registration["scan_points_hash"]:
+        return "scan"
+    folder = Path(registration.get("folder", ""))
+    if ident.points is None or not (folder / "textured.obj").is_file():
+        return None
+    from sim.assets.loader import load_ycbv_model
+
+    copy = load_ycbv_model(folder, ident.class_id)
+    T_inv = np.linalg.inv(np.asarray(registration["transform"], float))
+    scan_mesh = copy.mesh.copy()
+    scan_mesh.apply_transform(T_inv)
+    scan_points = np.asarray(copy.model_points) @ T_inv[:3, :3].T + T_inv[:3, 3]
+    for side, points, mesh in (("registered", copy.model_points, copy.mesh),
+                               ("scan", scan_points, scan_mesh)):
+        other = ObjectIdentity(copy.name, copy.class_id, side, "", ident.symmetry,
+                               np.asarray(points, np.float32), mesh)
+        if other.frame_mismatch(ident) is None:
+            return side
+    return None
 
 
 def rotated_symmetry(symmetry: dict, R: np.ndarray) -> dict:
@@ -52,7 +82,12 @@ def in_registered_frame(test: TestSet, registration: dict, translation: str) -> 
     ident = test.identity
     if ident.points_hash == registration["registered_points_hash"]:
         return test
-    if ident.points_hash != registration["scan_points_hash"]:
+    side = registered_side(ident, registration)
+    if side == "registered":  # sampled anew: named and hashed as the copy
+        return replace(test, identity=replace(
+            ident, name=registration.get("name", ident.name),
+            points_hash=registration["registered_points_hash"]))
+    if side is None:
         raise DataError(f"--registration: the test data's {ident.name} ({ident.asset_source}) "
                         "is neither the registered scan nor its registered copy (points hash "
                         f"{ident.points_hash[:12]})")
@@ -74,7 +109,8 @@ def in_registered_frame(test: TestSet, registration: dict, translation: str) -> 
             shift = c.translation
         cases.append(replace(c, pose=pose, baselines=baselines, translation=shift))
     points = None if ident.points is None else np.asarray(ident.points) @ R.T + t
-    identity = ObjectIdentity(ident.name, ident.class_id, f"{ident.asset_source} (registered)",
+    identity = ObjectIdentity(registration.get("name", ident.name), ident.class_id,
+                              f"{ident.asset_source} (registered)",
                               registration["registered_points_hash"],
                               rotated_symmetry(ident.symmetry, R), points)
     return replace(test, cases=cases, identity=identity,

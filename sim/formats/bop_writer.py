@@ -122,7 +122,7 @@ class SceneFiles:
             return
         for name, content in (("scene_camera", self.camera), ("scene_gt", self.gt),
                               ("scene_gt_info", self.gt_info)):
-            (self.folder / f"{name}.json").write_text(_json_by_id(content))
+            (self.folder / f"{name}.json").write_text(json_by_id(content))
         self.folder = None
 
     def add(self, frame: DatasetFrame, silhouettes: Silhouettes) -> None:
@@ -178,7 +178,7 @@ class SceneFiles:
         return [decode_rle(t["amodal_rle"][off[r]:off[r + 1]], shape) for r in frame.rows]
 
 
-def _json_by_id(content: dict) -> str:
+def json_by_id(content: dict) -> str:
     """BOP's layout: one line per image id, keys as strings in id order."""
     lines = [f'  "{k}": {json.dumps(v, sort_keys=True)}' for k, v in sorted(content.items())]
     return "{\n" + ",\n".join(lines) + "\n}\n"
@@ -204,9 +204,9 @@ def write_models(folder: Path, assets) -> None:
         (folder / f"obj_{asset.class_id:06d}.ply").write_bytes(
             mesh.export(file_type="ply", encoding="ascii", vertex_normal=True))
         info[asset.class_id] = model_info(mesh, asset.symmetry)
-    (folder / "models_info.json").write_text(_json_by_id(info))
+    (folder / "models_info.json").write_text(json_by_id(info))
     # ids 1-21 are YCB-Video's classes in every class table of ours (sim/assets/class_table.py)
-    (folder / CLASS_NAMES).write_text(_json_by_id({a.class_id: YCBV_CLASSES.get(a.class_id, a.name)
+    (folder / CLASS_NAMES).write_text(json_by_id({a.class_id: YCBV_CLASSES.get(a.class_id, a.name)
                                                    for a in assets}))
 
 

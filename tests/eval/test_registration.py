@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from eval.registration import in_registered_frame, read_registration, rotated_symmetry
+from eval.registration import (
+    in_registered_frame,
+    read_registration,
+    registered_side,
+    rotated_symmetry,
+)
 from eval.testsets import Case, TestSet, YCBVFrameRef
 from learn.checkpoint import ObjectIdentity
 from learn.data import DataError
@@ -93,3 +98,29 @@ def test_a_file_that_is_not_a_registration_is_refused_by_flag(tmp_path):
     good = tmp_path / "g.json"
     good.write_text(json.dumps(REGISTRATION))
     assert read_registration(good)["name"] == "035_power_drill"
+
+
+def test_a_model_sampled_anew_is_recognised_by_its_surface(scan_scenes, ycb_sample, tmp_path):
+    """A BOP export's PLY of the scan (or of its registered copy) has other points than the
+    scan's, so no hash matches: the surface decides which side it is."""
+    import warnings
+
+    from sim.assets import load_catalog
+    from sim.assets.loader import load_models_folder
+    from sim.formats.bop_writer import write_models
+
+    registration = read_registration(scan_scenes[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the sample's missing textures
+        scan = load_catalog(ycb_sample).get("drill")
+        copy = load_catalog(scan_scenes[0].parent.parent).get("drill")
+        banana = load_catalog(ycb_sample).get("banana")
+    sides = {}
+    for label, asset in (("scan", scan), ("copy", copy), ("banana", banana)):
+        write_models(tmp_path / label, [asset])
+        (bop,) = load_models_folder(tmp_path / label)
+        ident = ObjectIdentity.of_asset(bop, label)
+        assert ident.points_hash not in (registration["scan_points_hash"],
+                                         registration["registered_points_hash"])
+        sides[label] = registered_side(ident, registration)
+    assert sides == {"scan": "scan", "copy": "registered", "banana": None}
