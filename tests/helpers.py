@@ -17,6 +17,8 @@ from sim.scene.clutter import Scene, SupportBox
 #: the repository's root, and the tests' data (copies of real files in their exact formats)
 ROOT = Path(__file__).resolve().parent.parent
 TEST_DATA = ROOT / "tests" / "data"
+#: three real RGB-D frames, their rough boxes and their annotation (its README)
+REAL_FRAMES = TEST_DATA / "real_frames"
 
 
 def box_asset(size, rgb=(200, 50, 50), name="box", class_id=30) -> Asset:

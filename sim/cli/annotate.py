@@ -56,13 +56,10 @@ def main(argv: list[str] | None = None) -> int:
         boxes = resolve_boxes(read_boxes(args.boxes, camera.intrinsics), catalog, objects)
         for frame_id in boxes:
             image_id(frame_id)
-        labelled = []
         total = sum(len(named) for named in boxes.values())
         with tqdm(total=total, desc="sim-annotate", unit="object") as bar:
-            for item, done in label_frames(args.frames, camera, boxes, catalog, args.starts,
-                                           args.seed):
-                labelled.append(item)
-                bar.update(done - bar.n)
+            labelled = list(label_frames(args.frames, camera, boxes, catalog, args.starts,
+                                         args.seed, lambda: bar.update(1)))
         write_bop_dataset(args.out, labelled, {
             "frames": str(args.frames), "boxes": str(args.boxes), "assets": args.assets,
             "starts": args.starts, "seed": args.seed})

@@ -3,7 +3,7 @@ computed against the real depth (``sim-annotate``'s work, without the files)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,10 +81,10 @@ def resolve_boxes(boxes: dict[str, dict[str, Box]], catalog: Catalog,
 
 
 def label_frames(frames_dir: Path, camera: CameraFile, boxes: dict[str, dict[str, Box]],
-                 catalog: Catalog, starts: int = 200, seed: int = 0
-                 ) -> Iterator[tuple[LabelledFrame, int]]:
-    """Each frame of ``boxes`` (full names) annotated, with the running count of instances."""
-    done = 0
+                 catalog: Catalog, starts: int = 200, seed: int = 0,
+                 on_instance: Callable[[], None] = lambda: None) -> Iterator[LabelledFrame]:
+    """Each frame of ``boxes`` (full names) annotated; ``on_instance`` is called after each
+    object (for a progress bar)."""
     assets = [catalog.get(n) for named in boxes.values() for n in named]
     silhouettes = Silhouettes({a.class_id: a for a in assets})
     try:
@@ -95,8 +95,8 @@ def label_frames(frames_dir: Path, camera: CameraFile, boxes: dict[str, dict[str
             for name, box in named.items():
                 instances.append(label_instance(frame, box, catalog.get(name), plane,
                                                 silhouettes, starts, seed))
-                done += 1
-            yield LabelledFrame(frame, plane, instances), done
+                on_instance()
+            yield LabelledFrame(frame, plane, instances)
     finally:
         silhouettes.close()
 
