@@ -1,6 +1,7 @@
 """BOP's pose errors, as the BOP toolkit defines them (thodan/bop_toolkit,
 ``bop_toolkit_lib/pose_error.py``, ``misc.py``, ``visibility.py``), and the BOP 2019+
-protocol's thresholds (``scripts/eval_bop19_pose.py``, ``scripts/eval_calc_scores.py``).
+protocol's thresholds (the toolkit's ``eval_bop19_pose.py`` and ``eval_calc_scores.py`` in
+its ``scripts`` folder).
 
 Units are ours, not the toolkit's millimetres: metres for points, translations, depth,
 diameters and ``delta``, pixels for MSPD, degrees for re. Every error is invariant to the unit

@@ -1,8 +1,8 @@
 """Which cases of a test set one method got right by BOP's errors: estimates matched to the
 cases as the BOP toolkit matches them, at every threshold (recalls and AR: eval/bop_summary.py).
 
-The procedure of thodan/bop_toolkit's ``scripts/eval_calc_errors.py``,
-``scripts/eval_calc_scores.py``, ``bop_toolkit_lib/pose_matching.py`` and ``score.py``
+The procedure of thodan/bop_toolkit's ``eval_calc_errors.py`` and ``eval_calc_scores.py``
+(its ``scripts`` folder), ``bop_toolkit_lib/pose_matching.py`` and ``score.py``
 (6D localisation, ``n_top = -1``), with the test set's cases as the targets:
 
 - per image, the estimates of the test object, by decreasing score (ties in file order), the
