@@ -171,7 +171,7 @@ def run_methods(checkpoints: list[str | Path], test: TestSet, seed: int = 0,
     for name, p in predictors:
         runs.append(model_run(name, checkpoint_model(p, seed), test))
     for spec in models:
-        name = spec.rpartition(":")[0].rpartition(".")[2]
+        name = Path(spec.rpartition(":")[0].removesuffix(".py")).name.rpartition(".")[2]
         while name in names:
             name += "'"
         names.add(name)

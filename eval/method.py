@@ -6,8 +6,9 @@ A **factory** ``factory(object_name, model_points) -> predict`` gets the test ob
 ``predict(segments) -> rotations``: ``segments`` a list of (P_i, 3) float32 arrays, the
 target's visible points in the camera frame, metres, with the translation estimate removed;
 ``rotations`` (len(segments), 3, 3), object to camera. ``eval-run --model pkg.module:factory``
-imports it (from the current folder too); our checkpoints are wrapped in the same interface
-(``checkpoint_model``) and every method is run and checked by ``predict_all``.
+(or ``path/to/file.py:factory``) imports it (from the current folder too); our checkpoints
+are wrapped in the same interface (``checkpoint_model``) and every method is run and checked
+by ``predict_all``.
 
 A model that raises, returns the wrong shape or a value that is not finite fails with a
 ``ModelError`` naming the method and the case.
@@ -16,6 +17,7 @@ A model that raises, returns the wrong shape or a value that is not finite fails
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -45,15 +47,24 @@ Factory = Callable[[str, np.ndarray], RotationModel]
 
 def load_factory(spec: str) -> Factory:
     """The factory named ``package.module:attribute`` (the current folder on the import
-    path); ModelError when the name is malformed, the module does not import or has no such
-    callable."""
-    module_name, _, attr = spec.partition(":")
+    path) or ``path/to/file.py:attribute``; ModelError when the name is malformed, the module
+    does not import or has no such callable."""
+    module_name, _, attr = spec.rpartition(":")
     if not module_name or not attr:
-        raise ModelError(f"--model {spec}: expected package.module:factory")
+        raise ModelError(f"--model {spec}: expected package.module:factory or "
+                         "path/to/file.py:factory")
     if str(Path.cwd()) not in sys.path:
         sys.path.insert(0, str(Path.cwd()))
     try:
-        module = importlib.import_module(module_name)
+        if module_name.endswith(".py"):
+            path = Path(module_name)
+            if not path.is_file():
+                raise FileNotFoundError(f"no file {path}")
+            module_spec = importlib.util.spec_from_file_location(path.stem, path)
+            module = importlib.util.module_from_spec(module_spec)
+            module_spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(module_name)
     except Exception as exc:  # a user's module can raise anything on import
         raise ModelError(f"--model {spec}: cannot import {module_name} "
                          f"({exc.__class__.__name__}: {exc})") from None

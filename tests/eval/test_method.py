@@ -17,14 +17,15 @@ def identities(segments):
     return np.stack([np.eye(3)] * len(segments))
 
 
-def test_a_factory_is_loaded_by_module_and_name():
-    factory = load_factory("examples.principal_axes:factory")
-    predict = factory("035_power_drill", np.zeros((10, 3), np.float32))
-    assert callable(predict)
+def test_a_factory_is_loaded_by_module_or_file_and_name():
+    for spec in ("examples.principal_axes:factory", "examples/principal_axes.py:factory"):
+        predict = load_factory(spec)("035_power_drill", np.zeros((10, 3), np.float32))
+        assert callable(predict)
 
 
 @pytest.mark.parametrize("spec, message", [
     ("examples.principal_axes", "expected package.module:factory"),
+    ("examples/none.py:factory", "cannot import examples/none.py (FileNotFoundError"),
     ("no_such_module_xyz:factory", "cannot import no_such_module_xyz (ModuleNotFoundError"),
     ("examples.principal_axes:nothing", "has no callable nothing"),
     ("examples.principal_axes:FLIPS", "has no callable FLIPS"),
