@@ -46,6 +46,14 @@ def image_key(case: Case) -> ImageKey:
     return case.group, case.bop_id[0], case.bop_id[1]
 
 
+def bop_object(test: TestSet) -> BOPObject:
+    """The test object as BOP's errors see it; DataError when the test set has none."""
+    if test.bop_object is None:
+        raise DataError(f"{test.description}: no BOP model of the object (BOP scores and "
+                        "results files need one)")
+    return test.bop_object
+
+
 def by_image(test: TestSet) -> dict[ImageKey, list[int]]:
     """Case indices by image, in case order."""
     images: dict[ImageKey, list[int]] = defaultdict(list)
@@ -95,7 +103,7 @@ def estimates_of(test: TestSet, poses: list[np.ndarray | None], seconds: float |
                  ) -> dict[ImageKey, list[BOPEstimate]]:
     """A method's estimates by image from its (4, 4) pose per case (None: none), each of
     score 1 and time ``seconds`` over the images with a pose (-1 when None)."""
-    obj_id = test.bop_object.obj_id if test.bop_object is not None else -1
+    obj_id = bop_object(test).obj_id
     produced = [(image_key(c), c, T) for c, T in zip(test.cases, poses) if T is not None]
     images = {key for key, _, _ in produced}
     per_image = -1.0 if seconds is None or not images else seconds / len(images)
@@ -142,10 +150,7 @@ def correct(test: TestSet, estimates: dict[ImageKey, list[BOPEstimate]],
             renders: DepthRenders | None) -> Correct:
     """The matches of ``estimates`` (of the test object, by image) to the test set's cases
     (module docstring); VSD when ``renders`` is given."""
-    obj = test.bop_object
-    if obj is None:
-        raise DataError(f"{test.description}: no BOP model of the object (BOP scores need "
-                        "one)")
+    obj = bop_object(test)
     n = len(test.cases)
     ok_mssd = np.zeros((n, len(be.MSSD_THRESHOLDS)), bool)
     ok_mspd = np.zeros((n, len(be.MSPD_THRESHOLDS)), bool)

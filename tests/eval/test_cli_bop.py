@@ -5,11 +5,17 @@ while the others are reported, and a malformed results file named by line and fi
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from eval.bop_results import HEADER, read_bop_results
 from eval.cli import main as eval_main
+from eval.cli import results_paths, write_estimates
+from eval.evaluate import MethodRun
+from eval.testsets import Case, ShardFrameRef, TestSet
+from learn.data import DataError
 
 AXES = "examples.principal_axes:factory"
 RANDOM = "examples.random_rotations:factory"
@@ -86,3 +92,14 @@ def test_a_malformed_results_file_is_one_line(reference, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err == (f"eval-run: error: {bad}, line 3, field R: expected 9 numbers separated "
                    "by spaces, got '1 0 0'")
+
+
+def test_results_files_are_named_per_method_and_a_sweep_is_refused(tmp_path):
+    assert results_paths("out/r.csv", ["pn"]) == [Path("out/r.csv")]
+    assert results_paths("out/r.csv", ["pn (last)", "dg'"]) == [Path("out/r_pn-last.csv"),
+                                                              Path("out/r_dg.csv")]
+    case = Case(ShardFrameRef(Path("a.h5"), 0), 0.1, np.zeros((0, 3)), np.zeros(3), np.eye(4),
+                group="O=0.20", K=np.eye(3), size=(640, 480), bop_id=(0, 0, 0))
+    sweep = TestSet([case], None, np.zeros((1, 3)), {}, "sweep")
+    with pytest.raises(DataError, match="a sweep's levels share BOP image ids"):
+        write_estimates(tmp_path / "r.csv", sweep, [MethodRun("pn", [np.eye(4)])])
