@@ -1,8 +1,10 @@
 """Benchmark sim-generate end to end: frames/s, start-up, bytes per frame, worker memory.
 
-Runs the command itself (``sim-generate --objects drill --frames N --workers W``, a fresh
-interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for each of
---workers (default 1 and 2), in fresh folders, and prints a table; writes JSON (--json).
+Runs the command itself (``sim-generate --objects drill --frames N --workers W --depth-noise
+MODEL``, a fresh interpreter, so frames/s includes start-up: imports, catalogue, pool spawn) for
+each of --workers (default 1 and 2) and each of --depth-noise (default none; several models are
+run one after the other for each worker count, the same scenes for each, and compared with the
+first), in fresh folders, and prints a table; writes JSON (--json).
 
 Start-up is measured from outside the command, apart: the imports of ``sim.cli.generate`` in a
 fresh interpreter (best of 3, wall and CPU seconds), and --startup-runs runs of 2 frames on 2
@@ -16,7 +18,7 @@ process, from 5 s after it was first seen, past its imports, to its last sample;
 recycled every 8 shards).
 
     .venv/bin/python scripts/bench_generate.py [--frames 2000] [--workers 1 2] [--keep DIR]
-        [--startup-runs 3]
+        [--startup-runs 3] [--depth-noise none structured-light edge-dropout]
 """
 
 from __future__ import annotations
@@ -106,17 +108,19 @@ def bytes_per_frame(out: Path, frames: int) -> dict[str, float]:
     return per
 
 
-def bench(frames: int, workers: int, root: Path) -> dict:
-    out = root / f"w{workers}"
+def bench(frames: int, workers: int, root: Path, depth_noise: str = "none") -> dict:
+    out = root / f"w{workers}-{depth_noise}-{len(list(root.glob(f'w{workers}-{depth_noise}-*')))}"
     stop, samples = threading.Event(), {}
     thread = threading.Thread(target=sample_workers, args=(stop, samples), daemon=True)
     thread.start()
-    timed = timed_run(["--frames", str(frames), "--workers", str(workers), "--out", str(out)])
+    timed = timed_run(["--frames", str(frames), "--workers", str(workers), "--out", str(out),
+                       "--depth-noise", depth_noise])
     stop.set()
     thread.join()
     workers_rss = [r for r in map(warm_rss, samples.values()) if len(r) > 2 and r.max() > 50]
     return {
-        "workers": workers, "frames": frames, "wall_s": timed["run_s"],
+        "workers": workers, "depth_noise": depth_noise, "frames": frames,
+        "wall_s": timed["run_s"],
         "fps": frames / timed["run_s"], "first_frame_s": timed["first_frame_s"],
         "cpu_s": timed["cpu_s"],
         "bytes_per_frame": bytes_per_frame(out, frames),
@@ -153,23 +157,31 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, help="keep the datasets in this folder")
     parser.add_argument("--startup-runs", type=int, default=3,
                         help="2-frame runs whose best start-up is reported (default 3)")
+    parser.add_argument("--depth-noise", nargs="+", default=["none"], metavar="MODEL",
+                        help="depth sensor models to run, each compared with the first "
+                             "(default none)")
     args = parser.parse_args()
     if args.startup_runs < 1:
         parser.error(f"--startup-runs: expected at least 1, got {args.startup_runs}")
     root = args.keep or Path(tempfile.mkdtemp(prefix="rotsim-bench-"))
     try:
         start = startup(root, args.startup_runs)
-        results = [bench(args.frames, w, root) for w in args.workers]
+        results = [bench(args.frames, w, root, model) for w in args.workers
+                   for model in args.depth_noise]
     finally:
         if args.keep is None:
             shutil.rmtree(root, ignore_errors=True)
-    print("| workers | frames/s, start-up included | 80,000 frames take | first frame (s) | "
-          "worker RSS warm / peak / final (MB) |")
-    print("|---|---|---|---|---|")
+    print(f"| workers | --depth-noise | frames/s, start-up included | vs {args.depth_noise[0]} "
+          "| CPU ms per frame | 80,000 frames take | first frame (s) | worker RSS warm / peak / "
+          "final (MB) |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in results:
         rss = "; ".join(f"{m['first']:.0f} / {m['peak']:.0f} / {m['final']:.0f}"
                         for m in r["worker_rss_mb"])
-        print(f"| {r['workers']} | {r['fps']:.1f} | {80000 / r['fps'] / 60:.0f} min | "
+        base = next(b for b in results if b["workers"] == r["workers"])
+        print(f"| {r['workers']} | {r['depth_noise']} | {r['fps']:.1f} | "
+              f"{r['fps'] / base['fps']:.2f} | {1e3 * r['cpu_s'] / r['frames']:.0f} | "
+              f"{80000 / r['fps'] / 60:.0f} min | "
               f"{r['first_frame_s']:.2f} | {rss} |")
     b = start["best"]
     print(f"\nstart-up, from launch (best of {args.startup_runs} runs of 2 frames on 2 workers)"

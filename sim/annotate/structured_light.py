@@ -7,12 +7,14 @@ What it does to a rendered (H, W) z-depth, in this order:
    sees is lost when the projector cannot light it or the IR camera cannot see it: a band of
    missing depth beside every near surface, on both sides, of width
    fx * b * (1/z_near - 1/z_far) for the viewpoint b metres to that side, plus ``edge_px``
-   pixels more on the far surface (the matching window's margin at a discontinuity).
-   Disparity-space rule, per row: a second viewpoint ``baseline_right_m`` to the right sees
-   pixel u at column u - fx b / z; u is shadowed where a pixel to its right lands at a
-   smaller or equal column (it is nearer and covers u from there). A reversed running minimum
-   per row; the viewpoint to the left, ``baseline_left_m``, mirrors it with a running maximum.
-   Pixels without depth (background) shadow nothing.
+   pixels more on the far surface (the matching window's margin at a discontinuity; a jump of
+   more than ``edge_jump_m`` whose shadow is under a pixel wide still gets one pixel and the
+   margin).
+   Disparity-space rule, per row: the viewpoint ``baseline_left_m`` to the left sees pixel u
+   at column u + fx b / z; u is shadowed where a pixel to its left lands at a larger or equal
+   column (it is nearer and covers u from there): a running maximum per row. The viewpoint
+   ``baseline_right_m`` to the right is the same rule on the mirrored rows (a reversed running
+   minimum). Pixels without depth (background) shadow nothing.
 2. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
    probability ``dark_missing`` * exp(-L / ``dark_scale``), drawn from the generator. Without
    a colour image this step is skipped.
@@ -21,7 +23,8 @@ What it does to a rendered (H, W) z-depth, in this order:
 4. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
    depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
 
-float32 throughout; about 5 ms a 640x480 frame on one core (the study's timing).
+float32 throughout; about 6 ms a 640x480 frame on one core (the study's timing on the real
+frames). The noise uses OpenCV's generator, seeded from ``rng`` (``standard_normal``).
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ class StructuredLight:
     #                                  left of near surfaces
     baseline_left_m: float = 0.029  # the viewpoint to its left: bands on their right
     edge_px: int = 3  # missing pixels added to each band on the far surface
+    edge_jump_m: float = 0.03  # a jump this large between row neighbours has a band of at
+    #                            least one pixel (plus edge_px) where the shadow has none
     dark_missing: float = 0.23  # probability of missing depth at luminance 0
     dark_scale: float = 18.0  # luminance over which that probability falls by e
     inverse_depth_step: float = 0.0029  # 1/m: quantisation of 1/z
@@ -79,11 +84,13 @@ class StructuredLight:
         """(H, W) bool: the pixels of float32 depth ``z`` (``valid`` where > 0) that either
         viewpoint cannot see, each band widened by ``edge_px`` on its far side."""
         inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
-        lost = covered_from_left(inv, valid, fx * self.baseline_left_m, self.edge_px)
+        lost = covered_from_left(z, inv, valid, fx * self.baseline_left_m, self.edge_px,
+                                 self.edge_jump_m)
         # the viewpoint on the right is the one on the left of the mirrored rows
-        lost |= covered_from_left(inv[:, ::-1], valid[:, ::-1], fx * self.baseline_right_m,
-                                  self.edge_px)[:, ::-1]
-        return lost
+        mirrored = covered_from_left(cv2.flip(z, 1), cv2.flip(inv, 1), flip_mask(valid),
+                                     fx * self.baseline_right_m, self.edge_px,
+                                     self.edge_jump_m)
+        return lost | flip_mask(mirrored)
 
     def dark(self, colour: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``."""
@@ -102,11 +109,32 @@ def standard_normal(shape: tuple[int, int], rng: np.random.Generator) -> np.ndar
     return out
 
 
-def covered_from_left(inv_z: np.ndarray, valid: np.ndarray, shift: float, edge_px: int
-                      ) -> np.ndarray:
+def flip_mask(mask: np.ndarray) -> np.ndarray:
+    """(H, W) bool mirrored left to right, contiguous."""
+    return cv2.flip(mask.view(np.uint8), 1).view(bool)
+
+
+def running_max(values: np.ndarray, reach: int) -> np.ndarray:
+    """(H, W) float32: per row, the maximum of ``values`` over the ``reach`` columns up to and
+    including each (a running maximum from the row's start where ``reach`` >= W). Doubling
+    steps with OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's cost."""
+    out, spare = values.copy(), values.copy()
+    step = 1
+    while step < reach and step < values.shape[1]:
+        cv2.max(out[:, step:], out[:, :-step], dst=spare[:, step:])
+        spare[:, :step] = out[:, :step]
+        out, spare = spare, out
+        step *= 2
+    return out
+
+
+def covered_from_left(z: np.ndarray, inv_z: np.ndarray, valid: np.ndarray, shift: float,
+                      edge_px: int, edge_jump: float) -> np.ndarray:
     """(H, W) bool: the pixels a viewpoint ``shift`` / fx metres to the left cannot see, plus
-    ``edge_px`` more to the right of each such run. inv_z: (H, W) float32 1/z (1/m), valid:
-    (H, W) bool, shift: fx times that baseline (pixel metres).
+    ``edge_px`` more to the right of each such run. z, inv_z: (H, W) float32 z-depth (metres)
+    and 1/z (1/m, 0 where invalid), valid: (H, W) bool, shift: fx times that baseline (pixel
+    metres); a far pixel right of a jump of more than ``edge_jump`` metres counts as covered
+    (the band the shadow leaves under a pixel wide).
 
     The viewpoint sees pixel u at column u + shift / z; u is covered where a pixel to its left
     lands at a larger or equal column (a running maximum per row). Invalid pixels cover none.
@@ -114,9 +142,10 @@ def covered_from_left(inv_z: np.ndarray, valid: np.ndarray, shift: float, edge_p
     seen = np.multiply(inv_z, np.float32(shift))
     seen += np.arange(seen.shape[1], dtype=np.float32)
     seen[~valid] = -np.inf
-    cover = np.maximum.accumulate(seen, axis=1)
+    cover = running_max(seen, int(np.ceil(shift * inv_z.max())) + 1)
     shadow = np.zeros(valid.shape, bool)
     np.greater_equal(cover[:, :-1], seen[:, 1:], out=shadow[:, 1:])
+    shadow[:, 1:] |= (z[:, 1:] - z[:, :-1] > edge_jump) & valid[:, :-1]
     shadow &= valid
     grown = shadow.copy()
     for k in range(1, edge_px + 1):

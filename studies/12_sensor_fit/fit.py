@@ -3,7 +3,7 @@
     .venv/bin/python -m studies.12_sensor_fit.fit [--frames DIR]
 
 DIR holds ``NNNNNN-depth.png`` (uint16, 1e-4 m), ``NNNNNN-color.png`` and a BOP camera.json
-(default: tests/data/real_frames, else ../shared/real_frames). Measured with
+(default: tests/data/real_frames). Measured with
 sim/annotate/depth_stats.py:
 
 - the missing bands at discontinuities, per frame, and per side the line
@@ -38,7 +38,7 @@ from sim.annotate.structured_light import StructuredLight
 from sim.core.camera import Intrinsics
 
 ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_FRAMES = (ROOT / "tests/data/real_frames", ROOT.parent / "shared/real_frames")
+DEFAULT_FRAMES = ROOT / "tests/data/real_frames"
 FIT_RANGE = (40.0, 900.0)  # fx (1/z_near - 1/z_far), pixels: the bands the line is fitted to
 
 
@@ -139,8 +139,7 @@ def _timed(model, depth, K, rng, colour) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--frames", type=Path,
-                        default=next((p for p in DEFAULT_FRAMES if p.is_dir()), DEFAULT_FRAMES[0]))
+    parser.add_argument("--frames", type=Path, default=DEFAULT_FRAMES)
     args = parser.parse_args()
     K, frames = load(args.frames)
     bands = {name: missing_bands(depth) for name, (depth, _) in frames.items()}

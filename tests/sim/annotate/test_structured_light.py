@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sim.annotate.depth_stats import missing_bands
-from sim.annotate.structured_light import StructuredLight, standard_normal
+from sim.annotate.structured_light import StructuredLight, running_max, standard_normal
 from sim.core.camera import Intrinsics
 
 K = Intrinsics.ycbv()
@@ -36,11 +36,20 @@ def test_a_step_edge_gets_a_band_of_the_baselines_width_on_each_side(z_near, z_f
 
 
 def test_one_viewpoint_shadows_one_side_only():
-    model = StructuredLight(baseline_left_m=0.0, edge_px=0)
+    model = StructuredLight(baseline_left_m=0.0, edge_px=0, edge_jump_m=np.inf)
     lost = model.shadows(step_edge(), step_edge() > 0, K.fx)
     assert lost[:, 400:].sum() == 0
     width = K.fx * model.baseline_right_m * 0.5
     assert np.all(np.abs(lost[:, :300].sum(axis=1) - width) <= 1)
+
+
+def test_a_jump_whose_shadow_is_under_a_pixel_still_gets_a_band():
+    model = StructuredLight()
+    z = step_edge(1.0, 1.04)  # the shadows: 1.2 px on the left of the strip, 0.8 px right
+    lost = model.shadows(z, z > 0, K.fx)
+    assert np.all(lost[:, 400:].sum(axis=1) == 1 + model.edge_px)
+    assert np.all(lost[:, :300].sum(axis=1) == 1 + model.edge_px)
+    assert not model.shadows(step_edge(1.0, 1.02), z > 0, K.fx).any()  # under edge_jump_m
 
 
 def test_background_without_depth_shadows_nothing():
@@ -91,3 +100,42 @@ def test_seeded_and_float32():
     assert not np.array_equal(a, c)
     n = standard_normal((300, 400), np.random.default_rng(0))
     assert n.dtype == np.float32 and abs(n.mean()) < 0.01 and abs(n.std() - 1) < 0.01
+
+
+def brute_force_shadows(z: np.ndarray, model: StructuredLight, fx: float) -> np.ndarray:
+    """The rule pixel by pixel, without margins: u is lost where a valid pixel u'' sees it
+    covered from either viewpoint (u'' - fx b_r / z'' <= u - fx b_r / z_u for u'' > u, or
+    u'' + fx b_l / z'' >= u + fx b_l / z_u for u'' < u)."""
+    h, w = z.shape
+    lost = np.zeros(z.shape, bool)
+    right, left = fx * model.baseline_right_m, fx * model.baseline_left_m
+    for v in range(h):
+        for u in range(w):
+            if z[v, u] <= 0:
+                continue
+            for o in range(w):
+                if z[v, o] <= 0 or o == u:
+                    continue
+                if o > u and o - right / z[v, o] <= u - right / z[v, u]:
+                    lost[v, u] = True
+                if o < u and o + left / z[v, o] >= u + left / z[v, u]:
+                    lost[v, u] = True
+    return lost
+
+
+def test_the_vectorised_shadows_are_the_rule_pixel_by_pixel():
+    rng = np.random.default_rng(4)
+    z = np.repeat(rng.uniform(0.4, 2.5, (6, 12)), 8, axis=1).astype(np.float32)  # steps
+    z[rng.random(z.shape) < 0.1] = 0  # background here and there
+    model = StructuredLight(edge_px=0, edge_jump_m=np.inf)
+    np.testing.assert_array_equal(model.shadows(z, z > 0, K.fx),
+                                  brute_force_shadows(z, model, K.fx))
+
+
+def test_running_max_is_numpys_accumulate():
+    values = np.random.default_rng(0).normal(size=(5, 300)).astype(np.float32)
+    np.testing.assert_array_equal(running_max(values, 300), np.maximum.accumulate(values, 1))
+    window = running_max(values, 3)  # at least the 3 columns up to each, none after it
+    for lag in range(3):
+        assert np.all(window[:, 2:] >= values[:, 2 - lag:300 - lag])
+    assert np.all(window <= np.maximum.accumulate(values, 1))

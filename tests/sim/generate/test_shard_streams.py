@@ -63,3 +63,13 @@ def test_appearance_options_leave_controlled_occlusion_alone(tmp_path):
                  "rgb,depth,instance", "--out", str(tmp_path / "noisy")]) == 0
     assert_same(geometry(tmp_path / "plain"), geometry(tmp_path / "noisy"))
     assert not np.array_equal(depth(tmp_path / "plain"), depth(tmp_path / "noisy"))
+
+
+def test_structured_light_depth_is_the_same_with_or_without_rgb(tmp_path):
+    """Its dark-surface holes come from the flat colour, rendered for it when rgb is not kept
+    or is shaded: the depth does not depend on --modalities or --shading."""
+    args = ["--frames", "3", "--depth-noise", "structured-light"]
+    assert generate(tmp_path / "rgb", *args) == 0
+    assert generate(tmp_path / "no_rgb", *args, "--modalities", "depth,instance",
+                    "--shading", "realistic") == 0
+    np.testing.assert_array_equal(depth(tmp_path / "rgb"), depth(tmp_path / "no_rgb"))
