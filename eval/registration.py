@@ -15,6 +15,7 @@ built-in.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -54,7 +55,9 @@ def registered_side(ident: ObjectIdentity, registration: dict) -> str | None:
         return None
     from sim.assets.loader import load_ycbv_model
 
-    copy = load_ycbv_model(folder, ident.class_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a scan's missing texture: its surface is what counts
+        copy = load_ycbv_model(folder, ident.class_id)
     T_inv = np.linalg.inv(np.asarray(registration["transform"], float))
     scan_mesh = copy.mesh.copy()
     scan_mesh.apply_transform(T_inv)

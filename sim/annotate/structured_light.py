@@ -15,12 +15,18 @@ What it does to a rendered (H, W) z-depth, in this order:
    column (it is nearer and covers u from there): a running maximum per row. The viewpoint
    ``baseline_right_m`` to the right is the same rule on the mirrored rows (a reversed running
    minimum). Pixels without depth (background) shadow nothing.
-2. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
+2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too) a
+   pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``
+   (the real frames lose 55-70 % of their object pixels within 3 px of a jump, 14-65 % at
+   3-8 px, 2-27 % farther, by incidence angle: the annotated frames of
+   tests/data/real_frames; the three values were then chosen by scripts/bench_realism.py's
+   missing-depth IoU on those frames, a fit rather than a held-out check).
+3. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
    probability ``dark_missing`` * exp(-L / ``dark_scale``), drawn from the generator. Without
    a colour image this step is skipped.
-3. Axial noise: Gaussian, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 metres (Nguyen, Izadi and
+4. Axial noise: Gaussian, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 metres (Nguyen, Izadi and
    Lovell 2012; ``DepthNoise.axial_sigma``).
-4. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
+5. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
    depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
 
 float32 throughout; about 6 ms a 640x480 frame on one core (the study's timing on the real
@@ -51,6 +57,9 @@ class StructuredLight:
     dark_missing: float = 0.23  # probability of missing depth at luminance 0
     dark_scale: float = 18.0  # luminance over which that probability falls by e
     inverse_depth_step: float = 0.0029  # 1/m: quantisation of 1/z
+    outline_px: int = 3  # pixels either side of a depth discontinuity ...
+    outline_missing: float = 0.8  # ... that lose their depth with this probability
+    patch_px: int = 4  # the outline's drops come in patches of about this many pixels
 
     name = "structured-light"
     uses_colour = True
@@ -65,6 +74,7 @@ class StructuredLight:
         z = np.asarray(depth, np.float32)
         valid = z > 0
         lost = self.shadows(z, valid, K.fx)
+        lost |= self.outline(z, rng)
         if colour is not None:
             lost |= self.dark(colour, rng)
         noisy = standard_normal(z.shape, rng)
@@ -91,6 +101,20 @@ class StructuredLight:
                                      fx * self.baseline_right_m, self.edge_px,
                                      self.edge_jump_m)
         return lost | flip_mask(mirrored)
+
+    def outline(self, z: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(H, W) bool: drops where the depth within ``outline_px`` pixels (a square window)
+        spans more than ``edge_jump_m`` (near a jump, on either side, or on a surface that
+        steep), with probability ``outline_missing``, drawn in patches: one uniform draw per
+        ``patch_px`` x ``patch_px`` cell, enlarged bilinearly."""
+        window = np.ones((2 * self.outline_px + 1,) * 2, np.uint8)
+        span = cv2.dilate(z, window)
+        span -= cv2.erode(z, window)
+        h, w = z.shape
+        cells = rng.random((-(-h // self.patch_px), -(-w // self.patch_px)), dtype=np.float32)
+        u = cv2.resize(cells, (cells.shape[1] * self.patch_px, cells.shape[0] * self.patch_px),
+                       interpolation=cv2.INTER_LINEAR)[:h, :w]
+        return (span > np.float32(self.edge_jump_m)) & (u < np.float32(self.outline_missing))
 
     def dark(self, colour: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``."""

@@ -22,7 +22,7 @@ def step_edge(z_near: float = 1.0, z_far: float = 2.0) -> np.ndarray:
 
 @pytest.mark.parametrize("z_near, z_far", [(1.0, 2.0), (0.7, 1.1)])
 def test_a_step_edge_gets_a_band_of_the_baselines_width_on_each_side(z_near, z_far):
-    model = StructuredLight()
+    model = StructuredLight(outline_missing=0.0)  # the shadows alone
     out = model.apply(step_edge(z_near, z_far), K, np.random.default_rng(0))
     bands = missing_bands(out)
     gap = 1 / z_near - 1 / z_far
@@ -55,8 +55,22 @@ def test_a_jump_whose_shadow_is_under_a_pixel_still_gets_a_band():
 def test_background_without_depth_shadows_nothing():
     z = np.full((8, 640), 2.0, np.float32)
     z[:, 300:400] = 0.0
-    out = StructuredLight().apply(z, K, np.random.default_rng(0))
+    out = StructuredLight(outline_missing=0.0).apply(z, K, np.random.default_rng(0))
     np.testing.assert_array_equal(out == 0, z == 0)
+
+
+def test_outlines_lose_depth_on_both_sides_in_patches():
+    z = step_edge(1.0, 1.5)
+    near = np.zeros(z.shape, bool)
+    for edge in (300, 400):  # the columns within outline_px of each jump, both sides
+        near[:, edge - 3:edge + 3] = True
+    every = StructuredLight(outline_missing=1.0).outline(z, np.random.default_rng(0))
+    np.testing.assert_array_equal(every, near)
+    some = StructuredLight(outline_missing=0.5, patch_px=4).outline(z, np.random.default_rng(0))
+    assert not (some & ~near).any() and 0.35 < some[near].mean() < 0.65
+    # patches: a dropped pixel's right neighbour is dropped far more often than half the time
+    pairs = some[:, :-1] & near[:, 1:] & near[:, :-1]
+    assert (some[:, 1:] & pairs).sum() / pairs.sum() > 0.7
 
 
 def test_depths_take_only_the_quantised_levels():
