@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# PN drill models trained on structured-light depth, with Table 1's recipe (20,000 frames of
+# seed 0, 15 epochs): one on the built-in drill, one on the real scan of
+# tests/data/ycb_sample registered to it; then the scores of these and of the shipped PN and DG
+# drill models on 2,000 held-out structured-light frames (seed 1) and on the real drill of
+# tests/data/real_frames (sim-annotate's BOP dataset, the scan's poses moved into the built-in
+# frame by its registration). Resumable: rerun it and every step continues where it stopped.
+# Hours of CPU: run it in the background, e.g.
+#   setsid nohup bash scripts/sensor_models.sh /work/sensor > sensor.log 2>&1 &
+# Sizes: FRAMES, TEST_FRAMES, EPOCHS.
+set -uo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+WORK=${1:-sensor_out}
+FRAMES=${FRAMES:-20000}
+TEST_FRAMES=${TEST_FRAMES:-2000}
+EPOCHS=${EPOCHS:-15}
+BIN=$REPO/.venv/bin
+NOISE=(--depth-noise structured-light)
+REAL=$REPO/tests/data/real_frames
+mkdir -p "$WORK" && cd "$WORK" || exit 2
+
+source "$REPO/scripts/run_steps.sh"
+
+scan=data/scans/drill/035_power_drill/registration.json
+[ -f "$scan" ] || $BIN/sim-assets --assets "$REPO/tests/data/ycb_sample/models" register drill \
+  --out data/scans/drill || echo "FAILED register drill"
+[ -f data/real_bop/annotation.json ] || $BIN/sim-annotate --frames "$REAL" \
+  --assets "$REPO/tests/data/ycb_sample/models" --boxes "$REAL/boxes.json" --objects drill \
+  --out data/real_bop || echo "FAILED sim-annotate"
+data data/drill_sl_test --objects drill --frames "$TEST_FRAMES" --seed 1 "${NOISE[@]}"
+data data/drill_sl_train --objects drill --frames "$FRAMES" --seed 0 "${NOISE[@]}"
+train pn drill data/drill_sl_train runs/pn_drill_sl "$EPOCHS"
+data data/drill_scan_sl_train --assets data/scans/drill --objects drill --frames "$FRAMES" \
+  --seed 0 "${NOISE[@]}"
+train pn drill data/drill_scan_sl_train runs/pn_drill_scan_sl "$EPOCHS"
+
+models=(--pretrained pn:drill --pretrained dg:drill)
+for run in runs/pn_drill_sl runs/pn_drill_scan_sl; do
+  [ -f "$run/DONE" ] && models+=(--checkpoint "$run/last.pt")
+done
+$BIN/eval-run "${models[@]}" --data data/drill_sl_test --object drill \
+  --out reports/drill_sl_test || echo "FAILED report drill_sl_test"
+$BIN/eval-run "${models[@]}" --bop data/real_bop --split test --object drill \
+  --registration "$scan" --out reports/real_drill || echo "FAILED report real_drill"
+echo "sensor_models: ALL DONE"
