@@ -4,7 +4,7 @@
 # tests/data/ycb_sample registered to it; then the scores of these and of the shipped PN and DG
 # drill models on 2,000 held-out structured-light frames (seed 1) and on the real drill of
 # tests/data/real_frames (sim-annotate's BOP dataset, the scan's poses moved into the built-in
-# frame by its registration). Resumable: rerun it and every step continues where it stopped.
+# frame by its registration), and of the shipped banana models on its real banana. Resumable: rerun it and every step continues where it stopped.
 # Hours of CPU: run it in the background, e.g.
 #   setsid nohup bash scripts/sensor_models.sh /work/sensor > sensor.log 2>&1 &
 # Sizes: FRAMES, TEST_FRAMES, EPOCHS.
@@ -21,12 +21,16 @@ mkdir -p "$WORK" && cd "$WORK" || exit 2
 
 source "$REPO/scripts/run_steps.sh"
 
+declare -A SCAN=([drill]=035_power_drill [banana]=011_banana)
+for obj in drill banana; do
+  [ -f "data/scans/$obj/${SCAN[$obj]}/registration.json" ] || $BIN/sim-assets \
+    --assets "$REPO/tests/data/ycb_sample/models" register "$obj" --out "data/scans/$obj" \
+    || echo "FAILED register $obj"
+done
 scan=data/scans/drill/035_power_drill/registration.json
-[ -f "$scan" ] || $BIN/sim-assets --assets "$REPO/tests/data/ycb_sample/models" register drill \
-  --out data/scans/drill || echo "FAILED register drill"
 [ -f data/real_bop/annotation.json ] || $BIN/sim-annotate --frames "$REAL" \
-  --assets "$REPO/tests/data/ycb_sample/models" --boxes "$REAL/boxes.json" --objects drill \
-  --out data/real_bop || echo "FAILED sim-annotate"
+  --assets "$REPO/tests/data/ycb_sample/models" --boxes "$REAL/boxes.json" \
+  --objects drill,banana --out data/real_bop || echo "FAILED sim-annotate"
 data data/drill_sl_test --objects drill --frames "$TEST_FRAMES" --seed 1 "${NOISE[@]}"
 data data/drill_sl_train --objects drill --frames "$FRAMES" --seed 0 "${NOISE[@]}"
 train pn drill data/drill_sl_train runs/pn_drill_sl "$EPOCHS"
@@ -42,4 +46,7 @@ $BIN/eval-run "${models[@]}" --data data/drill_sl_test --object drill \
   --out reports/drill_sl_test || echo "FAILED report drill_sl_test"
 $BIN/eval-run "${models[@]}" --bop data/real_bop --split test --object drill \
   --registration "$scan" --out reports/real_drill || echo "FAILED report real_drill"
+$BIN/eval-run --pretrained pn:banana --pretrained dg:banana --bop data/real_bop --split test \
+  --object banana --registration data/scans/banana/011_banana/registration.json \
+  --out reports/real_banana || echo "FAILED report real_banana"
 echo "sensor_models: ALL DONE"

@@ -1,4 +1,4 @@
-"""Annotated real frames as a BOP dataset (bop_toolkit's ``docs/bop_datasets_format.md``), the
+"""Annotated real frames as a BOP dataset (bop_toolkit's ``bop_datasets_format.md``), the
 layout of a real test split::
 
     OUT/camera.json, OUT/models/ (obj_NNNNNN.ply in mm, models_info.json)

@@ -1,6 +1,6 @@
 """BOP's visible-surface test and ground-truth info, as bop_toolkit computes them for real test
 images (``bop_toolkit_lib/visibility.py`` ``estimate_visib_mask_gt`` in mode ``bop19``;
-``scripts/calc_gt_info.py``).
+its ``calc_gt_info.py`` script).
 
 The test compares distance images (the distance to the camera centre, not z-depth:
 ``misc.depth_im_to_dist_im_fast``): a pixel of the rendered model is visible where the real
