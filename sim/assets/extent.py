@@ -10,7 +10,7 @@ import numpy as np
 from sim.assets import Asset
 from sim.core.geometry import transform_points
 
-_RESTING: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+_RESTING: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
 
 
 def hull_vertices(asset: Asset) -> np.ndarray:
@@ -23,16 +23,32 @@ def radius(asset: Asset) -> float:
     return float(np.linalg.norm(asset.extents)) / 2
 
 
-def resting_poses(asset: Asset) -> tuple[np.ndarray, np.ndarray]:
+def resting_poses(asset: Asset, threshold: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """(S, 4, 4) stable poses of an asset on the plane z = 0, its footprint centred on the
-    origin, and (S,) their probabilities (trimesh's quasi-static estimate); cached by name."""
-    if asset.name not in _RESTING:
-        _RESTING[asset.name] = _stable_poses(asset)
-    return _RESTING[asset.name]
+    origin, and (S,) their probabilities (trimesh's quasi-static estimate, renormalised over
+    the poses kept: those of probability ``threshold`` or more); cached by name and
+    threshold."""
+    key = (asset.name, threshold)
+    if key not in _RESTING:
+        _RESTING[key] = _stable_poses(asset, threshold)
+    return _RESTING[key]
 
 
-def _stable_poses(asset: Asset) -> tuple[np.ndarray, np.ndarray]:
-    transforms, probs = asset.mesh.compute_stable_poses(n_samples=1, threshold=0.02)
+def down_directions(poses: np.ndarray) -> np.ndarray:
+    """(S, 3) unit vectors, object frame: the world's down (-z) for each of (S, 4, 4) poses."""
+    return -np.asarray(poses)[:, 2, :3]
+
+
+def base_pose(asset: Asset) -> np.ndarray:
+    """(4, 4) the stable pose (on z = 0, footprint centred) that sets the asset on its base:
+    of all its stable poses, the one whose down is nearest the object frame's -z (the built-ins
+    are built z up; a loaded model stands on the side its frame's -z points to)."""
+    poses, _ = resting_poses(asset, threshold=0.0)
+    return poses[int(np.argmax(-down_directions(poses)[:, 2]))]
+
+
+def _stable_poses(asset: Asset, threshold: float) -> tuple[np.ndarray, np.ndarray]:
+    transforms, probs = asset.mesh.compute_stable_poses(n_samples=1, threshold=threshold)
     out = []
     for T in transforms:
         T = np.array(T, float)

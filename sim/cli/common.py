@@ -30,6 +30,9 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
              "grazing angles: the model of datasets made before the choice)")
     add("--shading", choices=["flat", "realistic"], help="RGB shading (default flat)")
     add("--support", choices=["random", "table", "bin"], help="what objects rest on")
+    add("--placement", choices=["drop", "upright"],
+        help="objects dropped at random orientations (default), or stood on their bases with "
+             "a random yaw, then settled")
     add("--max-points", type=int, help="points stored per target segment (default 2048)")
     add("--backend", choices=["local", "ray"], help="process pool here, or a Ray cluster")
     add("--ray-address", metavar="ADDR", help="Ray cluster address (e.g. auto)")
@@ -57,6 +60,7 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
 def generate_options(args: argparse.Namespace) -> dict:
     keys = ("objects", "frames", "out", "seed", "workers", "frames_per_shard",
             "views_per_scene", "distractors", "assets", "modalities", "depth_noise", "shading",
-            "support", "max_points", "backend", "ray_address", "occlusion", "occlusion_dist",
-            "occlusion_tolerance", "occlusion_variant", "occluder", "compression", "camera")
+            "support", "placement", "max_points", "backend", "ray_address", "occlusion",
+            "occlusion_dist", "occlusion_tolerance", "occlusion_variant", "occluder",
+            "compression", "camera")
     return {k: getattr(args, k) for k in keys}

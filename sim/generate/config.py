@@ -22,11 +22,13 @@ from sim.core.camera import CAMERA_SETS, Intrinsics, camera_choices
 from sim.core.errors import ConfigError
 from sim.core.flags import check_choice, parse_pair
 from sim.dataset.shards import ImageCodec
+from sim.scene.upright import Placement
 
 MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
 DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
 NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
 DEFAULT_CAMERA = "ycbv1"
+DEFAULT_PLACEMENT = "drop"
 OLD_DEPTH_NOISE = {"none": False, "edge-dropout": True}  # depth_noise as data_config records it
 
 
@@ -50,6 +52,7 @@ class GenerateConfig:
     depth_noise: DepthNoiseName = "none"  # sim/annotate/depth_models.py; true = edge-dropout
     shading: Shading = "flat"
     support: Support = "random"
+    placement: Placement = DEFAULT_PLACEMENT  # drop or upright (sim/scene/upright.py)
     max_points: int = 2048
     backend: Backend = "local"
     ray_address: str | None = None
@@ -84,6 +87,7 @@ class GenerateConfig:
                               f"got {','.join(self.modalities) or 'nothing'}")
         for flag, value, literal in (("--shading", self.shading, Shading),
                                      ("--support", self.support, Support),
+                                     ("--placement", self.placement, Placement),
                                      ("--backend", self.backend, Backend),
                                      ("--occlusion-variant", self.occlusion_variant,
                                       OcclusionVariant),
@@ -126,6 +130,9 @@ class GenerateConfig:
             d.pop("camera")
         elif self.camera not in CAMERA_SETS:
             d["camera"] = asdict(camera_choices(self.camera)["file"])
+        # so is the default placement, the only one before --placement
+        if self.placement == DEFAULT_PLACEMENT:
+            d.pop("placement")
         # the two models from before the named ones are recorded as the flag was, false and
         # true, so that their datasets keep their hash
         d["depth_noise"] = OLD_DEPTH_NOISE.get(self.depth_noise, self.depth_noise)

@@ -181,7 +181,8 @@ def generate_shard(config: GenerateConfig, k: int,
     streams = ShardStreams.spawn(config.seed, k)
     frames = config.shard_frames(k)
     scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),
-                               distractors=config.distractors, support=config.support)
+                               distractors=config.distractors, support=config.support,
+                               placement=config.placement)
     sampler = ViewSampler()
     requests = frame_requests(frames, streams.control, config.occlusion, config.occlusion_dist,
                               config.occlusion_tolerance, config.occlusion_variant,

@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from sim.assets import Asset, Catalog
 from sim.scene.physics import Physics, PhysicsSettings
+from sim.scene.upright import Obstacles, Placement, upright_poses
 
 
 @dataclass(frozen=True)
@@ -24,6 +25,7 @@ class SceneConfig:
     distractors: tuple[int, int] = (3, 8)
     support: str = "random"  # "table", "bin" or "random"
     redrops: int = 3  # times a target that left the support is dropped again
+    placement: Placement = "drop"
     physics: PhysicsSettings = field(default_factory=PhysicsSettings)
 
 
@@ -90,11 +92,12 @@ def make_support(kind: str, rng: np.random.Generator) -> list[SupportBox]:
 
 def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
                 physics: Physics | None = None) -> Scene:
-    """Drop targets and distractors onto a random support and let them settle.
+    """Drop targets and distractors onto a random support (or, with ``config.placement``
+    "upright", stand them on their bases) and let them settle.
 
     Objects that leave the support or end embedded in another are removed; a target is
-    dropped again up to ``config.redrops`` times. Raises RuntimeError when no target stays on
-    the support.
+    dropped (or stood) again up to ``config.redrops`` times. Raises RuntimeError when no
+    target stays on the support.
     """
     own = physics is None
     physics = physics or Physics(config.physics)
@@ -112,7 +115,8 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
         distractors = [catalog.get(str(n)) for n in rng.choice(pool, size=count, replace=False)]
         assets = targets + distractors
         inner = support[0].size[:2] / 2
-        poses = drop_poses(assets, inner, rng)
+        upright = config.placement == "upright"
+        poses = upright_poses(assets, inner, rng) if upright else drop_poses(assets, inner, rng)
         bodies = [physics.add_object(a, T) for a, T in zip(assets, poses)]
         kept = [True] * len(bodies)
         steps, left_bin = _settle_and_check(physics, bodies, assets, support, kept)
@@ -121,9 +125,14 @@ def build_scene(catalog: Catalog, config: SceneConfig, rng: np.random.Generator,
             if not lost:
                 break
             for i in lost:
-                z = 0.5 + bounding_radius(assets[i])
-                bodies[i] = physics.add_object(assets[i], _drop_pose(rng, 0.5 * _xy_range(
-                    assets[i], inner), z))
+                if upright:
+                    others = [j for j, k in enumerate(kept) if k]
+                    pose = upright_poses([assets[i]], inner, rng, Obstacles.of(
+                        [assets[j] for j in others], [physics.pose(bodies[j]) for j in others]))[0]
+                else:
+                    pose = _drop_pose(rng, 0.5 * _xy_range(assets[i], inner),
+                                      0.5 + bounding_radius(assets[i]))
+                bodies[i] = physics.add_object(assets[i], pose)
                 kept[i] = True
             more_steps, more_left = _settle_and_check(physics, bodies, assets, support, kept)
             steps, left_bin = steps + more_steps, left_bin + more_left

@@ -23,11 +23,13 @@ def test_unset_flags_are_none_and_leave_the_file_alone():
 
 def test_flags_win_over_the_file():
     args = parser().parse_args(["--objects", "drill,clamp", "--seed", "3", "--depth-noise",
-                                "--occlusion", "0.2:0.4", "--distractors", "1:2"])
+                                "--occlusion", "0.2:0.4", "--distractors", "1:2",
+                                "--placement", "upright"])
     config = build_config({"objects": "banana", "seed": 7}, generate_options(args))
     assert config.objects == ("drill", "clamp") and config.seed == 3
     assert config.depth_noise == "structured-light"  # the flag alone
     assert config.occlusion == (0.2, 0.4) and config.distractors == (1, 2)
+    assert config.placement == "upright"
 
 
 def test_depth_noise_takes_a_model_name():

@@ -6,6 +6,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sim.assets.extent import (
+    base_pose,
+    down_directions,
     footprint_radius,
     footprint_within,
     hull_vertices,
@@ -48,3 +50,17 @@ def test_footprint_radius_and_within():
     shifted = upright.copy()
     shifted[0, 3] = 0.02
     assert not footprint_within(box, shifted, np.array([0.11, 0.06]))
+
+
+def test_the_base_is_the_stable_pose_nearest_the_frames_minus_z():
+    """A tall box stands on -z though lying is likelier; every pose is kept at threshold 0."""
+    box = box_asset((0.05, 0.08, 0.2), name="extent_box_base")
+    poses, probs = resting_poses(box, threshold=0.0)
+    assert len(poses) == 6 and probs.sum() == pytest.approx(1.0)
+    downs = down_directions(poses)
+    np.testing.assert_allclose(np.linalg.norm(downs, axis=1), 1.0)
+    base = base_pose(box)
+    np.testing.assert_allclose(down_directions(base[None])[0], [0, 0, -1], atol=1e-9)
+    np.testing.assert_allclose(base[:3, :3] @ [0, 0, -1], [0, 0, -1], atol=1e-9)
+    k = int(np.argmax(-downs[:, 2]))
+    assert probs[k] < probs.max()  # the quasi-static estimate prefers a side

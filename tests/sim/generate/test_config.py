@@ -24,6 +24,7 @@ def test_segment_options_are_keyword_only_and_checked():
     ("occlusion_variant", "--occlusion-variant", "inframe or trunc"),
     ("shading", "--shading", "flat or realistic"),
     ("support", "--support", "random, table or bin"),
+    ("placement", "--placement", "drop or upright"),
     ("backend", "--backend", "local or ray"),
 ])
 def test_generate_modes_name_the_flag(field, flag, expected):
@@ -79,3 +80,15 @@ def test_depth_noise_is_a_named_model_and_old_datasets_keep_their_hash():
     with pytest.raises(ConfigError, match="^--depth-noise: expected none, edge-dropout or "
                                           "structured-light, got kinect$"):
         GenerateConfig(depth_noise="kinect")
+
+
+def test_placement_is_recorded_and_the_default_keeps_old_hashes():
+    """``drop``, the only placement before --placement, is left out of the data config, so
+    datasets made before it keep their hash; ``upright`` is recorded and hashed."""
+    assert GenerateConfig(placement="drop").hash() == GenerateConfig().hash() == \
+        "d6a83665763dc819"
+    assert "placement" not in GenerateConfig().data_config()
+    upright = GenerateConfig(placement="upright")
+    assert upright.data_config()["placement"] == "upright"
+    assert upright.hash() == "7706885ad2976871"
+    assert GenerateConfig(**upright.data_config()) == upright  # a manifest's config reads back
