@@ -193,13 +193,17 @@ class SceneViews:
         hulls = self._hulls + [np.asarray(a.mesh.convex_hull.vertices) for a, _ in extra]
         K = self.renderer.intrinsics
         colour = None
-        if look.rgb:
-            with self._timed("rgb"):
-                if look.realistic:
+        if look.rgb and not look.realistic:
+            with self._timed("rgb+instances+depth"):
+                colour, instance, depth_m = self.renderer.frame(T_world_cam, nodes,
+                                                                self._support)
+        else:
+            if look.rgb:
+                with self._timed("rgb"):
                     self.renderer.set_lights(key_lights(T_world_cam, rng=look.lights_rng))
-                colour = self.renderer.rgb(T_world_cam, realistic=look.realistic)
-        with self._timed("instances+depth"):
-            instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
+                    colour = self.renderer.rgb(T_world_cam, realistic=True)
+            with self._timed("instances+depth"):
+                instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
         if look.depth_noise is not None:
             with self._timed("depth noise"):
                 flat = None

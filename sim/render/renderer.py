@@ -6,6 +6,9 @@ posed meshes. Its passes:
 
 - ``rgb``: flat shading (base colours, fast) or realistic shading (PBR with lights);
 - ``instances``: instance index image and z-depth, in one pass (pyrender's SEG flag);
+- ``frame``: the flat ``rgb`` and ``instances`` together, in one pass where the platform
+  allows (OSMesa: flat colour with the instance id in alpha, and depth), the same arrays as
+  the two passes; two passes elsewhere (EGL's antialiased colour);
 - ``tiled_silhouettes``: the full, unoccluded silhouettes of up to 24 (mesh, tile) pairs in one
   pass: depth test off, each pair drawn in its own bit of the 24-bit colour with the projection
   of its tile of the 3x canvas, combined with a logical OR (``silhouettes``: all on one tile);
@@ -118,7 +121,7 @@ class Renderer:
         self._place_camera(T_world_cam)
         self.scene.bg_color = (*background, 1.0)
         flags = pyrender.RenderFlags.NONE if realistic else pyrender.RenderFlags.FLAT
-        colour, _ = self._gl.render(self.scene, flags)
+        colour, _ = self._gl.render_full(self.scene, flags, channels=3, depth=False)
         return np.ascontiguousarray(colour)
 
     def instances(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
@@ -133,9 +136,30 @@ class Renderer:
         if len(nodes) >= SUPPORT_LABEL:
             raise ValueError(f"at most {SUPPORT_LABEL - 1} instances per frame, got {len(nodes)}")
         self._place_camera(T_world_cam)
-        colour, depth = self._gl.render(self.scene, pyrender.RenderFlags.SEG,
-                                        instance_colours(nodes, support))
+        colour, depth = self._gl.render_full(self.scene, pyrender.RenderFlags.SEG,
+                                             instance_colours(nodes, support), channels=1)
         return np.ascontiguousarray(colour[:, :, 0]), np.ascontiguousarray(depth)
+
+    def frame(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
+              support: Sequence[pyrender.Node] = (), background=(0.0, 0.0, 0.0)
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The flat ``rgb`` and ``instances`` of a view: the same three arrays, from one pass
+        where the platform and the scene allow (``Offscreen.can_combine``: OSMesa, every mesh
+        of the scene among ``nodes`` and ``support``), else from the two passes.
+
+        Returns
+        -------
+        rgb : (H, W, 3) uint8.  instance : (H, W) uint8.  depth : (H, W) float32 metres.
+        """
+        if len(nodes) >= SUPPORT_LABEL:
+            raise ValueError(f"at most {SUPPORT_LABEL - 1} instances per frame, got {len(nodes)}")
+        ids = {n: c[0] for n, c in instance_colours(nodes, support).items()}
+        if not self._gl.can_combine(self.scene, ids):
+            colour = self.rgb(T_world_cam, background=background)
+            return (colour, *self.instances(T_world_cam, nodes, support))
+        self._place_camera(T_world_cam)
+        self.scene.bg_color = (*background, 1.0)
+        return self._gl.render_combined(self.scene, ids)
 
     def instances_in(self, T_world_cam: np.ndarray, nodes: Sequence[pyrender.Node],
                      support: Sequence[pyrender.Node], box: tuple[int, int, int, int]
