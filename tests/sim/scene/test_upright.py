@@ -72,3 +72,11 @@ DROPPED_BEFORE = [
     ("024_bowl", [-0.09217, 0.15251, 0.02749], [-3.135797, 0.190731, -7e-06]),
     ("025_mug", [0.219996, -0.15868, 0.032238], [1.620862, 0.042285, -0.750022]),
 ]
+
+
+def test_an_upright_scene_is_the_same_for_the_same_seed():
+    config = SceneConfig(targets=("mustard",), distractors=(4, 4), support="bin",
+                         placement="upright")
+    a, b = (build_scene(load_catalog(), config, np.random.default_rng(5)) for _ in range(2))
+    assert [x.name for x in a.objects] == [x.name for x in b.objects]
+    np.testing.assert_array_equal(a.poses, b.poses)
