@@ -64,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     add("--checkpoint", action="append", default=[], metavar="PT",
         help="a learn-train checkpoint or weights file (repeat to compare)")
     add("--pretrained", action="append", default=[], metavar="ARCH:OBJECT",
-        help="a shipped model of weights/ (e.g. pn:drill, dg:banana, pn:clamp-sym; repeat)")
+        help="a shipped model of weights/ (e.g. pn:drill, dg:banana, pn:clamp-sym, "
+             "pn:drill-sl; repeat)")
     add("--model", action="append", default=[], metavar="MODULE:FACTORY",
         help="your rotation regressor: factory(object_name, model_points) -> predict "
              "(eval/method.py; e.g. examples.principal_axes:factory; repeat)")

@@ -3,11 +3,13 @@
 Table 1 of the paper (docs/design.md, "Table 1 of the paper"): the mean rotation error in
 degrees on the YCB-Video keyframes, low (O < 0.2) / moderate (O >= 0.2) occlusion, per object
 (PAPER_TABLE1; it has no pitcher). Ours is ``docs/results/table1.json``: one row per (method,
-object, test, loss), each an eval-run report of one trained model with what it was trained on.
+object, test, loss, training), each an eval-run report of one trained model with what it was
+trained on.
 
     python -m eval.table1 add --table docs/results/table1.json --report reports/pn_drill \\
         --checkpoint runs/pn_drill/last.pt --method pn --test synthetic \\
-        --train-data data/drill_train --command "learn-train ... && eval-run ..."
+        --train-data data/drill_train --command "learn-train ... && eval-run ..." \\
+        [--training "built-in, structured-light"]
     python -m eval.table1 markdown docs/results/table1.json
     python -m eval.table1 paper reports/drill/metrics.json [more metrics.json ...]
 
@@ -26,9 +28,12 @@ set's contents (``dataset_digest``: its shards' sha256), None for rows from befo
 recorded: the same sim-generate command gives other data on another machine
 (docs/generating.md), so rows are compared only on one digest (``mixed_test_sets``).
 ``epochs`` is the number the checkpoint was trained for, ``train_frames`` the frame count of
-its training set's manifest. Adding a row with the key of an existing one replaces it, whole:
-its ``weights``, ``sha256`` and float16 fields go too, since the new model is not the shipped
-file (``scripts/table1_rows.py`` writes its own).
+its training set's manifest, ``training`` its training data's object model and depth (one of
+``TRAINING``; ``CLEAN`` for a row written before the field): a model trained on frames of a
+depth model (scripts/sensor_models.sh) is scored on synthetic test frames of that depth, so
+test sets are compared per depth. Adding a row with the key of an existing one replaces it,
+whole: its ``weights``, ``sha256`` and float16 fields go too, since the new model is not the
+shipped file (``scripts/table1_rows.py`` writes its own).
 
 ``markdown`` prints one table per test of every row of the file, each beside the paper's +gt
 row of its object and method. ``paper`` prints eval-run reports in the paper's own layout: its
@@ -57,6 +62,10 @@ PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyf
 ROW_OBJECTS = {**OBJECTS, "pitcher": "019_pitcher_base"}
 SCHEMA = "rotsim.table1/1"
 TESTS = ("synthetic", "real-scan")
+#: a row's training data: the object's model, then the depth (scripts/sensor_models.sh)
+CLEAN_DEPTH = "clean depth"
+CLEAN = f"built-in, {CLEAN_DEPTH}"
+TRAINING = (CLEAN, "built-in, structured-light", "registered scan, structured-light")
 FLOAT_FIELDS = ("low", "moderate", "moderate_under_half", "low_sym", "moderate_sym",
                 "fp16_low", "fp16_moderate")
 
@@ -109,10 +118,22 @@ class Table1Row:
     fp16_low: float = math.nan   # the judged means of that file on the same test set
     fp16_moderate: float = math.nan
     test_digest: str | None = None  # dataset_digest of the test set scored
+    training: str = CLEAN        # the training data's object model and depth: one of TRAINING
+
+    def __post_init__(self) -> None:
+        if self.training not in TRAINING:
+            raise Table1Error(f"training {self.training!r}: expected one of "
+                              f"{'; '.join(TRAINING)}")
 
     @property
-    def key(self) -> tuple[str, str, str, str]:
-        return self.method, self.object, self.test, self.loss
+    def key(self) -> tuple[str, str, str, str, str]:
+        return self.method, self.object, self.test, self.loss, self.training
+
+    @property
+    def depth(self) -> str:
+        """The training data's depth (``training`` after its comma), which is also that of
+        the row's synthetic test set: "clean depth", "structured-light"."""
+        return self.training.rsplit(", ", 1)[-1]
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -124,7 +145,8 @@ class Table1Row:
     def from_json(cls, d: dict) -> Table1Row:
         known = {f.name for f in fields(cls)}
         optional = {"loss", "weights", "sha256", "moderate_under_half", "n_moderate_under_half",
-                    "low_sym", "moderate_sym", "fp16_low", "fp16_moderate", "test_digest"}
+                    "low_sym", "moderate_sym", "fp16_low", "fp16_moderate", "test_digest",
+                    "training"}
         missing = sorted(known - set(d) - optional)
         if missing:
             raise Table1Error(f"a table row lacks {', '.join(missing)}")
@@ -165,9 +187,10 @@ def paper_bins(method: dict, error: str = "rot_err_deg") -> tuple[PaperCell, Pap
 
 
 def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: int,
-                    test: str, command: str) -> Table1Row:
+                    test: str, command: str, training: str = CLEAN) -> Table1Row:
     """The row of ``method`` in one eval-run ``metrics`` (metrics.json) for a model trained by
-    ``checkpoint`` (learn-train's payload: its ``config`` and ``history``)."""
+    ``checkpoint`` (learn-train's payload: its ``config`` and ``history``) on data of
+    ``training`` (one of TRAINING)."""
     if test not in TESTS:
         raise Table1Error(f"--test {test!r}: expected one of {', '.join(TESTS)}")
     if method not in metrics["methods"]:
@@ -186,7 +209,7 @@ def row_from_report(metrics: dict, method: str, checkpoint: dict, train_frames: 
                      n_moderate=moderate.n, moderate_under_half=under_half.mean,
                      n_moderate_under_half=under_half.n, epochs=len(checkpoint["history"]),
                      train_frames=int(train_frames), command=command, loss=config["loss"],
-                     low_sym=low_sym, moderate_sym=moderate_sym)
+                     low_sym=low_sym, moderate_sym=moderate_sym, training=training)
 
 
 def pooled(fine_bins: list[dict], labels: tuple[str, ...]) -> PaperCell:
@@ -211,17 +234,19 @@ def dataset_digest(manifest: dict) -> str:
 
 
 def mixed_test_sets(rows: list[Table1Row]) -> list[str]:
-    """One line for each (object, test) whose rows were scored on different test sets: their
-    digests differ, or a row without a digest has other bin counts than one with."""
+    """One line for each (object, test, depth) whose rows were scored on different test sets:
+    their digests differ, or a row without a digest has other bin counts than one with."""
     lines = []
-    for obj, test in sorted({(r.object, r.test) for r in rows}):
-        group = [r for r in rows if (r.object, r.test) == (obj, test)]
+    for obj, test, depth in sorted({(r.object, r.test, r.depth) for r in rows}):
+        group = [r for r in rows if (r.object, r.test, r.depth) == (obj, test, depth)]
         digests = {r.test_digest for r in group} - {None}
         counts = {(r.n_low, r.n_moderate) for r in group}
         if len(digests) > 1 or len(counts) > 1:
-            lines.append(f"{obj} {test}: rows scored on different test sets (" + ", ".join(
-                f"{r.method} {r.loss}: n {r.n_low} / {r.n_moderate}, "
-                f"{r.test_digest or 'no digest'}" for r in group) + ")")
+            where = "" if depth == CLEAN_DEPTH else f" ({depth})"
+            lines.append(f"{obj} {test}{where}: rows scored on different test sets (" + ", ".join(
+                f"{r.method} {r.loss}{'' if r.training == CLEAN else f' ({r.training})'}: "
+                f"n {r.n_low} / {r.n_moderate}, {r.test_digest or 'no digest'}"
+                for r in group) + ")")
     return lines
 
 
@@ -239,8 +264,10 @@ def read_table(path: Path) -> list[Table1Row]:
 
 
 def row_order(row: Table1Row) -> tuple:
-    """The table's order: object as in the paper (the pitcher last), then test, method, loss."""
-    return list(ROW_OBJECTS).index(row.object), TESTS.index(row.test), row.method, row.loss
+    """The table's order: object as in the paper (the pitcher last), then test, training (the
+    clean-depth rows first), method, loss."""
+    return (list(ROW_OBJECTS).index(row.object), TESTS.index(row.test),
+            TRAINING.index(row.training), row.method, row.loss)
 
 
 def upsert(rows: list[Table1Row], row: Table1Row) -> list[Table1Row]:
@@ -275,7 +302,9 @@ def _degrees(value: float, n: int) -> str:
 
 def markdown(rows: list[Table1Row]) -> str:
     """Per test, a table of its rows (in ``row_order``): the judged mean errors at low O, at
-    0.2 <= O < 0.5 and over all O >= 0.2, the training, and the paper's +gt row beside them."""
+    0.2 <= O < 0.5 and over all O >= 0.2, the training, and the paper's +gt row beside them.
+    A row trained on other data than the built-in's clean depth has it in brackets after its
+    object, and a note below says so."""
     out = []
     for test in TESTS:
         chosen = sorted((r for r in rows if r.test == test), key=row_order)
@@ -288,7 +317,8 @@ def markdown(rows: list[Table1Row]) -> str:
         for r in chosen:
             low, moderate = judged(r)
             paper = paper_cell(r)
-            out.append(f"| {r.method.upper()} | {r.object} | {r.loss} "
+            trained = "" if r.training == CLEAN else f" ({r.training})"
+            out.append(f"| {r.method.upper()} | {r.object}{trained} | {r.loss} "
                        f"| {_degrees(low, r.n_low)} "
                        f"| {_degrees(r.moderate_under_half, r.n_moderate_under_half)} "
                        f"| {_degrees(moderate, r.n_moderate)} | {r.train_frames:,} | {r.epochs} "
@@ -296,6 +326,11 @@ def markdown(rows: list[Table1Row]) -> str:
         if any(r.loss == "symmetric" for r in chosen):
             out += ["", "A model trained with the symmetric loss is scored on the symmetry-aware "
                         "error (the least over its object's symmetry group)."]
+        if any(r.training != CLEAN for r in chosen):
+            out += ["", "A row with its training in brackets was trained on frames of that "
+                        "object model and depth model (scripts/sensor_models.sh) and is scored "
+                        "on held-out frames of that depth; the others on clean depth of the "
+                        "built-in objects."]
         out.append("")
     return "\n".join(out).rstrip("\n")
 
@@ -324,7 +359,7 @@ def paper_layout(reports: list[dict]) -> str:
 
 
 def add_row(table: Path, report: str, checkpoint: str, method: str, test: str,
-            train_data: str, command: str) -> Table1Row:
+            train_data: str, command: str, training: str = CLEAN) -> Table1Row:
     """Add (or replace) the row of ``report`` (an eval-run --out folder) in ``table``."""
     from learn.checkpoint import CheckpointError, load_checkpoint  # torch only for this
 
@@ -339,7 +374,7 @@ def add_row(table: Path, report: str, checkpoint: str, method: str, test: str,
         trained = load_checkpoint(checkpoint)
     except CheckpointError as exc:
         raise Table1Error(str(exc)) from None  # it names --checkpoint
-    row = row_from_report(metrics, method, trained, frames, test, command)
+    row = row_from_report(metrics, method, trained, frames, test, command, training)
     write_table(table, upsert(read_table(table), row))
     return row
 
@@ -357,6 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     add.add_argument("--test", required=True, choices=TESTS)
     add.add_argument("--train-data", required=True, help="the checkpoint's training set")
     add.add_argument("--command", required=True, help="the commands that made the row")
+    add.add_argument("--training", default=CLEAN, choices=TRAINING, metavar="TRAINING",
+                     help="the training data's object model and depth: "
+                          f"{'; '.join(TRAINING)} (default {CLEAN!r})")
     show = sub.add_parser("markdown", help="print the table's rows, per test, beside the "
                                            "paper's")
     show.add_argument("table")
@@ -371,8 +409,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command_name == "add":
             row = add_row(Path(args.table), args.report, args.checkpoint, args.method,
-                          args.test, args.train_data, args.command)
-            print(f"eval.table1: {row.method} {row.object} {row.test} ({row.loss}): "
+                          args.test, args.train_data, args.command, args.training)
+            print(f"eval.table1: {row.method} {row.object} {row.test} ({row.loss}; "
+                  f"{row.training}): "
                   f"{row.low:.1f} / {row.moderate:.1f} deg (n = {row.n_low} / "
                   f"{row.n_moderate}) -> {args.table}")
         elif args.command_name == "markdown":

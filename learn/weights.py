@@ -13,7 +13,10 @@ torch's reader does not notice; a truncated one fails to unpickle, also by name.
     python -m learn.weights --checkpoint runs/pn_drill/last.pt --train-data data/drill_train \\
         --out weights/pn_drill.pt
 
-``--pretrained ARCH:OBJECT[-sym]`` (eval-run) names ``weights/ARCH_OBJECT[_sym].pt``.
+``--pretrained ARCH:OBJECT[-VARIANT]`` (eval-run) names ``weights/ARCH_OBJECT[_VARIANT].pt``,
+VARIANT one of VARIANTS: ``sym`` for the symmetric loss (``pn:clamp-sym``), ``sl`` and
+``scan-sl`` for training on structured-light depth of the built-in and of the registered scan
+(scripts/sensor_models.sh: ``pn:drill-scan-sl`` names ``weights/pn_drill_scan_sl.pt``).
 """
 
 from __future__ import annotations
@@ -42,7 +45,9 @@ FORMAT = "rotsim.weights/1"
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 #: A file of ours stays under this (bytes): the issue's and weights/README.md's promise.
 MAX_BYTES = 5 * 1024 * 1024
-PRETRAINED = re.compile(r"^(pn|dg):([a-z]+)(-sym)?$")
+#: The suffixes of a --pretrained name after ARCH:OBJECT, "_" in its file's name for "-".
+VARIANTS = ("sym", "sl", "scan-sl")
+PRETRAINED = re.compile(rf"^(pn|dg):([a-z]+)(?:-({'|'.join(VARIANTS)}))?$")
 STATISTICS = ("running_mean", "running_var", "num_batches_tracked")
 
 
@@ -146,15 +151,24 @@ def load_model_file(path: str | Path) -> dict:
                           f"(expected format {CHECKPOINT_FORMAT} or {FORMAT})")
 
 
+def pretrained_name(stem: str) -> str:
+    """The --pretrained name of a weights file's stem: ``pn_drill_scan_sl`` ->
+    ``pn:drill-scan-sl``."""
+    return stem.replace("_", ":", 1).replace("_", "-")
+
+
 def pretrained_path(name: str, folder: Path = WEIGHTS_DIR) -> Path:
-    """The file of ``--pretrained ARCH:OBJECT[-sym]`` (``pn:drill`` -> weights/pn_drill.pt)."""
+    """The file of ``--pretrained ARCH:OBJECT[-VARIANT]`` (``pn:drill`` -> weights/pn_drill.pt,
+    ``pn:drill-sl`` -> weights/pn_drill_sl.pt)."""
     m = PRETRAINED.match(name)
     shipped = sorted(p.stem for p in folder.glob("*.pt")) if folder.is_dir() else []
-    names = ", ".join(s.replace("_", ":", 1).replace("_sym", "-sym") for s in shipped)
+    names = ", ".join(pretrained_name(s) for s in shipped)
     if m is None:
-        raise CheckpointError(f"--pretrained {name!r}: expected ARCH:OBJECT[-sym], e.g. "
-                              f"pn:drill (shipped: {names or 'none'})")
-    path = folder / f"{m[1]}_{m[2]}{'_sym' if m[3] else ''}.pt"
+        raise CheckpointError(f"--pretrained {name!r}: expected ARCH:OBJECT[-VARIANT], VARIANT "
+                              f"one of {', '.join(VARIANTS)}, e.g. pn:drill "
+                              f"(shipped: {names or 'none'})")
+    variant = f"_{m[3].replace('-', '_')}" if m[3] else ""
+    path = folder / f"{m[1]}_{m[2]}{variant}.pt"
     if not path.is_file():
         raise CheckpointError(f"--pretrained {name}: no {path} (shipped: {names or 'none'}; "
                               "the files are in a clone of the repository, weights/)")

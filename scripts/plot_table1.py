@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from eval.table1 import TESTS, Table1Error, Table1Row, judged, paper_cell, read_table
+from eval.table1 import CLEAN, TESTS, Table1Error, Table1Row, judged, paper_cell, read_table
 
 
 @dataclass(frozen=True)
@@ -28,15 +28,16 @@ class PlottedRow:
 
 
 def plotted_rows(rows: list[Table1Row], test: str) -> list[PlottedRow]:
-    """The rows of one ``test`` in table order, labelled object, method and (for the symmetric
-    loss) "sym"."""
+    """The rows of one ``test`` in table order, labelled object, method, (for the symmetric
+    loss) "sym" and a training other than the built-in's clean depth."""
     out = []
     for r in rows:
         if r.test != test:
             continue
         low, moderate = judged(r)
         paper = paper_cell(r) or (math.nan, math.nan)
-        label = f"{r.object}\n{r.method.upper()}" + (" sym" if r.loss == "symmetric" else "")
+        label = (f"{r.object}\n{r.method.upper()}" + (" sym" if r.loss == "symmetric" else "")
+                 + ("" if r.training == CLEAN else "\n" + r.training.replace(", ", "\n")))
         out.append(PlottedRow(label, low, moderate, *map(float, paper)))
     return out
 

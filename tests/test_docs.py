@@ -105,10 +105,10 @@ def test_the_results_page_is_short_linked_and_its_table_is_the_commands_output()
 def test_the_readmes_drill_rows_are_the_tables():
     """The README's short table (drill, PN and DG, synthetic and real-scan) holds the figures
     of docs/results/table1.json: low / 0.2 <= O < 0.5 / O >= 0.2, to one decimal."""
-    from eval.table1 import read_table
+    from eval.table1 import CLEAN, read_table
 
     rows = {(r.method, r.test): r for r in read_table(ROOT / "docs/results/table1.json")
-            if r.object == "drill" and r.loss == "geodesic"}
+            if r.object == "drill" and r.loss == "geodesic" and r.training == CLEAN}
     lines = {"synthetic": "| ours, synthetic test |",
              "real-scan": "| ours, scenes of the real YCB scan"}
     readme = (ROOT / "README.md").read_text().splitlines()

@@ -14,6 +14,7 @@ import pytest
 
 from eval.cli import main as eval_main
 from eval.table1 import (
+    CLEAN,
     PAPER_TABLE1,
     Table1Error,
     Table1Row,
@@ -131,6 +132,64 @@ def test_float16_figures_and_the_test_digest_go_through_the_file_and_default_to_
     assert old.test_digest is None and old.weights is None
 
 
+SL, SCAN_SL = "built-in, structured-light", "registered scan, structured-light"
+
+
+def test_the_training_is_in_the_key_and_a_row_without_it_is_clean_depth_of_the_built_in(tmp_path):
+    clean = replace(row(), method="pn")
+    sl, scan_sl = replace(clean, training=SL, low=5.0), replace(clean, training=SCAN_SL)
+    assert len({clean.key, sl.key, scan_sl.key}) == 3
+    assert (clean.depth, sl.depth, scan_sl.depth) == ("clean depth", "structured-light",
+                                                      "structured-light")
+    banana, dg = row(name="011_banana"), row()
+    rows = upsert(upsert(upsert(upsert(upsert([], scan_sl), sl), clean), banana), dg)
+    # clean depth first in the object's rows, then the built-in's structured-light, the scan's
+    assert rows == [banana, dg, clean, sl, scan_sl]
+    assert upsert(rows, replace(sl, low=6.0))[3].low == 6.0 and len(upsert(rows, sl)) == 5
+    path = tmp_path / "table1.json"
+    write_table(path, rows)
+    stored = json.loads(path.read_text())["rows"]
+    assert [r["training"] for r in stored] == [CLEAN, CLEAN, CLEAN, SL, SCAN_SL]
+    assert read_table(path) == rows
+    del stored[2]["training"]  # a row written before the field
+    path.write_text(json.dumps({"schema": "rotsim.table1/1", "rows": stored}))
+    assert read_table(path)[2] == clean
+    stored[3]["training"] = "built-in, time-of-flight"
+    path.write_text(json.dumps({"schema": "rotsim.table1/1", "rows": stored}))
+    with pytest.raises(Table1Error, match="training 'built-in, time-of-flight': expected one "
+                                          "of built-in, clean depth; "):
+        read_table(path)
+
+
+def test_markdown_names_a_rows_training_after_its_object_and_leaves_the_others_as_they_were():
+    clean = replace(row(), method="pn")
+    before = markdown([clean, row()])
+    text = markdown([replace(clean, training=SCAN_SL, low=9.0), row(),
+                     replace(clean, training=SL, low=5.0), clean])
+    lines = text.splitlines()
+    assert lines[:6] == before.splitlines()  # the clean-depth rows come first, unchanged
+    assert lines[6:] == [
+        "| PN | drill (built-in, structured-light) | geodesic | 5.0 | 3.0 | 3.0 | 20,000 | 15 "
+        "| 6.5 / 13 |",
+        "| PN | drill (registered scan, structured-light) | geodesic | 9.0 | 3.0 | 3.0 | 20,000 "
+        "| 15 | 6.5 / 13 |",
+        "",
+        "A row with its training in brackets was trained on frames of that object model and "
+        "depth model (scripts/sensor_models.sh) and is scored on held-out frames of that depth; "
+        "the others on clean depth of the built-in objects."]
+
+
+def test_rows_of_structured_light_training_are_compared_on_their_own_test_set():
+    clean = replace(row(), method="pn", test_digest="a" * 16)
+    sl = replace(clean, training=SL, test_digest="e" * 16, n_low=1000)
+    scan_sl = replace(sl, training=SCAN_SL)
+    assert mixed_test_sets([clean, replace(clean, method="dg"), sl, scan_sl]) == []
+    assert mixed_test_sets([clean, sl, replace(scan_sl, test_digest="f" * 16)]) == [
+        "drill synthetic (structured-light): rows scored on different test sets (pn geodesic "
+        "(built-in, structured-light): n 1000 / 140, eeeeeeeeeeeeeeee, pn geodesic (registered "
+        "scan, structured-light): n 1000 / 140, ffffffffffffffff)"]
+
+
 def test_the_dataset_digest_is_the_sha256_of_the_shard_list():
     shards = [{"name": "shard-00000.h5", "sha256": "aa"}, {"name": "shard-00001.h5",
                                                           "sha256": "bb"}]
@@ -197,8 +256,17 @@ def test_add_writes_a_row_from_a_real_report(tiny_runs, drill80, tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"eval.table1: --report {tmp_path}: expected eval-run's metrics.json")
     assert "\n" not in err and read_table(table) == [r]
+    assert main(["add", "--table", str(table), "--report", str(report), "--checkpoint",
+                 str(tiny_runs["pn"]), "--method", "pn", "--test", "synthetic",
+                 "--train-data", str(drill80), "--command", "c", "--training",
+                 "registered scan, structured-light"]) == 0
+    assert capsys.readouterr().out.startswith("eval.table1: pn drill synthetic (geodesic; "
+                                              "registered scan, structured-light): ")
+    assert [x.training for x in read_table(table)] == [CLEAN, SCAN_SL]  # beside the first
     assert main(["markdown", str(table)]) == 0
-    assert "| PN | drill | geodesic |" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "| PN | drill | geodesic |" in out
+    assert "| PN | drill (registered scan, structured-light) | geodesic |" in out
     assert main(["markdown", str(tmp_path / "none.json")]) == 2  # not an empty table
     assert capsys.readouterr().err.strip() == (f"eval.table1: {tmp_path / 'none.json'}: no such "
                                                "table (docs/results/table1.json's format)")

@@ -18,6 +18,7 @@ from learn.weights import (
     file_sha256,
     is_statistic,
     load_model_file,
+    pretrained_name,
     pretrained_path,
     tensors_digest,
 )
@@ -106,14 +107,23 @@ def test_eval_run_refuses_a_damaged_file_in_one_line(exported, drill80, tmp_path
 
 
 def test_pretrained_names_map_to_files_and_bad_ones_are_refused(tmp_path):
-    for stem in ("pn_drill", "dg_clamp_sym"):
+    for stem in ("pn_drill", "dg_clamp_sym", "pn_drill_sl", "pn_drill_scan_sl"):
         (tmp_path / f"{stem}.pt").write_bytes(b"x")
     assert pretrained_path("pn:drill", tmp_path) == tmp_path / "pn_drill.pt"
     assert pretrained_path("dg:clamp-sym", tmp_path) == tmp_path / "dg_clamp_sym.pt"
-    with pytest.raises(CheckpointError, match=r"'pn_drill'.*shipped: dg:clamp-sym, pn:drill"):
-        pretrained_path("pn_drill", tmp_path)
+    assert pretrained_path("pn:drill-sl", tmp_path) == tmp_path / "pn_drill_sl.pt"
+    assert pretrained_path("pn:drill-scan-sl", tmp_path) == tmp_path / "pn_drill_scan_sl.pt"
+    shipped = "shipped: dg:clamp-sym, pn:drill, pn:drill-scan-sl, pn:drill-sl"
+    for bad in ("pn_drill", "pn:drill_sl", "pn:drill-scan", "pn:drill-sl-sym"):
+        with pytest.raises(CheckpointError, match=rf"'{bad}': expected ARCH:OBJECT\[-VARIANT\], "
+                                                  rf"VARIANT one of sym, sl, scan-sl.*{shipped}"):
+            pretrained_path(bad, tmp_path)
     with pytest.raises(CheckpointError, match="no .*dg_drill.pt"):
         pretrained_path("dg:drill", tmp_path)
+    with pytest.raises(CheckpointError, match=f"no .*dg_drill_sl.pt.*{shipped}"):
+        pretrained_path("dg:drill-sl", tmp_path)
+    assert [pretrained_name(s) for s in ("pn_drill", "dg_clamp_sym", "pn_drill_scan_sl")] == [
+        "pn:drill", "dg:clamp-sym", "pn:drill-scan-sl"]
 
 
 def test_file_sha256_is_that_of_the_bytes(tmp_path):

@@ -1,11 +1,12 @@
 """The files of weights/: every synthetic row of docs/results/table1.json names one, by its
 sha256; each stays under 5 MB, holds float16 weights of the row's object without optimiser
-state, and run as ``eval-run --pretrained ARCH:OBJECT --data DIR`` (the object and the report's
-folder by default) scores under 20 degrees at low occlusion on scenes the test generates
-(random rotations score 126.5). For an object with a declared symmetry (the clamp) the score is
-the symmetry-aware error; a model whose own synthetic row is above 20 degrees there (the clamp
-trained with the paper's plain loss, which cannot tell the two poses of the half turn apart:
-docs/results.md) must score under its row's figure plus 10 degrees instead."""
+state, and run as ``eval-run --pretrained ARCH:OBJECT[-VARIANT] --data DIR`` (the object and
+the report's folder by default) scores under 20 degrees at low occlusion on scenes the test
+generates with the depth of the row's training (random rotations score 126.5). For an object
+with a declared symmetry (the clamp) the score is the symmetry-aware error; a model whose own
+synthetic row is above 20 degrees there (the clamp trained with the paper's plain loss, which
+cannot tell the two poses of the half turn apart: docs/results.md) must score under its row's
+figure plus 10 degrees instead."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import pytest
 import torch
 
 from eval.cli import main as eval_main
-from eval.table1 import judged, read_table
+from eval.table1 import CLEAN, CLEAN_DEPTH, judged, read_table
 from learn.checkpoint import read_torch_file
 from learn.config import TrainConfig
 from learn.predict import Predictor
@@ -28,6 +29,7 @@ from learn.weights import (
     file_sha256,
     is_statistic,
     load_model_file,
+    pretrained_name,
 )
 from sim.assets import load_catalog
 from tests.helpers import ROOT
@@ -35,6 +37,11 @@ from tests.helpers import ROOT
 TABLE = read_table(ROOT / "docs/results/table1.json")
 ROWS = [r for r in TABLE if r.weights]
 FILES = sorted({r.weights for r in ROWS})
+BEFORE = ROOT / "tests/data/before_nested_config"  # written by older code (its README)
+RECORDED = dict(np.load(BEFORE / "predictions.npz"))
+#: the files of the rows of clean depth, all written before the nested config (those trained
+#: on a depth model came after it)
+PINNED = sorted({r.weights for r in ROWS if r.training == CLEAN})
 
 
 def test_the_readme_comparison_is_the_tables_own_and_moves_no_figure_by_half_a_degree():
@@ -60,6 +67,7 @@ def test_every_synthetic_row_ships_its_file_and_every_file_is_in_the_table():
                  if r.test == "synthetic" and not r.weights]
     assert not unshipped, f"synthetic rows without weights: {unshipped}"
     assert {str(p.relative_to(ROOT)) for p in WEIGHTS_DIR.glob("*.pt")} == set(FILES)
+    assert {Path(p).stem for p in PINNED} <= RECORDED.keys()
 
 
 @pytest.mark.parametrize("row", ROWS, ids=lambda r: f"{r.weights}-{r.test}")
@@ -81,24 +89,27 @@ def test_each_row_names_its_file_by_sha256(row):
 
 @pytest.fixture(scope="module")
 def low_occlusion_scenes(tmp_path_factory):
-    """Per object: 24 frames of few distractors (seed 7, neither training nor test seed)."""
+    """Per object and depth (a row's ``depth``): 24 frames of few distractors (seed 7, neither
+    training nor test seed), of that --depth-noise model unless clean."""
     from tests.conftest import generate
 
     made = {}
 
-    def scenes(obj: str):
-        if obj not in made:
+    def scenes(obj: str, depth: str):
+        if (obj, depth) not in made:
+            noise = [] if depth == CLEAN_DEPTH else ["--depth-noise", depth]
             out = tmp_path_factory.mktemp(obj) / "ds"
             assert generate(out, "--objects", obj, "--frames", "24", "--frames-per-shard", "12",
-                            "--views-per-scene", "6", "--distractors", "1:2", "--seed", "7") == 0
-            made[obj] = out
-        return made[obj]
+                            "--views-per-scene", "6", "--distractors", "1:2", "--seed", "7",
+                            *noise) == 0
+            made[obj, depth] = out
+        return made[obj, depth]
     return scenes
 
 
 #: the files the default run scores on fresh scenes: one PN and one DG, and the symmetric clamp
-#: (the symmetry-aware branch); the slow run scores every file. Every file's predictions are
-#: pinned by the test below either way.
+#: (the symmetry-aware branch); the slow run scores every file. The predictions of every file
+#: of PINNED are pinned by the last test either way.
 SCORED_BY_DEFAULT = {"weights/pn_drill.pt", "weights/dg_drill.pt", "weights/pn_clamp_sym.pt"}
 
 
@@ -107,10 +118,10 @@ SCORED_BY_DEFAULT = {"weights/pn_drill.pt", "weights/dg_drill.pt", "weights/pn_c
 def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_scenes,
                                                             tmp_path, monkeypatch):
     (row,) = [r for r in ROWS if r.weights == path and r.test == "synthetic"]
-    stem = Path(path).stem  # pn_clamp_sym -> pn:clamp-sym
-    name = stem.replace("_", ":", 1).replace("_sym", "-sym")
+    name = pretrained_name(Path(path).stem)  # pn_clamp_sym -> pn:clamp-sym
     monkeypatch.chdir(tmp_path)
-    assert eval_main(["--pretrained", name, "--data", str(low_occlusion_scenes(row.object))]) == 0
+    scenes = low_occlusion_scenes(row.object, row.depth)
+    assert eval_main(["--pretrained", name, "--data", str(scenes)]) == 0
     metrics = json.loads((tmp_path / "reports/ds/metrics.json").read_text())
     (method,) = metrics["methods"].values()
     error = "rot_err_sym_deg" if "rot_err_sym_deg" in method else "rot_err_deg"
@@ -119,15 +130,12 @@ def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_
     assert low["n"] >= 10 and low["mean"] < (own + 10.0 if own > 20.0 else 20.0)
 
 
-BEFORE = ROOT / "tests/data/before_nested_config"  # written by older code (its README)
-RECORDED = dict(np.load(BEFORE / "predictions.npz"))
-
-
-@pytest.mark.parametrize("path", [*FILES, "tests/data/before_nested_config/dg_drill_tiny_last.pt"])
+@pytest.mark.parametrize("path", [*PINNED, "tests/data/before_nested_config/dg_drill_tiny_last.pt"])
 def test_each_file_predicts_what_it_predicted_before_the_config_was_nested(path):
-    """Each weights file, and a learn-train checkpoint with its optimiser state, written by
-    the code before the nested TrainConfig and the split of the networks' module, loads with
-    its recorded config hash and gives the rotations that code gave on the same segments."""
+    """Each weights file of PINNED, and a learn-train checkpoint with its optimiser state,
+    written by the code before the nested TrainConfig and the split of the networks' module,
+    loads with its recorded config hash and gives the rotations that code gave on the same
+    segments."""
     ckpt = read_torch_file(ROOT / path)
     assert TrainConfig.from_dict(ckpt["config"]).hash() == ckpt["config_hash"]
     segments = list(RECORDED["segments"])

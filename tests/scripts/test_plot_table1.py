@@ -18,10 +18,13 @@ def test_plot_table1_draws_each_row_by_its_judged_error_beside_the_paper(tmp_pat
     rows = [Table1Row("pn", "drill", "synthetic", 2.0, 10.0, **common),
             Table1Row("pn", "clamp", "synthetic", 90.0, 88.0, loss="symmetric", low_sym=3.0,
                       moderate_sym=12.0, **common),
-            Table1Row("dg", "pitcher", "real-scan", 5.0, 30.0, **common)]
+            Table1Row("dg", "pitcher", "real-scan", 5.0, 30.0, **common),
+            Table1Row("pn", "drill", "synthetic", 4.0, 12.0, training="registered scan, "
+                      "structured-light", **common)]
     panels = plot(rows, tmp_path / "t.png")
     assert (tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    drill, clamp = panels["synthetic"]
+    drill, clamp, scan_sl = panels["synthetic"]
+    assert scan_sl.label == "drill\nPN\nregistered scan\nstructured-light"
     # the paper's PN+gt drill row is 6.5 / 13 (docs/design.md); the symmetric-loss clamp is
     # drawn by its symmetry-aware error
     assert (drill.low, drill.moderate, drill.paper_low, drill.paper_moderate) == (2.0, 10.0,
@@ -33,7 +36,7 @@ def test_plot_table1_draws_each_row_by_its_judged_error_beside_the_paper(tmp_pat
     script = [sys.executable, str(ROOT / "scripts/plot_table1.py"), str(tmp_path / "t.json")]
     done = subprocess.run([*script, "--out", str(tmp_path / "u.png")], capture_output=True,
                           text=True, check=True, cwd=ROOT)
-    assert done.stdout.startswith("plot_table1: 3 rows")
+    assert done.stdout.startswith("plot_table1: 4 rows")
     bad = subprocess.run([*script, "--out", str(tmp_path / "no" / "u.png")],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "--out" in bad.stderr and "Traceback" not in bad.stderr
