@@ -82,10 +82,14 @@ def tile_boxes(outline: np.ndarray | None, W: int, H: int) -> dict[tuple[int, in
     if outline is None:
         return {(tx, ty): (0, 0, W, H) for tx in (-1, 0, 1) for ty in (-1, 0, 1)}
     exact = cv2.contourArea(outline) >= 1.0
+    lo_outline, hi_outline = outline.min(axis=0), outline.max(axis=0)
     out = {}
     for tx in (-1, 0, 1):
         for ty in (-1, 0, 1):
             x0, y0 = tx * W - 1.0, ty * H - 1.0  # the tile, one pixel larger on every side
+            if exact and (hi_outline[0] < x0 or lo_outline[0] > x0 + W + 2 or
+                          hi_outline[1] < y0 or lo_outline[1] > y0 + H + 2):
+                continue  # apart from the tile: no intersection (area 0)
             points = outline
             if exact:
                 rect = np.array([[x0, y0], [x0 + W + 2, y0], [x0 + W + 2, y0 + H + 2],
@@ -134,18 +138,31 @@ def count_silhouettes(renderer: Renderer, T_world_cam: np.ndarray, nodes: Sequen
         x1, y1 = pair_boxes[:, 2:].max(axis=0)
         bits = renderer.tiled_silhouettes(T_world_cam, [(nodes[i], tile) for i, tile, _ in chunk],
                                           box=(int(x0), int(y0), int(x1 - x0), int(y1 - y0)))
-        for b, ((i, tile, _), (u0, v0, u1, v1)) in enumerate(zip(chunk, pair_boxes)):
+        for b, ((i, tile, _), (u0, v0, u1, v1)) in enumerate(zip(chunk, pair_boxes.tolist())):
             mask = (bits[v0 - y0:v1 - y0, u0 - x0:u1 - x0] & (1 << b)) != 0
             count = int(np.count_nonzero(mask))
             trunc[i] += count
-            bbox_trunc[i] = union_box([bbox_trunc[i],
-                                       mask_box(mask, (u0 + tile[0] * W, v0 + tile[1] * H))])
+            if count:
+                x, y, w, h = mask_box(mask)
+                bbox_trunc[i] = _union2(bbox_trunc[i], (x + u0 + tile[0] * W,
+                                                        y + v0 + tile[1] * H, w, h))
+                if tile == (0, 0):
+                    bbox[i] = (x + u0, y + v0, w, h)
             if tile == (0, 0):
                 full[i] = count
-                bbox[i] = mask_box(mask, (u0, v0))
                 if keep_masks:
                     masks[i] = (int(u0), int(v0), mask.astype(bool))
     return SilhouetteCounts(full, trunc, bbox, bbox_trunc, masks)
+
+
+def _union2(a, b: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+    """``union_box([a, b])`` for a box ``a`` (maybe empty) and a box ``b`` that is not."""
+    ax, ay, aw, ah = (int(v) for v in a)
+    if aw <= 0:
+        return b
+    bx, by, bw, bh = b
+    x0, y0 = min(ax, bx), min(ay, by)
+    return x0, y0, max(ax + aw, bx + bw) - x0, max(ay + ah, by + bh) - y0
 
 
 def union_box(boxes: np.ndarray | Sequence[tuple[int, int, int, int]]
@@ -173,11 +190,23 @@ def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, i
             int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1))
 
 
-def visible_counts(instance: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an (H, W) instance image."""
+def visible_counts(instance: np.ndarray, n: int, within: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """visible_px (n,) and bbox_visib (n, 4) of instances 1..n in an (H, W) instance image.
+
+    ``within`` (n, 4) x, y, w, h: boxes that should hold each instance's pixels (its full
+    silhouette's): a box is searched instead of the image where it holds all of them (its
+    count is checked), else the image; the result is the same either way.
+    """
     check_shape(instance, "instance", (None, None))
     counts = np.bincount(instance.ravel(), minlength=256)[1:n + 1].astype(np.int64)
     boxes = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
     for i in np.flatnonzero(counts):
+        if within is not None and within[i][2] > 0:
+            x, y, w, h = (int(v) for v in within[i])
+            crop = instance[y:y + h, x:x + w] == i + 1
+            if np.count_nonzero(crop) == counts[i]:
+                boxes[i] = mask_box(crop, (x, y))
+                continue
         boxes[i] = mask_box(instance == i + 1)
     return counts, boxes

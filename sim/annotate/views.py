@@ -216,7 +216,7 @@ class SceneViews:
         with self._timed("silhouettes"):
             sil = self._silhouettes(T_world_cam, nodes, hulls, poses, keep_masks=look.amodal)
         with self._timed("annotation"):
-            visible, bbox_visib = visible_counts(instance, len(nodes))
+            visible, bbox_visib = visible_counts(instance, len(nodes), sil.bbox_full)
         n = len(nodes)
         table = {
             "instance_id": np.arange(1, n + 1, dtype=np.int32),

@@ -28,6 +28,7 @@ import inspect
 import os
 import weakref
 
+import cv2
 import numpy as np
 import pyrender
 from OpenGL import GL
@@ -582,11 +583,12 @@ class Offscreen(pyrender.OffscreenRenderer):
         renderer.ids = ids
         try:
             renderer.render(scene, pyrender.RenderFlags.FLAT, None)
-            rgba, depth = self._read_front(scene, 4, True)
+            rgba, depth = self._read_front(scene, 4, True, flip=False)
         finally:
             renderer.ids = None
             self._platform.make_uncurrent()
-        return np.ascontiguousarray(rgba[:, :, :3]), np.ascontiguousarray(rgba[:, :, 3]), depth
+        rgba = cv2.flip(rgba, 0)  # rows top down, as np.flip: a fraction of numpy's copies
+        return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB), cv2.extractChannel(rgba, 3), depth
 
     def _prepare(self) -> RegionRenderer:
         # OffscreenRenderer.render's set-up (1.0.1), for a viewport that never changes size
@@ -597,7 +599,7 @@ class Offscreen(pyrender.OffscreenRenderer):
         renderer.point_size = self.point_size
         return renderer
 
-    def _read_front(self, scene, channels: int, depth: bool):
+    def _read_front(self, scene, channels: int, depth: bool, flip: bool = True):
         # framebuffer 0, as 1.0.1's read_color_buf and read_depth_buf read it
         w, h = self.viewport_width, self.viewport_height
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
@@ -610,7 +612,8 @@ class Offscreen(pyrender.OffscreenRenderer):
                                                     GL.GL_FLOAT), w, h, camera.znear,
                                     camera.zfar)
         buf = GL.glReadPixels(0, 0, w, h, FORMATS[channels], GL.GL_UNSIGNED_BYTE)
-        return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w, channels), axis=0), depth_im
+        colour = np.frombuffer(buf, np.uint8).reshape(h, w, channels)  # rows bottom up
+        return (np.flip(colour, axis=0) if flip else colour), depth_im
 
     @property
     def platform_name(self) -> str:
