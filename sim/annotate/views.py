@@ -231,10 +231,19 @@ class SceneViews:
             "bbox_full": sil.bbox_full,
             "is_target": np.concatenate([scene.is_target, np.zeros(len(extra))]).astype(bool),
         }
-        depth = np.clip(np.round(depth_m / DEPTH_SCALE), 0, 65535).astype(np.uint16)
+        depth = depth_units(depth_m)
         masks = None if not look.amodal else [crop_to_rle(u0, v0, crop, depth.shape)
                                           for u0, v0, crop in sil.masks]
         return View(colour, depth, instance, table, T_world_cam, masks)
+
+
+def depth_units(depth_m: np.ndarray) -> np.ndarray:
+    """(H, W) z-depth in metres -> uint16 in DEPTH_SCALE units, rounded, clipped to
+    0..65535 (``np.clip(np.round(depth_m / DEPTH_SCALE), 0, 65535)``, in place)."""
+    units = np.divide(depth_m, DEPTH_SCALE)
+    np.round(units, out=units)
+    np.clip(units, 0, 65535, out=units)
+    return units.astype(np.uint16)
 
 
 def render_scene_views(scene: Scene, poses: list[np.ndarray], K: Intrinsics,

@@ -463,18 +463,23 @@ def _draw(primitive) -> None:
 
 def linear_depth(buf, width: int, height: int, z_near: float, z_far: float | None
                  ) -> np.ndarray:
-    """1.0.1's depth read-back conversion (``read_depth_buf``), element for element: the
-    (H, W) float32 z-depth, image rows top down, 0 where nothing was drawn."""
+    """1.0.1's depth read-back conversion (``read_depth_buf``), element for element (the
+    same float32 operations with the same operands, in place): the (H, W) float32 z-depth,
+    image rows top down, 0 where nothing was drawn."""
     depth = np.flip(np.frombuffer(buf, np.float32).reshape(height, width), axis=0)
     empty = depth == 1.0
-    ndc = 2.0 * depth - 1.0
+    ndc = np.multiply(2.0, depth)  # 1.0.1: 2.0 * depth - 1.0
+    np.subtract(ndc, 1.0, out=ndc)
     with np.errstate(divide="ignore"):  # where nothing was drawn, set to 0 below
-        if z_far is None:
-            linear = 2 * z_near / (1.0 - ndc)
-        else:
-            linear = (2.0 * z_near * z_far) / (z_far + z_near - ndc * (z_far - z_near))
-    linear[empty] = 0.0
-    return linear
+        if z_far is None:  # 1.0.1: 2 * z_near / (1.0 - ndc)
+            np.subtract(1.0, ndc, out=ndc)
+            np.divide(2 * z_near, ndc, out=ndc)
+        else:  # 1.0.1: (2.0 * z_near * z_far) / (z_far + z_near - ndc * (z_far - z_near))
+            np.multiply(ndc, z_far - z_near, out=ndc)
+            np.subtract(z_far + z_near, ndc, out=ndc)
+            np.divide(2.0 * z_near * z_far, ndc, out=ndc)
+    ndc[empty] = 0.0
+    return ndc
 
 
 #: glReadPixels formats by channel count
