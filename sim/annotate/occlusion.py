@@ -199,14 +199,20 @@ def visible_counts(instance: np.ndarray, n: int, within: np.ndarray | None = Non
     count is checked), else the image; the result is the same either way.
     """
     check_shape(instance, "instance", (None, None))
-    counts = np.bincount(instance.ravel(), minlength=256)[1:n + 1].astype(np.int64)
+    if instance.dtype == np.uint8 and instance.size < 1 << 24:  # exact float32 counts
+        image = np.ascontiguousarray(instance)
+        counts = cv2.calcHist([image], [0], None, [256], [0, 256]).ravel()[1:n + 1]
+        counts = counts.astype(np.int64)
+    else:
+        image = instance
+        counts = np.bincount(instance.ravel(), minlength=256)[1:n + 1].astype(np.int64)
     boxes = np.tile(np.array(EMPTY_BOX, np.int32), (n, 1))
     for i in np.flatnonzero(counts):
         if within is not None and within[i][2] > 0:
             x, y, w, h = (int(v) for v in within[i])
-            crop = instance[y:y + h, x:x + w] == i + 1
+            crop = image[y:y + h, x:x + w] == i + 1
             if np.count_nonzero(crop) == counts[i]:
                 boxes[i] = mask_box(crop, (x, y))
                 continue
-        boxes[i] = mask_box(instance == i + 1)
+        boxes[i] = mask_box(image == i + 1)
     return counts, boxes

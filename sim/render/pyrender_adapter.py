@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 import pyrender
 from OpenGL import GL
+from OpenGL.raw.GL.VERSION import GL_2_0
 from pyrender.constants import GLTF, ProgramFlags, TexFlags
 from pyrender.material import MetallicRoughnessMaterial, SpecularGlossinessMaterial
 from pyrender.shader_program import ShaderProgram, ShaderProgramCache
@@ -146,18 +147,26 @@ class FastProgram(ShaderProgram):
     def set_uniform(self, name, value, unsigned=False):
         # 1.0.1's set_uniform with the location cached: a name the program lacks (-1) is
         # skipped, as 1.0.1 does (it raises and catches), and so is a value it cannot set.
+        # A (4, 4) matrix goes to glUniformMatrix4fv as float32, as PyOpenGL converts it for
+        # 1.0.1, by the entry point itself (PyOpenGL's wrapper is most of the call's cost).
         loc = self.location(name)
         if loc == -1:
             return
         try:
             if isinstance(value, np.ndarray):
-                if value.ndim == 1:
+                if value.shape == (4, 4):
+                    matrix = np.ascontiguousarray(value, np.float32)
+                    _uniform_matrix4(loc, 1, GL.GL_TRUE, matrix.ctypes.data_as(_FLOAT_P))
+                elif value.ndim == 1:
                     if np.issubdtype(value.dtype, np.unsignedinteger) or unsigned:
                         dtype, value = "u", value.astype(np.uint32)
                     elif np.issubdtype(value.dtype, np.integer):
                         dtype, value = "i", value.astype(np.int32)
                     else:
                         dtype, value = "f", value.astype(np.float32)
+                        if value.shape[0] in _UNIFORM_FV:  # the entry point, as for (4, 4)
+                            _UNIFORM_FV[value.shape[0]](loc, 1, value.ctypes.data_as(_FLOAT_P))
+                            return
                     self._FUNC_MAP[(value.shape[0], dtype)](loc, 1, value)
                 else:
                     self._FUNC_MAP[(value.shape[0], value.shape[1])](loc, 1, GL.GL_TRUE, value)
@@ -168,6 +177,10 @@ class FastProgram(ShaderProgram):
         except Exception:
             pass
 
+
+_uniform_matrix4 = GL_2_0.glUniformMatrix4fv  # the entry points, without PyOpenGL's wrapper
+_UNIFORM_FV = {3: GL_2_0.glUniform3fv, 4: GL_2_0.glUniform4fv}
+_FLOAT_P = ctypes.POINTER(ctypes.c_float)
 
 #: The flat shader of the combined pass: pyrender's flat.frag with the instance id in alpha.
 FLAT_IDS = "flat.frag+instance_id"
@@ -482,6 +495,16 @@ def linear_depth(buf, width: int, height: int, z_near: float, z_far: float | Non
     return ndc
 
 
+def read_pixels(x: int, y: int, w: int, h: int, fmt: int, dtype, channels: tuple = ()
+                ) -> np.ndarray:
+    """glReadPixels of a box into a new (h, w, *channels) array (rows bottom up, as GL reads
+    them), without PyOpenGL's copy of the result into bytes."""
+    out = np.empty((h, w, *channels), dtype)
+    gl_type = GL.GL_FLOAT if out.dtype == np.float32 else GL.GL_UNSIGNED_BYTE
+    GL.glReadPixels(x, y, w, h, fmt, gl_type, out)
+    return out
+
+
 #: glReadPixels formats by channel count
 FORMATS = {1: GL.GL_RED, 3: GL.GL_RGB, 4: GL.GL_RGBA}
 
@@ -536,11 +559,11 @@ class Offscreen(pyrender.OffscreenRenderer):
             renderer.render(scene, flags, seg_node_map)
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, renderer._main_fb if offscreen else 0)
             GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
-            buf = GL.glReadPixels(x, y_gl, w, h, FORMATS[channels], GL.GL_UNSIGNED_BYTE)
+            buf = read_pixels(x, y_gl, w, h, FORMATS[channels], np.uint8, (channels,))
         finally:
             renderer.region = None
             self._platform.make_uncurrent()
-        return np.flip(np.frombuffer(buf, np.uint8).reshape(h, w, channels), axis=0)
+        return np.flip(buf, axis=0)
 
     def render_full(self, scene: pyrender.Scene, flags: int, seg_node_map: dict | None = None,
                     channels: int = 3, depth: bool = True
@@ -613,11 +636,9 @@ class Offscreen(pyrender.OffscreenRenderer):
         depth_im = None
         if depth:
             camera = scene.main_camera_node.camera
-            depth_im = linear_depth(GL.glReadPixels(0, 0, w, h, GL.GL_DEPTH_COMPONENT,
-                                                    GL.GL_FLOAT), w, h, camera.znear,
-                                    camera.zfar)
-        buf = GL.glReadPixels(0, 0, w, h, FORMATS[channels], GL.GL_UNSIGNED_BYTE)
-        colour = np.frombuffer(buf, np.uint8).reshape(h, w, channels)  # rows bottom up
+            depth_im = linear_depth(read_pixels(0, 0, w, h, GL.GL_DEPTH_COMPONENT, np.float32),
+                                    w, h, camera.znear, camera.zfar)
+        colour = read_pixels(0, 0, w, h, FORMATS[channels], np.uint8, (channels,))  # bottom up
         return (np.flip(colour, axis=0) if flip else colour), depth_im
 
     @property

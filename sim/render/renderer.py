@@ -213,7 +213,7 @@ class Renderer:
                                        channels)
         if channels == 1:
             return colour[:, :, 0].astype(np.uint32)
-        return np.ascontiguousarray(colour).view("<u4")[:, :, 0] & 0xFFFFFF  # alpha dropped
+        return colour.view("<u4")[:, :, 0] & 0xFFFFFF  # rgba as little-endian, alpha dropped
 
     def renderer_name(self) -> str:
         """The OpenGL renderer string (for the manifest)."""
