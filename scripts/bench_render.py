@@ -7,7 +7,9 @@ measured for one and for two worker processes in the same run; resident memory i
 
 The peer: pybullet's own renderer (``getCameraImage`` with TinyRenderer: rgb, depth and
 segmentation, which gives no unoccluded silhouettes and so no O) renders the same scenes' render
-meshes from the same cameras in the same worker, and our frames/s is printed as a ratio to its.
+meshes from the same cameras in the same worker, and our frames/s is printed as a ratio to its
+(``ours_over_tinyrenderer_fps``), with the same ratio in CPU time of the worker process (its
+threads included), which other load on the machine moves less than wall time.
 
     .venv/bin/python scripts/bench_render.py [--frames 200] [--views-per-scene 25]
 """
@@ -114,7 +116,7 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
     settles = 0
     K = Intrinsics.ycbv()
     tiny = TinyRendererPeer(K) if peer else None
-    tiny_s, tiny_agree = 0.0, []
+    tiny_s, tiny_cpu, tiny_agree = 0.0, 0.0, []
     with Renderer(K) as renderer, Physics() as physics:
         views = SceneViews(renderer)
         # warm, as a worker is after its first scenes: every asset built, its collision
@@ -122,7 +124,7 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
         for asset in catalog:
             views._mesh(asset)
             physics.remove(physics.add_object(asset, np.eye(4)))
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         for f in range(frames):
             if f % views_per_scene == 0:
                 t = time.perf_counter()
@@ -130,9 +132,10 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
                 stages["physics settle"] += time.perf_counter() - t
                 settles += 1
                 if tiny is not None:
-                    paused = time.perf_counter()
+                    paused, paused_cpu = time.perf_counter(), time.process_time()
                     tiny.load(views.scene)
                     start += time.perf_counter() - paused
+                    cpu += time.process_time() - paused_cpu
             T_world_cam = sampler.sample(rng, views.scene.target_centre)
             view = views.render(T_world_cam)
             t = time.perf_counter()
@@ -143,19 +146,21 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
                                       **compression)
             stages[f"compression ({codec})"] += time.perf_counter() - t
             if tiny is not None:  # not in our wall time
-                paused = time.perf_counter()
+                paused, paused_cpu = time.perf_counter(), time.process_time()
                 _, _, seg = tiny.render(T_world_cam)
                 tiny_s += time.perf_counter() - paused
+                tiny_cpu += time.process_time() - paused_cpu
                 start += time.perf_counter() - paused
+                cpu += time.process_time() - paused_cpu
                 tiny_agree.append(np.mean((seg >= 0) == (view.instance > 0)))
             if memory_every and f % memory_every == 0:
                 rss.append(process.memory_info().rss)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     if tiny is not None:
         tiny.close()
     stages.update(views.timings)
-    return {"frames": frames, "wall_s": wall, "stages_s": stages, "settles": settles,
-            "rss": rss, "tiny_s": tiny_s,
+    return {"frames": frames, "wall_s": wall, "cpu_s": cpu, "stages_s": stages,
+            "settles": settles, "rss": rss, "tiny_s": tiny_s, "tiny_cpu_s": tiny_cpu,
             "tiny_mask_agreement": float(np.mean(tiny_agree)) if tiny_agree else None}
 
 
@@ -199,12 +204,16 @@ def main() -> None:
     settle_ms = 1000 * one["stages_s"]["physics settle"] / one["settles"]
     tiny_ms = 1000 * one["tiny_s"] / n
     frame_ms = 1000 * one["wall_s"] / n
+    cpu_ratio = one["tiny_cpu_s"] / one["cpu_s"]
     result = {
         "frames_per_worker": n, "views_per_scene": args.views_per_scene,
         "physics_settle_ms_per_scene": settle_ms,
         "physics_ms_per_frame": settle_ms / args.views_per_scene,
         "per_view_ms": per_view, "frame_ms_one_worker": frame_ms,
         "tinyrenderer_ms_per_frame": tiny_ms, "ours_over_tinyrenderer_fps": tiny_ms / frame_ms,
+        "cpu_ms_per_frame": 1000 * one["cpu_s"] / n,
+        "tinyrenderer_cpu_ms_per_frame": 1000 * one["tiny_cpu_s"] / n,
+        "ours_over_tinyrenderer_cpu": cpu_ratio,
         "tinyrenderer_foreground_agreement": one["tiny_mask_agreement"],
         "fps_1_worker": fps1, "fps_2_workers": fps2,
         "rss_mb_first_last_peak": [rss[1], rss[-1], rss.max()],
@@ -216,6 +225,9 @@ def main() -> None:
     rows += [("whole frame, one worker", f"{frame_ms:.1f} ms"),
              ("peer: pybullet TinyRenderer rgb+depth+seg, same views", f"{tiny_ms:.1f} ms"),
              ("our frames/s / TinyRenderer frames/s (one worker)", f"{tiny_ms / frame_ms:.2f}"),
+             ("  the same in CPU time: TinyRenderer's CPU ms / ours",
+              f"{result['tinyrenderer_cpu_ms_per_frame']:.1f} / "
+              f"{result['cpu_ms_per_frame']:.1f} ms = {cpu_ratio:.2f}"),
              ("  (foreground pixels where both agree)",
               f"{100 * result['tinyrenderer_foreground_agreement']:.1f} %"),
              ("frames/s, 1 worker process", f"{fps1:.1f}"),
@@ -226,6 +238,9 @@ def main() -> None:
     print("| measure | value |\n|---|---|")
     for k, v in rows:
         print(f"| {k} | {v} |")
+    print(f"\nours_over_tinyrenderer_fps = {result['ours_over_tinyrenderer_fps']:.2f} "
+          f"(goal 3.5; CPU time {cpu_ratio:.2f}), load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     with open(args.json, "w") as fh:
         json.dump(result, fh, indent=1)
 

@@ -1,9 +1,10 @@
 """Render and annotate views of a settled scene: the per-frame path of the generator.
 
 ``SceneViews`` loads a scene's meshes into one renderer once, then renders any number of
-camera poses. Per view: RGB (flat or realistic), instance image and z-depth in one pass, all
-full silhouettes in one pass (plus border tiles for truncated instances), and the annotation of
-every instance with the shard contract's names (docs/design.md).
+camera poses. Per view: flat RGB, instance image and z-depth in one pass (``Renderer.frame``;
+realistic RGB, or none, and the instance pass apart), all full silhouettes in one pass (plus
+border tiles for truncated instances), and the annotation of every instance with the shard
+contract's names (docs/design.md).
 """
 
 from __future__ import annotations
@@ -94,8 +95,9 @@ class SceneViews:
     with ``load``. ``meshes`` (asset name -> render mesh of the renderer's context) is a cache
     that outlives this object when given (a worker's, across shards).
 
-    ``timings`` accumulates seconds per stage (rgb, instances, depth noise, silhouettes,
-    annotation) over all views rendered, for the benchmarks.
+    ``timings`` accumulates seconds per stage (rgb+instances+depth, or rgb and
+    instances+depth apart, depth noise, silhouettes, annotation) over all views rendered, for
+    the benchmarks.
     """
 
     def __init__(self, renderer: Renderer, appearance: Appearance = DEFAULT_APPEARANCE,

@@ -4,18 +4,24 @@ Written against pyrender-maintained 1.0.1 (``TESTED_VERSION``; pyproject.toml pi
 The rest of the project talks to ``Offscreen``'s public methods only. What is overridden or
 read, and why:
 
-- ``Renderer._program_cache`` is replaced by ``StableProgramCache`` (the OSMesa leak);
+- ``Renderer._program_cache`` is replaced by ``StableProgramCache`` (the OSMesa leak), whose
+  programs are ``FastProgram``s: ``ShaderProgram.set_uniform`` with the locations looked up
+  once, ``ShaderProgram._load`` extended to edit flat.frag for the combined pass;
 - ``Renderer._configure_forward_pass_viewport`` is extended: it sets or clears a scissor box
   and the OR logic operation;
-- ``Renderer._forward_pass`` is replaced, for a pass with a draw list only, by a loop over that
-  list (each mesh with its own colour and projection), which calls pyrender's own
-  ``_get_primitive_program`` and ``_bind_and_draw_primitive`` for every primitive;
+- ``Renderer._forward_pass`` is replaced for segmentation passes, draw-list passes (each mesh
+  with its own colour and projection) and the combined pass (flat colour with the instance id
+  in alpha) by lean loops that bind the program pyrender's ``_get_primitive_program`` gives
+  (looked up once per primitive) and draw as 1.0.1 does: its ``_sorted_mesh_nodes`` order,
+  ``_get_camera_matrices``, ``_bind_texture`` / ``_reset_active_textures``, the primitives'
+  ``_bind`` / ``_unbind``, and ``_bind_and_draw_primitive`` for points; other passes (realistic
+  shading, pyrender's flat pass) are 1.0.1's own;
 - ``Renderer._read_main_framebuffer`` (offscreen platforms such as EGL) resolves only a region
   pass's box from ``_main_fb_ms`` into ``_main_fb``, where ``Offscreen.render_region`` reads
   it (framebuffer 0 on OSMesa, which has no offscreen framebuffer in pyrender);
 - ``OffscreenRenderer._create`` builds ``RegionRenderer`` instead of pyrender's renderer;
-- ``OffscreenRenderer._platform`` / ``_renderer`` are used to make the context current and to
-  run region passes.
+- ``OffscreenRenderer._platform`` / ``_renderer`` are used to make the context current, to
+  run region and whole passes and to read back only what a pass needs.
 
 ``missing_internals`` lists what of that is gone; ``Offscreen`` refuses to start without it,
 so a pyrender release that renames an internal fails loudly instead of rendering wrongly.
@@ -46,12 +52,21 @@ CLASS_INTERNALS = (
     (pyrender.Renderer, "_read_main_framebuffer"),
     (pyrender.Renderer, "_get_primitive_program"),
     (pyrender.Renderer, "_bind_and_draw_primitive"),
+    (pyrender.Renderer, "_sorted_mesh_nodes"),
+    (pyrender.Renderer, "_get_camera_matrices"),
+    (pyrender.Renderer, "_bind_texture"),
+    (pyrender.Renderer, "_reset_active_textures"),
+    (pyrender.Primitive, "_bind"),
+    (pyrender.Primitive, "_unbind"),
     (pyrender.OffscreenRenderer, "_create"),
     (ShaderProgramCache, "get_program"),
     (ShaderProgramCache, "clear"),
     (ShaderProgram, "_load"),
     (ShaderProgram, "_add_to_context"),
     (ShaderProgram, "set_uniform"),
+    (ShaderProgram, "_in_context"),
+    (ShaderProgram, "_bind"),
+    (ShaderProgram, "_unbind"),
 )
 #: attributes of a ``pyrender.Renderer`` (set in its ``__init__``, no context needed).
 RENDERER_INTERNALS = ("_program_cache", "_main_fb", "_main_fb_ms")
