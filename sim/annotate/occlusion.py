@@ -82,14 +82,16 @@ def tile_boxes(outline: np.ndarray | None, W: int, H: int) -> dict[tuple[int, in
     if outline is None:
         return {(tx, ty): (0, 0, W, H) for tx in (-1, 0, 1) for ty in (-1, 0, 1)}
     exact = cv2.contourArea(outline) >= 1.0
-    lo_outline, hi_outline = outline.min(axis=0), outline.max(axis=0)
+    (u_lo, v_lo), (u_hi, v_hi) = outline.min(axis=0).tolist(), outline.max(axis=0).tolist()
     out = {}
     for tx in (-1, 0, 1):
+        x0 = tx * W - 1.0  # the tile, one pixel larger on every side
+        if exact and (u_hi < x0 or u_lo > x0 + W + 2):
+            continue  # apart from the tile: no intersection (area 0)
         for ty in (-1, 0, 1):
-            x0, y0 = tx * W - 1.0, ty * H - 1.0  # the tile, one pixel larger on every side
-            if exact and (hi_outline[0] < x0 or lo_outline[0] > x0 + W + 2 or
-                          hi_outline[1] < y0 or lo_outline[1] > y0 + H + 2):
-                continue  # apart from the tile: no intersection (area 0)
+            y0 = ty * H - 1.0
+            if exact and (v_hi < y0 or v_lo > y0 + H + 2):
+                continue
             points = outline
             if exact:
                 rect = np.array([[x0, y0], [x0 + W + 2, y0], [x0 + W + 2, y0 + H + 2],
@@ -182,6 +184,12 @@ def mask_box(mask: np.ndarray, offset: tuple[int, int] = (0, 0)) -> tuple[int, i
     """Tight (x, y, w, h) box of an (H, W) boolean mask's pixels (plus offset); (-1, -1, 0, 0)
     if empty."""
     check_shape(mask, "mask", (None, None))
+    if mask.dtype == bool and mask.size and mask.flags.c_contiguous:
+        # OpenCV's box of a uint8 image's non-zero pixels: the same box, a fraction of the cost
+        x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+        if w == 0:
+            return EMPTY_BOX
+        return int(x + offset[0]), int(y + offset[1]), int(w), int(h)
     rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
         return EMPTY_BOX

@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 import pyrender
 from OpenGL import GL
-from OpenGL.raw.GL.VERSION import GL_2_0
+from OpenGL.raw.GL.VERSION import GL_2_0, GL_3_1
 from pyrender.constants import GLTF, ProgramFlags, TexFlags
 from pyrender.material import MetallicRoughnessMaterial, SpecularGlossinessMaterial
 from pyrender.shader_program import ShaderProgram, ShaderProgramCache
@@ -195,6 +195,7 @@ class FastProgram(ShaderProgram):
 
 _uniform_matrix4 = GL_2_0.glUniformMatrix4fv  # the entry points, without PyOpenGL's wrapper
 _UNIFORM_FV = {3: GL_2_0.glUniform3fv, 4: GL_2_0.glUniform4fv}
+_draw_arrays, _draw_elements = GL_3_1.glDrawArraysInstanced, GL_3_1.glDrawElementsInstanced
 _FLOAT_P = ctypes.POINTER(ctypes.c_float)
 
 #: The flat shader of the combined pass: pyrender's flat.frag with the instance id in alpha.
@@ -330,10 +331,13 @@ class RegionRenderer(pyrender.Renderer):
             V = np.linalg.inv(scene.get_pose(scene.main_camera_node))
         program = None
         bound_P: dict = {}  # program -> the P it holds in this pass
+        poses: dict = {}  # node -> its pose (a node may come once per tile)
         for node, colour, P in draws:
             if not node.mesh.is_visible:
                 continue
-            pose = scene.get_pose(node)
+            pose = poses.get(node)
+            if pose is None:
+                pose = poses[node] = scene.get_pose(node)
             colour = np.asanyarray(colour) / 255.0
             for primitive in node.mesh.primitives:
                 primitive_program = self.program(primitive, flags)
@@ -480,13 +484,14 @@ class RegionRenderer(pyrender.Renderer):
 
 
 def _draw(primitive) -> None:
-    """1.0.1's draw call of a bound primitive (_bind_and_draw_primitive's)."""
+    """1.0.1's draw call of a bound primitive (_bind_and_draw_primitive's), by the entry
+    points (their arguments are plain integers)."""
     n_instances = 1 if primitive.poses is None else len(primitive.poses)
     if primitive.indices is not None:
-        GL.glDrawElementsInstanced(primitive.mode, primitive.indices.size, GL.GL_UNSIGNED_INT,
-                                   ctypes.c_void_p(0), n_instances)
+        _draw_elements(int(primitive.mode), int(primitive.indices.size), GL.GL_UNSIGNED_INT,
+                       None, n_instances)
     else:
-        GL.glDrawArraysInstanced(primitive.mode, 0, len(primitive.positions), n_instances)
+        _draw_arrays(int(primitive.mode), 0, len(primitive.positions), n_instances)
 
 
 def linear_depth(buf, width: int, height: int, z_near: float, z_far: float | None

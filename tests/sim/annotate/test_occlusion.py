@@ -160,3 +160,32 @@ def test_one_pass_of_many_tiles_equals_pyrender_passes_with_the_principal_point_
                                                                 poses[node is nodes[1]])])
         assert np.count_nonzero(instance == 1) > 100, (b, tx, ty)  # every pair covers pixels
         np.testing.assert_array_equal((bits >> b) & 1, instance == 1, err_msg=f"pair {b}")
+
+
+def test_mask_box_is_the_box_of_the_true_pixels_for_any_layout():
+    rng = np.random.default_rng(2)
+    for shape in [(1, 1), (1, 7), (7, 1), (2, 2), (40, 3), (3, 40), (37, 51)]:
+        for density in (0.0, 0.01, 0.5):
+            mask = rng.random(shape) < density
+            rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+            expected = (-1, -1, 0, 0) if rows.size == 0 else (
+                int(cols[0]) + 5, int(rows[0]) + 9, int(cols[-1] - cols[0] + 1),
+                int(rows[-1] - rows[0] + 1))
+            for layout in (mask, mask[::-1][::-1], np.asfortranarray(mask), mask.T.T):
+                assert mask_box(layout, (5, 9)) == expected
+                assert mask_box(layout.astype(np.uint8), (5, 9)) == expected
+
+
+def test_visible_counts_within_boxes_equal_the_whole_image_search():
+    rng = np.random.default_rng(3)
+    instance = rng.integers(0, 6, (60, 80)).astype(np.uint8)
+    instance[rng.random((60, 80)) < 0.7] = 0
+    plain = visible_counts(instance, 7)
+    tight = np.array([mask_box(instance == i + 1) for i in range(7)])
+    short = tight.copy()
+    short[:, 2] = np.maximum(short[:, 2] - 1, 0)  # misses a column: the image is searched
+    for within in (tight, short, np.tile([0, 0, 80, 60], (7, 1))):
+        counts, boxes = visible_counts(instance, 7, within)
+        np.testing.assert_array_equal(counts, plain[0])
+        np.testing.assert_array_equal(boxes, plain[1])
+    np.testing.assert_array_equal(visible_counts(instance.astype(np.int32), 7)[1], plain[1])
