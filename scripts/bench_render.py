@@ -3,7 +3,9 @@
 A 10-object scene (one target, nine distractors) at 640x480, llvmpipe with one render thread
 per worker (LP_NUM_THREADS=1). Prints a table and writes JSON (--json). Frames per second are
 measured for one and for two worker processes in the same run; resident memory is sampled over
---memory-frames frames of one worker. Compression is the generator's default image codec.
+--memory-frames frames of one worker. Compression is the shard writer's own write of each frame
+(``write_image`` of sim/dataset/shards.py, h5py's dataset write in a tree without it) with the
+generator's default image codec, into an in-memory file holding the shard's image datasets.
 
 The peer: pybullet's own renderer (``getCameraImage`` with TinyRenderer: rgb, depth and
 segmentation, which gives no unoccluded silhouettes and so no O) renders the same scenes' render
@@ -88,6 +90,9 @@ class TinyRendererPeer:
         self.pb.disconnect(self.client)
 
 
+RING = 8  # frames of each in-memory shard the benchmark writes into
+
+
 def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int = 0,
                peer: bool = False) -> dict:
     """Generate ``frames`` frames the way the generator does; returns seconds per stage, and
@@ -99,6 +104,15 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
     from sim.assets import load_catalog
     from sim.core.camera import Intrinsics, ViewSampler
     from sim.dataset.shards import image_compression
+
+    try:
+        from sim.dataset.shards import chunk_encoder, write_image
+    except ImportError:  # a tree from before the writer encoded its chunks: h5py's write
+        def chunk_encoder(dataset):
+            return None
+
+        def write_image(dataset, i, image, encoder=None):
+            dataset[i] = image
     from sim.generate.config import GenerateConfig
     from sim.render.renderer import Renderer
     from sim.scene.clutter import SceneConfig, build_scene
@@ -117,6 +131,7 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
     K = Intrinsics.ycbv()
     tiny = TinyRendererPeer(K) if peer else None
     tiny_s, tiny_cpu, tiny_agree = 0.0, 0.0, []
+    h5 = None
     with Renderer(K) as renderer, Physics() as physics:
         views = SceneViews(renderer)
         # warm, as a worker is after its first scenes: every asset built, its collision
@@ -138,12 +153,22 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
                     cpu += time.process_time() - paused_cpu
             T_world_cam = sampler.sample(rng, views.scene.target_centre)
             view = views.render(T_world_cam)
+            images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
+            if f % RING == 0:  # a fresh in-memory shard of RING frames (not timed)
+                paused, paused_cpu = time.perf_counter(), time.process_time()
+                if h5 is not None:
+                    h5.close()
+                h5 = h5py.File(io.BytesIO(), "w")
+                datasets = {name: h5.create_dataset(name, (RING, *a.shape), a.dtype,
+                                                    chunks=(1, *a.shape), **compression)
+                            for name, a in images.items()}
+                encoders = {name: chunk_encoder(d) for name, d in datasets.items()}
+                start += time.perf_counter() - paused
+                cpu += time.process_time() - paused_cpu
             t = time.perf_counter()
-            with h5py.File(io.BytesIO(), "w") as h5:
-                for name, arr in (("rgb", view.rgb), ("depth", view.depth),
-                                  ("instance", view.instance)):
-                    h5.create_dataset(name, data=arr[None], chunks=(1, *arr.shape),
-                                      **compression)
+            for name, image in images.items():
+                write_image(datasets[name], f % RING, image, encoders[name])
+            h5.flush()  # h5py's write compresses a chunk when HDF5's cache lets it go
             stages[f"compression ({codec})"] += time.perf_counter() - t
             if tiny is not None:  # not in our wall time
                 paused, paused_cpu = time.perf_counter(), time.process_time()
@@ -156,6 +181,8 @@ def run_worker(frames: int, views_per_scene: int, seed: int, memory_every: int =
             if memory_every and f % memory_every == 0:
                 rss.append(process.memory_info().rss)
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    if h5 is not None:
+        h5.close()
     if tiny is not None:
         tiny.close()
     stages.update(views.timings)

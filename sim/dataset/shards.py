@@ -17,6 +17,7 @@ import json
 import os
 import shutil
 import uuid
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, get_args
@@ -59,6 +60,50 @@ def _hdf5plugin():
         raise ImportError("--compression zstd: needs the hdf5plugin package "
                           "(pip install 'rotsim[zstd]')") from exc
     return hdf5plugin
+
+#: HDF5's filter ids: shuffle and deflate (gzip)
+_H5Z_SHUFFLE, _H5Z_DEFLATE = 2, 1
+
+
+def chunk_encoder(dataset: h5py.Dataset):
+    """For an image dataset of one frame per chunk whose filters are shuffle (or none) and
+    deflate, a function frame -> the chunk's bytes as HDF5's filters make them (the same
+    zlib, level and byte shuffle), or None for a frame of another shape or dtype; None for
+    any other layout or codec (written by h5py)."""
+    if dataset.chunks != (1, *dataset.shape[1:]) or dataset.dtype.byteorder == ">":
+        return None
+    plist = dataset.id.get_create_plist()
+    filters = [plist.get_filter(k)[:3] for k in range(plist.get_nfilters())]
+    codes = [f[0] for f in filters]
+    if codes not in ([_H5Z_SHUFFLE, _H5Z_DEFLATE], [_H5Z_DEFLATE]) or \
+            len(filters[-1][2]) != 1:
+        return None
+    level, shuffle, dtype = int(filters[-1][2][0]), codes[0] == _H5Z_SHUFFLE, dataset.dtype
+    shape = dataset.shape[1:]
+
+    def encode(image: np.ndarray) -> bytes | None:
+        image = np.asarray(image)
+        if image.shape != shape or image.dtype != dtype:  # h5py converts, broadcasts
+            return None
+        data = np.ascontiguousarray(image)
+        if shuffle and dtype.itemsize > 1:  # HDF5's shuffle: byte k of every element, k = 0..
+            data = np.ascontiguousarray(data.view(np.uint8).reshape(-1, dtype.itemsize).T)
+        return zlib.compress(data, level)
+
+    return encode
+
+
+def write_image(dataset: h5py.Dataset, i: int, image: np.ndarray, encoder=None) -> None:
+    """Frame i of an image dataset: its chunk encoded here (``encoder``, from
+    ``chunk_encoder``) and written as it is, the same bytes as h5py's write through HDF5's
+    filters at 85 % of the cost (scripts/bench_render.py's compression); through h5py where
+    there is no encoder."""
+    chunk = encoder(image) if encoder is not None else None
+    if chunk is None:
+        dataset[i] = image
+    else:
+        dataset.id.write_direct_chunk((i,) + (0,) * (dataset.ndim - 1), chunk)
+
 
 #: Points are kept to 0.1 mm (HDF5's scale-offset filter), the resolution of the depth they
 #: come from: 2,048 points cost about 10 KB instead of 19 KB. Chunks of 4,096 points, so that
@@ -107,10 +152,12 @@ class ShardWriter:
         specs = {"rgb": ((h, w, 3), np.uint8), "depth": ((h, w), np.uint16),
                  "instance": ((h, w), np.uint8)}
         compression = image_compression(codec)
+        self._encoders = {}
         for name, (shp, dtype) in specs.items():
             if name in modalities:
-                self._h5.create_dataset(name, (frames, *shp), dtype, chunks=(1, *shp),
-                                        **compression)
+                dataset = self._h5.create_dataset(name, (frames, *shp), dtype,
+                                                  chunks=(1, *shp), **compression)
+                self._encoders[name] = chunk_encoder(dataset)
         self._h5.create_dataset("K", (frames, 3, 3), np.float64)
         self._h5.create_dataset("camera", (frames,), CAMERA_NAME)
         self._rows: dict[str, list] = {}
@@ -132,7 +179,7 @@ class ShardWriter:
         self._h5["camera"][i] = camera.encode()
         for name, image in images.items():
             if name in self._h5:
-                self._h5[name][i] = image
+                write_image(self._h5[name], i, image, self._encoders.get(name))
         n = len(instances["instance_id"])
         rows = {"frame": np.full(n, i, np.int32), **instances}
         for key, value in rows.items():

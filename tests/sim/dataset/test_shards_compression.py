@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sim.core.errors import ConfigError
-from sim.dataset.shards import ShardWriter
+from sim.dataset.shards import ShardWriter, chunk_encoder, image_compression, write_image
 from sim.generate.config import GenerateConfig
 from tests.conftest import generate
 from tests.sim.generate.test_driver import arrays, assert_same
@@ -67,3 +67,43 @@ def test_compression_is_validated_and_left_out_of_the_hash():
     with pytest.raises(ConfigError, match="--compression"):
         GenerateConfig(compression="bzip2")
     assert GenerateConfig(compression="lzf").hash() == GenerateConfig().hash()
+
+
+@pytest.mark.parametrize("codec", ["gzip", "lzf"])
+def test_image_chunks_are_the_bytes_hdf5s_filters_write(tmp_path, codec):
+    """The writer encodes gzip chunks itself (shuffle + deflate, as HDF5's filters): the
+    chunks are byte for byte those of h5py's own write, and decode to the frames; other
+    codecs go through h5py."""
+    rng = np.random.default_rng(0)
+    frames = {"rgb": rng.integers(0, 4, (3, 48, 64, 3)).astype(np.uint8),
+              "depth": (rng.integers(6000, 6100, (3, 48, 64)) * (rng.random((3, 48, 64)) < 0.8)
+                        ).astype(np.uint16),
+              "instance": rng.integers(0, 3, (3, 48, 64)).astype(np.uint8)}
+    ours = ShardWriter(tmp_path / "shard-00000.h5", 3, {}, (48, 64), tuple(frames), codec)
+    for i in range(3):
+        ours.write_frame(i, "ycbv1", np.eye(3), {k: v[i] for k, v in frames.items()},
+                         {"instance_id": np.arange(1, 3, dtype=np.int32)})
+    ours.commit({})
+    with h5py.File(tmp_path / "shard-00000.h5", "r") as h5, \
+            h5py.File(tmp_path / "theirs.h5", "w") as theirs:
+        for name, data in frames.items():
+            ds = theirs.create_dataset(name, data.shape, data.dtype, chunks=(1, *data.shape[1:]),
+                                       **image_compression(codec))
+            for i in range(3):
+                ds[i] = data[i]
+            assert (chunk_encoder(ds) is None) == (codec != "gzip")
+            np.testing.assert_array_equal(h5[name][()], data)
+            for i in range(3):
+                offset = (i,) + (0,) * (data.ndim - 1)
+                assert h5[name].id.read_direct_chunk(offset) == ds.id.read_direct_chunk(offset)
+
+
+def test_an_image_of_another_shape_or_dtype_is_written_as_h5py_writes_it(tmp_path):
+    with h5py.File(tmp_path / "x.h5", "w") as h5:
+        ds = h5.create_dataset("depth", (2, 4, 5), np.uint16, chunks=(1, 4, 5),
+                               **image_compression("gzip"))
+        encoder = chunk_encoder(ds)
+        write_image(ds, 0, np.full((4, 5), 7.0), encoder)  # float: converted by h5py
+        write_image(ds, 1, np.arange(5, dtype=np.uint16), encoder)  # broadcast by h5py
+        np.testing.assert_array_equal(ds[0], np.full((4, 5), 7))
+        np.testing.assert_array_equal(ds[1], np.tile(np.arange(5), (4, 1)))
