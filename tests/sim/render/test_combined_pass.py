@@ -89,7 +89,8 @@ def test_the_combined_pass_equals_pyrenders_flat_and_segmentation_passes(rendere
     nodes, support = clutter(renderer, rng)
     try:
         ids = {n: c[0] for n, c in instance_colours(nodes, support).items()}
-        assert renderer._gl.can_combine(renderer.scene, ids)  # OSMesa: one pass
+        # one pass on OSMesa; EGL's flat pass is antialiased, so two passes there
+        assert renderer._gl.can_combine(renderer.scene, ids) == (renderer.platform == "osmesa")
         for T in views(rng, 8):
             rgb, instance, depth = two_passes(renderer, T, nodes, support)
             ours = renderer.frame(T, nodes, support)
