@@ -33,14 +33,19 @@ def check_compatible(predictor: Predictor, test: TestSet,
                      registration: dict | None = None) -> None:
     """Refuse a checkpoint whose object frame differs from the test data's, unless
     ``registration`` (a registration.json of ``sim-assets register``) registers the test
-    object's model to the checkpoint's: its two points hashes are the two identities'."""
+    object's model to the checkpoint's: each identity's points hash is the built-in's or the
+    registered copy's (the test data moved into the built-in's frame by
+    ``in_registered_frame``)."""
     mine, theirs = predictor.identity, test.identity
     if mine.name != theirs.name:
         raise CheckpointError(f"--checkpoint {predictor.path}: trained for {mine.name}, but "
                               f"the test object is {theirs.name}")
     if registration is not None:
-        if (registration.get("builtin_points_hash"), registration.get("registered_points_hash")
-                ) != (mine.points_hash, theirs.points_hash):
+        # either side the built-in or the registered copy (both in the built-in's frame): a
+        # model of one scored on scenes of the other, or a model of the copy on its own scenes
+        models = (registration.get("builtin_points_hash"),
+                  registration.get("registered_points_hash"))
+        if mine.points_hash not in models or theirs.points_hash not in models:
             raise CheckpointError(
                 f"--registration: it registers other models than the checkpoint's "
                 f"({predictor.path}, {mine.asset_source}) and the test data's "

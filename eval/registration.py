@@ -3,13 +3,14 @@ model of it (``sim-assets register``, sim/assets/registration.py).
 
 registration.json holds T (scan frame -> built-in frame) and three points hashes: the
 built-in's, the scan's as registered, the registered copy's. Test data made from the
-registered copy (``sim-generate --assets`` its folder) are in the built-in frame already. Test
+registered copy (``sim-generate --assets`` its folder) or from the built-in are in the built-in
+frame already (a model of the copy scored on scenes of the built-in, or the other way). Test
 data in the scan's own frame (YCB-Video or BOP annotations of that model) are moved: every pose
 P (object -> camera) becomes P T^-1, the model points T p, the symmetry group's rotations
 R S R^T, and a translation taken from a pose (``gt``, ``posecnn``) becomes that moved pose's;
-a segment centroid stays. Either way the result's identity carries the registered copy's
-points hash, which ``check_compatible`` (eval/evaluate.py) matches with the checkpoint's
-built-in.
+a segment centroid stays. A moved test set's identity carries the registered copy's points
+hash; ``check_compatible`` (eval/evaluate.py) accepts a checkpoint of the built-in or of the
+copy on a test set of either.
 """
 
 from __future__ import annotations
@@ -83,8 +84,9 @@ def in_registered_frame(test: TestSet, registration: dict, translation: str) -> 
     """``test`` in the built-in frame of ``registration`` (module docstring); DataError when
     its object is neither the scan nor the registered copy."""
     ident = test.identity
-    if ident.points_hash == registration["registered_points_hash"]:
-        return test
+    if ident.points_hash in (registration["registered_points_hash"],
+                             registration["builtin_points_hash"]):
+        return test  # in the built-in's frame already
     side = registered_side(ident, registration)
     if side == "registered":  # sampled anew: named and hashed as the copy
         return replace(test, identity=replace(

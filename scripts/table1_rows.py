@@ -146,8 +146,10 @@ def rows_of(spec: Spec, ckpt: dict, runs: Path, data: Path, reports: Path, weigh
     rel = str(resolved.relative_to(ROOT) if resolved.is_relative_to(ROOT) else resolved)
     sha = file_sha256(weights)
     frames = json.loads((data / spec.train_data / "manifest.json").read_text())["frames"]
-    tests = [("synthetic", data / spec.test_data, [])]
     scan_reg = data / "scans" / spec.object / SCANS.get(spec.object, "-") / "registration.json"
+    # a model of the registered scan on scenes of the built-in: both in the built-in's frame
+    tests = [("synthetic", data / spec.test_data,
+              ["--registration", str(scan_reg)] if spec.assets else [])]
     if (spec.depth is None and (data / f"{spec.object}_scan_test" / "manifest.json").is_file()
             and scan_reg.is_file()):
         tests.append(("real-scan", data / f"{spec.object}_scan_test",

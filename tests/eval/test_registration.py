@@ -124,3 +124,12 @@ def test_a_model_sampled_anew_is_recognised_by_its_surface(scan_scenes, ycb_samp
                                          registration["registered_points_hash"])
         sides[label] = registered_side(ident, registration)
     assert sides == {"scan": "scan", "copy": "registered", "banana": None}
+
+
+def test_data_of_the_built_in_stay_in_its_frame():
+    """Scenes of the built-in are in its frame already: a model of the registered copy is
+    scored on them as they are."""
+    test = scan_frame_test_set(np.random.default_rng(2))
+    builtin = TestSet(test.cases, ObjectIdentity("035_power_drill", 15, "b", "builtin", NONE),
+                      test.model_points, {}, "built-in")
+    assert in_registered_frame(builtin, REGISTRATION, "gt") is builtin
