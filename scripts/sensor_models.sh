@@ -42,7 +42,8 @@ models=(--pretrained pn:drill --pretrained dg:drill)
 for run in runs/pn_drill_sl runs/pn_drill_scan_sl; do
   [ -f "$run/DONE" ] && models+=(--checkpoint "$run/last.pt")
 done
-$BIN/eval-run "${models[@]}" --data data/drill_sl_test --object drill \
+# the registration lets the scan's model be scored on the built-in's scenes (one frame)
+$BIN/eval-run "${models[@]}" --data data/drill_sl_test --object drill --registration "$scan" \
   --out reports/drill_sl_test || echo "FAILED report drill_sl_test"
 $BIN/eval-run "${models[@]}" --bop data/real_bop --split test --object drill \
   --registration "$scan" --out reports/real_drill || echo "FAILED report real_drill"
