@@ -219,10 +219,11 @@ def main() -> int:
             continue
         for row in rows_of(spec, ckpt, runs, data, args.reports, args.weights):
             rows = upsert(rows, row)
-    precision = precision_table(rows)
     for line in mixed_test_sets(rows):
         print(f"table1_rows: warning: {line}", file=sys.stderr)
     write_table(args.table, rows)
+    rows = read_table(args.table)  # the tables from the figures as stored (rounded)
+    precision = precision_table(rows)
     replace_section(args.doc, markdown(rows), "<!-- table1:begin -->", "<!-- table1:end -->")
     replace_section(args.weights_doc, precision, "<!-- precision:begin -->",
                     "<!-- precision:end -->")

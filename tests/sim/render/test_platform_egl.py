@@ -22,12 +22,12 @@ from tests.helpers import ROOT
 
 EGL_TESTS = ["tests/sim/render/test_renderer.py", "tests/sim/annotate/test_occlusion.py",
              "tests/sim/control/test_controller.py", "tests/sim/render/test_pyrender_adapter.py",
-             "tests/sim/render/test_combined_pass.py"]
+             "tests/sim/render/test_renderer_combined_pass.py"]
 #: the reduced twin of the default run: the renderer itself (passes, projection, memory) and
 #: the adapter's contract with pyrender's internals, where EGL's own framebuffer matters
 EGL_TESTS_REDUCED = ["tests/sim/render/test_renderer.py",
                      "tests/sim/render/test_pyrender_adapter.py",
-                     "tests/sim/render/test_combined_pass.py"]
+                     "tests/sim/render/test_renderer_combined_pass.py"]
 SKIP_UNDER_EGL = "uniform or sweep"  # minutes each; their code paths are covered above
 
 
