@@ -89,6 +89,7 @@ def test_bad_input_is_one_line_and_writes_nothing(drill_bop, ycb_sample, tmp_pat
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # seven objects, 200 starts each: 4 minutes alone, more beside others
 def test_every_shipped_instance_is_annotated_again(ycb_sample, tmp_path):
     """The whole annotation of tests/data (seven instances, 200 starts each: minutes)."""
     with warnings.catch_warnings():

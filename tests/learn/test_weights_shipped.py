@@ -107,6 +107,10 @@ def low_occlusion_scenes(tmp_path_factory):
     return scenes
 
 
+#: registration.json of the drill scan the scan-trained file was trained on
+#: (scripts/sensor_models.sh)
+SCAN_REGISTRATION = ROOT / "tests/data/registrations/035_power_drill.json"
+
 #: the files the default run scores on fresh scenes: one PN and one DG, and the symmetric clamp
 #: (the symmetry-aware branch); the slow run scores every file. The predictions of every file
 #: of PINNED are pinned by the last test either way.
@@ -121,7 +125,10 @@ def test_each_file_scores_under_20_degrees_at_low_occlusion(path, low_occlusion_
     name = pretrained_name(Path(path).stem)  # pn_clamp_sym -> pn:clamp-sym
     monkeypatch.chdir(tmp_path)
     scenes = low_occlusion_scenes(row.object, row.depth)
-    assert eval_main(["--pretrained", name, "--data", str(scenes)]) == 0
+    # a model of the registered scan is scored on the built-in's scenes through the registration
+    # it was trained with (the same frame, another surface)
+    registration = ["--registration", str(SCAN_REGISTRATION)] if "scan" in row.training else []
+    assert eval_main(["--pretrained", name, "--data", str(scenes), *registration]) == 0
     metrics = json.loads((tmp_path / "reports/ds/metrics.json").read_text())
     (method,) = metrics["methods"].values()
     error = "rot_err_sym_deg" if "rot_err_sym_deg" in method else "rot_err_deg"
