@@ -30,10 +30,10 @@ recorded: the same sim-generate command gives other data on another machine
 ``epochs`` is the number the checkpoint was trained for, ``train_frames`` the frame count of
 its training set's manifest, ``training`` its training data's object model and depth (one of
 ``TRAINING``; ``CLEAN`` for a row written before the field): a model trained on frames of a
-depth model (scripts/sensor_models.sh) is scored on synthetic test frames of that depth, so
-test sets are compared per depth. Adding a row with the key of an existing one replaces it,
-whole: its ``weights``, ``sha256`` and float16 fields go too, since the new model is not the
-shipped file (``scripts/table1_rows.py`` writes its own).
+depth model (studies/14_real_drill/sensor_models.sh) is scored on synthetic test frames of
+that depth, so test sets are compared per depth. Adding a row with the key of an existing one
+replaces it, whole: its ``weights``, ``sha256`` and float16 fields go too, since the new model
+is not the shipped file (``scripts/table1_rows.py`` writes its own).
 
 ``markdown`` prints one table per test of every row of the file, each beside the paper's +gt
 row of its object and method. ``paper`` prints eval-run reports in the paper's own layout: its
@@ -62,7 +62,8 @@ PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyf
 ROW_OBJECTS = {**OBJECTS, "pitcher": "019_pitcher_base"}
 SCHEMA = "rotsim.table1/1"
 TESTS = ("synthetic", "real-scan")
-#: a row's training data: the object's model, then the depth (scripts/sensor_models.sh)
+#: a row's training data: the object's model, then the depth
+#: (studies/14_real_drill/sensor_models.sh)
 CLEAN_DEPTH = "clean depth"
 CLEAN = f"built-in, {CLEAN_DEPTH}"
 TRAINING = (CLEAN, "built-in, structured-light", "registered scan, structured-light")
@@ -328,9 +329,9 @@ def markdown(rows: list[Table1Row]) -> str:
                         "error (the least over its object's symmetry group)."]
         if any(r.training != CLEAN for r in chosen):
             out += ["", "A row with its training in brackets was trained on frames of that "
-                        "object model and depth model (scripts/sensor_models.sh) and is scored "
-                        "on held-out frames of that depth; the others on clean depth of the "
-                        "built-in objects."]
+                        "object model and depth model (studies/14_real_drill/sensor_models.sh) "
+                        "and is scored on held-out frames of that depth; the others on clean "
+                        "depth of the built-in objects."]
         out.append("")
     return "\n".join(out).rstrip("\n")
 

@@ -16,7 +16,8 @@ torch's reader does not notice; a truncated one fails to unpickle, also by name.
 ``--pretrained ARCH:OBJECT[-VARIANT]`` (eval-run) names ``weights/ARCH_OBJECT[_VARIANT].pt``,
 VARIANT one of VARIANTS: ``sym`` for the symmetric loss (``pn:clamp-sym``), ``sl`` and
 ``scan-sl`` for training on structured-light depth of the built-in and of the registered scan
-(scripts/sensor_models.sh: ``pn:drill-scan-sl`` names ``weights/pn_drill_scan_sl.pt``).
+(studies/14_real_drill/sensor_models.sh: ``pn:drill-scan-sl`` names
+``weights/pn_drill_scan_sl.pt``).
 """
 
 from __future__ import annotations

@@ -1,15 +1,16 @@
-"""Table 1's rows from the finished runs of scripts/table1.sh and scripts/sensor_models.sh,
-and the released weights behind them.
+"""Table 1's rows from the finished runs of scripts/table1.sh and
+studies/14_real_drill/sensor_models.sh, and the released weights behind them.
 
 For every run of ROWS whose ``last.pt`` has trained all its epochs: the weights file (``python
 -m learn.weights``), eval-run of the float32 checkpoint and of the float16 file on the object's
 held-out test set (``DATA/OBJ_test``), and for an object with registered-scan test scenes
 (``DATA/OBJ_scan_test`` and ``DATA/scans/OBJ/NAME/registration.json``, as scripts/table1.sh
 makes them) the "real-scan" row. The runs trained on structured-light depth by
-scripts/sensor_models.sh (``pn_drill_sl`` on ``drill_sl_train``, ``pn_drill_scan_sl`` on
-``drill_scan_sl_train`` of the registered scan) are in ``--sensor-work``'s ``runs/`` and their
-data in its ``data/`` (by default in --runs and --data); each has one row, "synthetic", scored
-on the held-out structured-light frames ``drill_sl_test``, its ``training`` naming the object
+studies/14_real_drill/sensor_models.sh (``pn_drill_sl`` on ``drill_sl_train``,
+``pn_drill_scan_sl`` on ``drill_scan_sl_train`` of the registered scan) are in
+``--sensor-work``'s ``runs/`` and their data in its ``data/`` (by default in --runs and --data);
+each has one row, "synthetic", scored on the held-out structured-light frames ``drill_sl_test``,
+its ``training`` naming the object
 model and depth. The rows (the float32 figures, the file's path, sha256 and float16 figures,
 the test set's digest) replace those of their key in --table, and the rows of runs not here
 are kept (a warning names an object whose rows were scored on different test sets); from the
@@ -58,7 +59,7 @@ class Spec:
     """One trained model of the table: its run folder is ARCH_OBJECT[_scan][_sl][_sym], trained
     on ``OBJECT[_scan][_sl]_train`` and tested on ``OBJECT[_sl]_test``: ``_scan`` for data of
     the registered scan (``assets="scan"``), ``_sl`` for structured-light depth
-    (``depth="structured-light"``, a run of scripts/sensor_models.sh)."""
+    (``depth="structured-light"``, a run of studies/14_real_drill/sensor_models.sh)."""
 
     arch: str
     object: str
@@ -91,7 +92,7 @@ class Spec:
 
     def train_command(self) -> str:
         """The commands of the run: learn-train, after sim-generate for a depth model's data
-        (scripts/sensor_models.sh)."""
+        (studies/14_real_drill/sensor_models.sh)."""
         loss = " --loss symmetric" if self.symmetric else ""
         train = (f"learn-train --data data/{self.train_data} --object {self.object} "
                  f"--arch {self.arch} --epochs 15{loss} --out runs/{self.stem}")
@@ -201,8 +202,9 @@ def main() -> int:
     p.add_argument("--runs", type=Path, required=True, help="the runs of scripts/table1.sh")
     p.add_argument("--data", type=Path, required=True, help="their data (OBJ_train, OBJ_test)")
     p.add_argument("--sensor-work", type=Path,
-                   help="the work folder of scripts/sensor_models.sh: the structured-light "
-                        "runs in its runs/, their data in its data/ (default: --runs, --data)")
+                   help="the work folder of studies/14_real_drill/sensor_models.sh: the "
+                        "structured-light runs in its runs/, their data in its data/ (default: "
+                        "--runs, --data)")
     p.add_argument("--reports", type=Path, default=Path("reports/table1"))
     p.add_argument("--table", type=Path, default=ROOT / "docs/results/table1.json")
     p.add_argument("--doc", type=Path, default=ROOT / "docs/results.md")

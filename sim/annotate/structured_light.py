@@ -17,10 +17,9 @@ What it does to a rendered (H, W) z-depth, in this order:
    minimum). Pixels without depth (background) shadow nothing.
 2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too) a
    pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``
-   (the real frames lose 55-70 % of their object pixels within 3 px of a jump, 14-65 % at
-   3-8 px, 2-27 % farther, by incidence angle: the annotated frames of
-   tests/data/real_frames; the three values were then chosen by scripts/bench_realism.py's
-   missing-depth IoU on those frames, a fit rather than a held-out check).
+   (the values chosen by the missing-depth IoU of scripts/bench_realism.py on the three
+   annotated frames of tests/data/real_frames, tried by hand over 2-5 px and 0.3-1.0: a fit,
+   not a held-out check).
 3. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
    probability ``dark_missing`` * exp(-L / ``dark_scale``), drawn from the generator. Without
    a colour image this step is skipped.

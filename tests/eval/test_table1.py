@@ -175,8 +175,8 @@ def test_markdown_names_a_rows_training_after_its_object_and_leaves_the_others_a
         "| 15 | 6.5 / 13 |",
         "",
         "A row with its training in brackets was trained on frames of that object model and "
-        "depth model (scripts/sensor_models.sh) and is scored on held-out frames of that depth; "
-        "the others on clean depth of the built-in objects."]
+        "depth model (studies/14_real_drill/sensor_models.sh) and is scored on held-out frames "
+        "of that depth; the others on clean depth of the built-in objects."]
 
 
 def test_rows_of_structured_light_training_are_compared_on_their_own_test_set():

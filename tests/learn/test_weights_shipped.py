@@ -108,7 +108,7 @@ def low_occlusion_scenes(tmp_path_factory):
 
 
 #: registration.json of the drill scan the scan-trained file was trained on
-#: (scripts/sensor_models.sh)
+#: (studies/14_real_drill/sensor_models.sh)
 SCAN_REGISTRATION = ROOT / "tests/data/registrations/035_power_drill.json"
 
 #: the files the default run scores on fresh scenes: one PN and one DG, and the symmetric clamp

@@ -74,8 +74,8 @@ def test_the_structured_light_runs_of_the_sensor_work_folder_get_rows_of_their_o
     """A finished tiny PN run as runs/pn_drill of --runs and as runs/pn_drill_sl of
     --sensor-work, drill80 standing in for both folders' data: the structured-light row is one
     of its own after the clean-depth one, with its training, its weights file pn_drill_sl.pt,
-    the commands of scripts/sensor_models.sh and its test set drill_sl_test; the scan's
-    unfinished run is skipped, and the Markdown names the training after the object."""
+    the commands of studies/14_real_drill/sensor_models.sh and its test set drill_sl_test;
+    the scan's unfinished run is skipped, and the Markdown names the training after the object."""
     import shutil
 
     sys.path.insert(0, str(ROOT / "scripts"))

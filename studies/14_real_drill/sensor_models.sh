@@ -6,10 +6,12 @@
 # tests/data/real_frames (sim-annotate's BOP dataset, the scan's poses moved into the built-in
 # frame by its registration), and of the shipped banana models on its real banana. Resumable: rerun it and every step continues where it stopped.
 # Hours of CPU: run it in the background, e.g.
-#   setsid nohup bash scripts/sensor_models.sh /work/sensor > sensor.log 2>&1 &
+#   setsid nohup bash studies/14_real_drill/sensor_models.sh /work/sensor > sensor.log 2>&1 &
+# (studies/14_real_drill/README.md). The real instances are scored under eval-run's test-point
+# seeds 0-4 (reports/real_drill_seedS, reports/real_banana_seedS).
 # Sizes: FRAMES, TEST_FRAMES, EPOCHS.
 set -uo pipefail
-REPO=$(cd "$(dirname "$0")/.." && pwd)
+REPO=$(cd "$(dirname "$0")/../.." && pwd)
 WORK=${1:-sensor_out}
 FRAMES=${FRAMES:-20000}
 TEST_FRAMES=${TEST_FRAMES:-2000}
@@ -45,9 +47,12 @@ done
 # the registration lets the scan's model be scored on the built-in's scenes (one frame)
 $BIN/eval-run "${models[@]}" --data data/drill_sl_test --object drill --registration "$scan" \
   --out reports/drill_sl_test || echo "FAILED report drill_sl_test"
-$BIN/eval-run "${models[@]}" --bop data/real_bop --split test --object drill \
-  --registration "$scan" --out reports/real_drill || echo "FAILED report real_drill"
-$BIN/eval-run --pretrained pn:banana --pretrained dg:banana --bop data/real_bop --split test \
-  --object banana --registration data/scans/banana/011_banana/registration.json \
-  --out reports/real_banana || echo "FAILED report real_banana"
+for seed in 0 1 2 3 4; do
+  $BIN/eval-run "${models[@]}" --bop data/real_bop --split test --object drill \
+    --registration "$scan" --seed "$seed" --out "reports/real_drill_seed$seed" \
+    || echo "FAILED report real_drill_seed$seed"
+  $BIN/eval-run --pretrained pn:banana --pretrained dg:banana --bop data/real_bop --split test \
+    --object banana --registration data/scans/banana/011_banana/registration.json \
+    --seed "$seed" --out "reports/real_banana_seed$seed" || echo "FAILED report real_banana_seed$seed"
+done
 echo "sensor_models: ALL DONE"
