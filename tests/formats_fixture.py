@@ -58,7 +58,7 @@ def write_hand_dataset(out: Path, cameras: list[int], amodal: bool = False) -> P
             views = SceneViews(renderers[code], Appearance(amodal=amodal))
             views.load(hand_scene(assets, frame_poses(k)))
             view = views.render(np.eye(4))
-            view.instances.update(control_columns(view, None, None))
+            view.instances.update(control_columns(view))
             writer = ShardWriter(out / shard_name(k), 1,
                                  shard_attrs(config, (K.width, K.height), catalog, k),
                                  (K.height, K.width), ("rgb", "depth", "instance"))

@@ -29,7 +29,7 @@ from sim.annotate.occlusion import (
 from sim.assets import Asset
 from sim.core.camera import Intrinsics
 from sim.core.geometry import transform_points
-from sim.render.renderer import Renderer, key_lights, to_render_mesh
+from sim.render.renderer import Lights, Renderer, key_lights, to_render_mesh
 from sim.scene.clutter import Scene
 
 if TYPE_CHECKING:  # pyrender is imported through sim.render, after the GL platform is chosen
@@ -80,6 +80,9 @@ class View:
         occlusion_trunc, bbox_visib, bbox_full (int32 x, y, w, h), is_target.
     amodal : per instance, its full in-frame silhouette as COCO run lengths
         (sim/annotate/amodal.py), when asked for; else None.
+    lights : realistic shading's lights, None with flat shading.
+    noise_state : the depth noise generator's state before this view drew from it (numpy's
+        ``bit_generator.state``), None without depth noise: what replaying the view needs.
     """
 
     rgb: np.ndarray | None
@@ -88,6 +91,8 @@ class View:
     instances: dict[str, np.ndarray] = field(default_factory=dict)
     T_world_cam: np.ndarray | None = None
     amodal: list[np.ndarray] | None = None
+    lights: Lights | None = None
+    noise_state: dict | None = None
 
 
 class SceneViews:
@@ -178,14 +183,17 @@ class SceneViews:
         return count_silhouettes(self.renderer, T_world_cam, nodes, hulls_cam, keep_masks)
 
     def render(self, T_world_cam: np.ndarray,
-               extra: Sequence[tuple[Asset, np.ndarray]] = ()) -> View:
+               extra: Sequence[tuple[Asset, np.ndarray]] = (), lights: Lights | None = None
+               ) -> View:
         """Render and annotate one view with the views' Appearance; ``extra`` objects (e.g. a
         placed occluder) are in it as instances after the scene's, with ``is_target`` False;
-        with ``Appearance.amodal`` every instance's full silhouette is kept (``View.amodal``)."""
+        with ``Appearance.amodal`` every instance's full silhouette is kept (``View.amodal``).
+        Realistic shading uses ``lights``, else lights drawn from ``Appearance.lights_rng``
+        (fixed lights without it)."""
         with self.placed(extra) as extra_nodes:
-            return self._render(T_world_cam, extra, extra_nodes)
+            return self._render(T_world_cam, extra, extra_nodes, lights)
 
-    def _render(self, T_world_cam, extra, extra_nodes) -> View:
+    def _render(self, T_world_cam, extra, extra_nodes, lights) -> View:
         look = self.appearance
         scene = self.scene
         objects = list(scene.objects) + [a for a, _ in extra]
@@ -201,12 +209,16 @@ class SceneViews:
                                                                 self._support)
         else:
             if look.rgb:
+                if lights is None:
+                    lights = Lights() if look.lights_rng is None else Lights.draw(look.lights_rng)
                 with self._timed("rgb"):
-                    self.renderer.set_lights(key_lights(T_world_cam, rng=look.lights_rng))
+                    self.renderer.set_lights(key_lights(T_world_cam, lights))
                     colour = self.renderer.rgb(T_world_cam, realistic=True)
             with self._timed("instances+depth"):
                 instance, depth_m = self.renderer.instances(T_world_cam, nodes, self._support)
+        noise_state = None
         if look.depth_noise is not None:
+            noise_state = look.noise_rng.bit_generator.state
             with self._timed("depth noise"):
                 flat = None
                 if look.depth_noise.uses_colour:
@@ -236,7 +248,7 @@ class SceneViews:
         depth = depth_units(depth_m)
         masks = None if not look.amodal else [crop_to_rle(u0, v0, crop, depth.shape)
                                           for u0, v0, crop in sil.masks]
-        return View(colour, depth, instance, table, T_world_cam, masks)
+        return View(colour, depth, instance, table, T_world_cam, masks, lights, noise_state)
 
 
 def depth_units(depth_m: np.ndarray) -> np.ndarray:

@@ -105,6 +105,14 @@ class Asset:
         pts = self.model_points[:: max(1, len(self.model_points) // 1000)]
         return float(pdist(pts).max())
 
+    def model_digest(self) -> str:
+        """16 hex digits of sha256 over the render mesh: its vertices rounded to the micrometre
+        (int64) and its faces. Identifies the shape a scene file's poses are of; the rounding
+        keeps a model rebuilt with last-bit differences the same model."""
+        vertices = np.round(np.asarray(self.mesh.vertices, np.float64) * 1e6).astype(np.int64)
+        faces = np.asarray(self.mesh.faces, np.int64)
+        return hashlib.sha256(vertices.tobytes() + faces.tobytes()).hexdigest()[:16]
+
     def points_hash(self) -> str:
         """sha256 of the model points (float32): identifies the object frame of a model."""
         return hashlib.sha256(np.ascontiguousarray(self.model_points, np.float32)).hexdigest()

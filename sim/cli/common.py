@@ -52,6 +52,9 @@ def add_generate_flags(parser: argparse.ArgumentParser) -> None:
         help="YCB-Video camera 1 (default) or 2, ycbv: each scene one of the two (half and "
              "half by seed), or a BOP camera.json or JSON/YAML file with fx, fy, cx, cy, width, "
              "height")
+    add("--scenes", metavar="FILE",
+        help="render exactly the scenes of a scene file (a dataset's scenes.jsonl.gz): the "
+             "same poses and instance tables on any machine; its options come from the file")
     add("--compression", choices=["gzip", "lzf", "zstd"],
         help="image codec: gzip (default, any HDF5 reader), lzf (faster, larger files, "
              "plain h5py), zstd (fastest and smallest; needs hdf5plugin to write and read)")

@@ -3,12 +3,17 @@
     sim-generate --objects drill --frames 80000 --out data/drill
 
 Rerunning the same command resumes (complete shards are kept); more --frames extends.
+
+    sim-generate --scenes data/drill/scenes.jsonl.gz --out data/drill-again
+
+renders exactly the scenes of a dataset's scene file: no physics, no random draw.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     add_generate_flags(parser)
     args = parser.parse_args(argv)
     try:
-        config = build_config(load_config_file(args.config) if args.config else {},
-                              generate_options(args))
+        if args.scenes:
+            config = scene_file_config(args)
+        else:
+            config = build_config(load_config_file(args.config) if args.config else {},
+                                  generate_options(args))
         check_objects(config)
         generate_with_progress(config, ["sim-generate", *argv],
                                bool(args.allow_version_change))
@@ -39,6 +47,30 @@ def main(argv: list[str] | None = None) -> int:
         return 2 if not isinstance(exc, GenerateError) else 1
     print(summary(Path(config.out), config.num_shards))
     return 0
+
+
+#: the options a replay (--scenes) takes from its command line; the others from the file
+REPLAY_OPTIONS = ("out", "workers", "compression", "assets", "backend", "ray_address")
+
+
+def scene_file_config(args: argparse.Namespace) -> GenerateConfig:
+    """The config of ``--scenes FILE --out DIR``; ConfigError naming a data option given
+    beside it (the scene file decides those) or a missing --out."""
+    given = [k for k, v in generate_options(args).items() if v is not None
+             and k not in REPLAY_OPTIONS] + (["config"] if args.config else [])
+    if given:
+        flag = "--" + given[0].replace("_", "-")
+        raise ConfigError(f"--scenes {args.scenes}: {flag} is the scene file's to decide; "
+                          "leave it out")
+    if not args.out:
+        raise ConfigError(f"--scenes {args.scenes}: give the dataset folder with --out DIR")
+    from sim.generate.replay import replay_config  # late: it builds the models to check them
+
+    config = replay_config(args.scenes, args.out, args.workers, args.compression, args.assets)
+    if args.backend or args.ray_address:
+        config = replace(config, backend=args.backend or config.backend,
+                         ray_address=args.ray_address)
+    return config
 
 
 def check_objects(config: GenerateConfig) -> None:

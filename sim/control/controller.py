@@ -57,27 +57,29 @@ SOLVER_STEPS = 12
 LOW_VIEWS = ViewSampler(elevation=(5.0, 35.0))
 
 
-@dataclass(frozen=True)
-class ControlRecord:
-    """How a frame's occlusion was reached: views tried, the placement of the occluder added
-    (None: no occluder), whether every target is in the band."""
-
-    attempts: int
-    placed: Placement | None
-    reached: bool
-
-    def merge(self, retry: ControlRecord) -> ControlRecord:
-        """This record followed by ``retry`` (the same frame again, in a fresh scene): the
-        views of both, the retry's occluder and outcome."""
-        return ControlRecord(self.attempts + retry.attempts, retry.placed, retry.reached)
-
-
 class PlacedOccluder(NamedTuple):
     """An occluder added for one view: the asset at a (4, 4) object-to-world pose."""
 
     asset: Asset
     pose: np.ndarray
     placement: Placement
+
+
+@dataclass(frozen=True)
+class ControlRecord:
+    """How a frame's occlusion was reached: views tried, the placement of the occluder added
+    (None: no occluder), whether every target is in the band, and the occluder itself."""
+
+    attempts: int
+    placed: Placement | None
+    reached: bool
+    occluder: PlacedOccluder | None = None
+
+    def merge(self, retry: ControlRecord) -> ControlRecord:
+        """This record followed by ``retry`` (the same frame again, in a fresh scene): the
+        views of both, the retry's occluder and outcome."""
+        return ControlRecord(self.attempts + retry.attempts, retry.placed, retry.reached,
+                             retry.occluder)
 
 
 class ViewOutcome(NamedTuple):
@@ -204,7 +206,7 @@ class OcclusionController:
             best = ViewOutcome(1.0, T, None)
         view = self.views.render(best.T_world_cam, extra=best.extra())
         placed = None if best.occluder is None else best.occluder.placement
-        return view, ControlRecord(attempts, placed, best.distance == 0.0)
+        return view, ControlRecord(attempts, placed, best.distance == 0.0, best.occluder)
 
     # -- one view ---------------------------------------------------------------------------
     def _solve(self, scene: Scene, T: np.ndarray, target: int, targets: np.ndarray,

@@ -189,6 +189,14 @@ class ShardWriter:
         if amodal is not None:
             self._amodal += amodal
 
+    def write_scenes(self, lines: list[str], models: dict[str, str]) -> None:
+        """The shard's scene records, one JSON line each (sim/dataset/scene_file.py): dataset
+        ``scenes``, variable-length strings, with the model digest of every object in them
+        (its attribute ``models``, JSON)."""
+        scenes = self._h5.create_dataset("scenes", data=np.array(lines, dtype=object),
+                                         dtype=h5py.string_dtype(), **_small_compression())
+        scenes.attrs["models"] = json.dumps(models)
+
     def _check_space(self, i: int) -> None:
         if i == 0:
             return
@@ -233,6 +241,16 @@ class ShardWriter:
         except Exception:
             pass
         self.tmp.unlink(missing_ok=True)
+
+
+def shard_scenes(path: Path) -> tuple[list[str], dict[str, str]] | None:
+    """The scene records a shard holds and its objects' model digests
+    (``ShardWriter.write_scenes``), None for a shard written before they were kept."""
+    with open_shard(path) as h5:
+        if "scenes" not in h5:
+            return None
+        lines = [x.decode() if isinstance(x, bytes) else x for x in h5["scenes"][:]]
+        return lines, json.loads(h5["scenes"].attrs["models"])
 
 
 def _small_compression() -> dict:

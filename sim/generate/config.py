@@ -2,7 +2,8 @@
 
 The config hash identifies the data a run produces: it leaves out what does not change the
 data (``frames``, ``workers``, ``backend``, ``ray_address``, ``out``, ``compression``: the image
-codec changes the files, not the decoded data), so a run can be extended or resumed with other
+codec changes the files, not the decoded data; ``scenes``: a replay makes the data of the
+config its scene file records), so a run can be extended or resumed with other
 settings of those (docs/design.md).
 """
 
@@ -26,7 +27,7 @@ from sim.scene.upright import Placement
 
 MODALITIES = ("rgb", "depth", "instance", "points", "amodal")
 DEFAULT_MODALITIES = ("rgb", "depth", "instance", "points")
-NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression")
+NOT_HASHED = ("frames", "workers", "backend", "ray_address", "out", "compression", "scenes")
 DEFAULT_CAMERA = "ycbv1"
 DEFAULT_PLACEMENT = "drop"
 OLD_DEPTH_NOISE = {"none": False, "edge-dropout": True}  # depth_noise as data_config records it
@@ -63,6 +64,7 @@ class GenerateConfig:
     occluder: OccluderMode = "auto"
     compression: ImageCodec = "gzip"  # image codec (sim/dataset/shards.py)
     camera: str = DEFAULT_CAMERA  # ycbv1, ycbv2, ycbv (each scene one of both) or a file
+    scenes: str | None = None  # a scene file to replay (sim/generate/replay.py), not simulate
 
     def __post_init__(self):
         if isinstance(self.depth_noise, bool):  # configs and manifests before the named models

@@ -3,7 +3,8 @@
 Resume is the default: shards that pass their check (sidecar, size, sha256, frame count) are
 kept; missing, damaged or stale ones are regenerated. Only the driver writes ``manifest.json``:
 at the start (status ``running``, so a crashed run can be resumed and checked against its
-config hash) and at the end (status ``complete``).
+config hash) and at the end (status ``complete``), and, at the end, the dataset's scene file
+from its shards' records.
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ from pathlib import Path
 
 from sim.annotate.depth_models import describe
 from sim.core.errors import ConfigError
-from sim.dataset.shards import check_shard, shard_name, sidecar_path, temporary_path
+from sim.dataset.scene_file import FILE_NAME, write_scene_file
+from sim.dataset.shards import (
+    check_shard,
+    shard_name,
+    shard_scenes,
+    sidecar_path,
+    temporary_path,
+)
 from sim.generate.config import GenerateConfig
 from sim.generate.provenance import (
     DATA_PACKAGES,
@@ -203,8 +211,30 @@ def run(config: GenerateConfig, command: list[str],
             raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
                                 "command to resume") from None
         raise
+    write_dataset_scenes(config)
     write_manifest(config, command, "complete", gl_renderer=renderer, generating=bool(todo))
     return todo
+
+
+def write_dataset_scenes(config: GenerateConfig) -> Path | None:
+    """Write ``scenes.jsonl.gz`` at the top of a complete dataset from its shards' scene
+    records (sim/dataset/scene_file.py); None, nothing written, when a shard was made before
+    they were kept."""
+    out = Path(config.out)
+    lines: list[str] = []
+    models: dict[str, str] = {}
+    for k in range(config.num_shards):
+        scenes = shard_scenes(out / shard_name(k))
+        if scenes is None:
+            return None
+        lines += scenes[0]
+        models.update(scenes[1])
+    header = {"config": config.data_config(), "config_hash": config.hash(),
+              "frames": config.frames, "frames_per_shard": config.frames_per_shard,
+              "cameras": {name: [K.fx, K.fy, K.cx, K.cy, K.width, K.height]
+                          for name, K in config.cameras().items()},
+              "models": dict(sorted(models.items()))}
+    return write_scene_file(out / FILE_NAME, header, lines)
 
 
 def _clean_temporaries(out: Path) -> None:

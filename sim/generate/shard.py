@@ -23,12 +23,14 @@ import numpy as np
 from sim.annotate.depth_models import depth_noise_model, describe
 from sim.annotate.views import DEPTH_SCALE, Appearance, SceneViews, View
 from sim.assets import Catalog, load_catalog
-from sim.control.controller import ControlRecord, OcclusionController
-from sim.control.request import OcclusionRequest, frame_requests
+from sim.control.controller import OcclusionController, PlacedOccluder
+from sim.control.request import frame_requests
 from sim.core.camera import Intrinsics, ViewSampler
 from sim.core.geometry import backproject
+from sim.dataset.scene_file import encode_lines
 from sim.dataset.shards import SCHEMA, ShardWriter, shard_name
 from sim.generate.config import GenerateConfig
+from sim.generate.scene_records import MadeFrame, SceneRecorder
 from sim.render.renderer import Renderer
 from sim.scene.clutter import Scene, SceneConfig, build_scene
 from sim.scene.physics import Physics, PhysicsSettings
@@ -174,63 +176,84 @@ def target_points(view: View, K: Intrinsics, max_points: int,
 
 def generate_shard(config: GenerateConfig, k: int,
                    progress: Callable[[int], None] | None = None) -> dict:
-    """Write shard k of the dataset in ``config.out``; returns its sidecar."""
+    """Write shard k of the dataset in ``config.out``; returns its sidecar. Its frames are
+    simulated, or with ``config.scenes`` replayed from that scene file (sim/generate/replay.py)."""
     state = worker_state(config)
     cameras = state.cameras
     width, height = image_size(cameras)
     streams = ShardStreams.spawn(config.seed, k)
     frames = config.shard_frames(k)
-    scene_config = SceneConfig(targets=tuple(state.catalog.resolve(o) for o in config.objects),
-                               distractors=config.distractors, support=config.support,
-                               placement=config.placement)
-    sampler = ViewSampler()
-    requests = frame_requests(frames, streams.control, config.occlusion, config.occlusion_dist,
-                              config.occlusion_tolerance, config.occlusion_variant,
-                              config.occluder)
     writer = ShardWriter(Path(config.out) / shard_name(k), frames,
                          shard_attrs(config, (width, height), state.catalog, k),
                          (height, width), config.modalities, config.compression)
-    names = list(cameras)
-
-    def choose() -> str:  # one camera per scene, evenly, from its own stream
-        return names[int(streams.camera.integers(len(names)))] if len(names) > 1 else names[0]
-
+    recorder = SceneRecorder(k, k * config.frames_per_shard)
     try:
-        with ExitStack() as stack, Physics(scene_config.physics) as physics:
+        with ExitStack() as stack:
             look = appearance(config, streams)
             views = {c: stack.enter_context(SceneViews(state.renderer(c), look, state.meshes[c]))
-                     for c in names}
-            control = {c: OcclusionController(v, physics, state.catalog)
-                       for c, v in views.items()}
-            scenes = SceneFrames(frames, config.views_per_scene, lambda: build_scene(
-                state.catalog, scene_config, streams.scene, physics), choose, views)
-            for i, scene in scenes:
-                if requests is None:
-                    view = _view_with_a_target(scenes.views, scene, sampler, streams.views)
-                    view.instances.update(control_columns(view, None, None))
-                else:
-                    view, record = control[scenes.camera].view(scene, requests[i],
-                                                               streams.control)
-                    if not record.reached:  # its target may be buried: a fresh scene
-                        view, again = control[scenes.camera].view(scenes.replace(), requests[i],
-                                                                  streams.control)
-                        record = record.merge(again)
-                    view.instances.update(control_columns(view, requests[i], record))
+                     for c in cameras}
+            if config.scenes is None:
+                made_frames = simulated_frames(config, k, state.catalog, streams, views, stack)
+            else:
+                from sim.generate.replay import replayed_frames
+
+                made_frames = replayed_frames(config, k, state.catalog, views, look)
+            for i, made in enumerate(made_frames):
+                view = made.view
+                view.instances.update(control_columns(view, made.level, made.attempts,
+                                                      made.occluder))
                 view.instances["left_bin"] = np.full(len(view.instances["instance_id"]),
-                                                     scenes.scene.left_bin, np.int16)
-                K = cameras[scenes.camera]
+                                                     made.scene.left_bin, np.int16)
+                K = cameras[made.camera]
                 images = {"rgb": view.rgb, "depth": view.depth, "instance": view.instance}
                 points = (target_points(view, K, config.max_points, streams.points)
                           if "points" in config.modalities else None)
-                writer.write_frame(i, scenes.camera, K.K, images, view.instances, points,
+                writer.write_frame(i, made.camera, K.K, images, view.instances, points,
                                    view.amodal)
+                recorder.add(i, made)
                 if progress is not None:
                     progress(1)
+            writer.write_scenes(encode_lines(recorder.records()), recorder.models())
         return writer.commit({"shard": k, "seed": config.seed, "config_hash": config.hash(),
                               "gl_renderer": state.gl_renderer(), "pid": os.getpid()})
     except BaseException:
         writer.abort()
         raise
+
+
+def simulated_frames(config: GenerateConfig, k: int, catalog: Catalog, streams: ShardStreams,
+                     views: dict[str, SceneViews], stack: ExitStack) -> Iterator[MadeFrame]:
+    """Shard k's frames from its random streams: scenes settled by physics (a client entered
+    into ``stack``), views drawn, occlusion controlled as the config asks."""
+    scene_config = SceneConfig(targets=tuple(catalog.resolve(o) for o in config.objects),
+                               distractors=config.distractors, support=config.support,
+                               placement=config.placement)
+    physics = stack.enter_context(Physics(scene_config.physics))
+    frames = config.shard_frames(k)
+    requests = frame_requests(frames, streams.control, config.occlusion, config.occlusion_dist,
+                              config.occlusion_tolerance, config.occlusion_variant,
+                              config.occluder)
+    names = list(views)
+
+    def choose() -> str:  # one camera per scene, evenly, from its own stream
+        return names[int(streams.camera.integers(len(names)))] if len(names) > 1 else names[0]
+
+    control = {c: OcclusionController(v, physics, catalog) for c, v in views.items()}
+    scenes = SceneFrames(frames, config.views_per_scene, lambda: build_scene(
+        catalog, scene_config, streams.scene, physics), choose, views)
+    sampler = ViewSampler()
+    for i, scene in scenes:
+        if requests is None:
+            yield MadeFrame(scene, scenes.camera,
+                            _view_with_a_target(scenes.views, scene, sampler, streams.views))
+            continue
+        view, record = control[scenes.camera].view(scene, requests[i], streams.control)
+        if not record.reached:  # its target may be buried: a fresh scene (and its camera,
+            fresh = scenes.replace()  # so replaced before its controller is chosen)
+            view, again = control[scenes.camera].view(fresh, requests[i], streams.control)
+            record = record.merge(again)
+        yield MadeFrame(scenes.scene, scenes.camera, view, requests[i].level, record.attempts,
+                        record.occluder)
 
 
 def image_size(cameras: dict[str, Intrinsics]) -> tuple[int, int]:
@@ -241,23 +264,23 @@ def image_size(cameras: dict[str, Intrinsics]) -> tuple[int, int]:
     return sizes.pop()
 
 
-def control_columns(view: View, request: OcclusionRequest | None,
-                    record: ControlRecord | None) -> dict[str, np.ndarray]:
+def control_columns(view: View, level: float | None = None, attempts: int = 1,
+                    occluder: PlacedOccluder | None = None) -> dict[str, np.ndarray]:
     """The occlusion-control columns of a view's instance rows: ``occlusion_target`` (the
-    level asked for, targets only, else NaN), ``attempts`` (views tried for the frame),
-    ``placed_occluder`` (the row is an occluder placed for this view) and
-    ``floating_occluder`` (that occluder floats, on its row and on the targets' rows)."""
+    ``level`` asked for, targets only; NaN when not controlled), ``attempts`` (views tried for
+    the frame), ``placed_occluder`` (the row is the ``occluder`` placed for this view, the last
+    row) and ``floating_occluder`` (that occluder floats, on its row and on the targets')."""
     n = len(view.instances["instance_id"])
     target = view.instances["is_target"]
     placed = np.zeros(n, bool)
     floating = np.zeros(n, bool)
-    if record is not None and record.placed is not None:
+    if occluder is not None:
         placed[-1] = True
-        floating[target | placed] = record.placed == "floating"
+        floating[target | placed] = occluder.placement == "floating"
     return {
-        "occlusion_target": np.where(target, request.level if request else np.nan,
+        "occlusion_target": np.where(target, np.nan if level is None else level,
                                      np.nan).astype(np.float32),
-        "attempts": np.full(n, record.attempts if record else 1, np.int16),
+        "attempts": np.full(n, attempts, np.int16),
         "placed_occluder": placed,
         "floating_occluder": floating,
     }

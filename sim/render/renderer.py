@@ -27,6 +27,7 @@ a pixel to match (docs/design.md).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pyrender  # the GL platform was chosen when sim.render was imported (sim/render/__init__.py)
@@ -40,26 +41,48 @@ SUPPORT_LABEL = 255
 Z_NEAR, Z_FAR = 0.05, 20.0
 
 
-def key_lights(T_world_cam: np.ndarray, intensity: float = 3.0,
-               rng: np.random.Generator | None = None) -> list:
-    """A key light from the camera and a fill light from above (world z), for realistic shading.
+@dataclass(frozen=True)
+class Lights:
+    """Realistic shading's light draw: key and fill intensities, the colour tint (3) and the
+    fill light's tilt off vertical (a (3,) rotation vector, radians)."""
 
-    With ``rng``, intensities (x0.5 to x1.5), colour temperature and the fill light's direction
-    (up to 40 degrees off vertical) are randomised.
-    """
-    tint, fill_intensity = np.ones(3), intensity / 2
-    fill = np.diag([1.0, -1.0, -1.0])  # pointing down -z: OpenGL lights look along -z
-    if rng is not None:
-        intensity *= rng.uniform(0.5, 1.5)
-        fill_intensity *= rng.uniform(0.5, 1.5)
+    key: float = 3.0
+    fill: float = 1.5
+    tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    tilt: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator, intensity: float = 3.0) -> Lights:
+        """Intensities x0.5 to x1.5, a colour temperature, the fill light up to 40 degrees
+        off vertical."""
+        key = intensity * rng.uniform(0.5, 1.5)
+        fill = intensity / 2 * rng.uniform(0.5, 1.5)
         tint = np.clip(1.0 + rng.uniform(-0.15, 0.15) * np.array([1.0, 0.0, -1.0]), 0, 1)
-        tilt = Rotation.from_rotvec(rng.normal(size=3) * np.deg2rad(20)).as_matrix()
-        fill = tilt @ fill
+        tilt = rng.normal(size=3) * np.deg2rad(20)
+        return cls(float(key), float(fill), tuple(float(x) for x in tint),
+                   tuple(float(x) for x in tilt))
+
+    def to_list(self) -> tuple[float, ...]:
+        """8 numbers: key, fill, tint, tilt."""
+        return (self.key, self.fill, *self.tint, *self.tilt)
+
+    @classmethod
+    def from_list(cls, values: Sequence[float]) -> Lights:
+        return cls(values[0], values[1], tuple(values[2:5]), tuple(values[5:8]))
+
+
+def key_lights(T_world_cam: np.ndarray, lights: Lights = Lights()) -> list:
+    """A key light from the camera and a fill light from above (world z), for realistic
+    shading: pyrender lights and their poses."""
+    fill = np.diag([1.0, -1.0, -1.0])  # pointing down -z: OpenGL lights look along -z
+    if any(lights.tilt):
+        fill = Rotation.from_rotvec(lights.tilt).as_matrix() @ fill
     above = np.eye(4)
     above[:3, :3] = fill
-    return [(pyrender.DirectionalLight(color=tint, intensity=intensity),
+    return [(pyrender.DirectionalLight(color=np.array(lights.tint), intensity=lights.key),
              opencv_to_opengl_pose(T_world_cam)),
-            (pyrender.DirectionalLight(color=tint, intensity=fill_intensity), above)]
+            (pyrender.DirectionalLight(color=np.array(lights.tint), intensity=lights.fill),
+             above)]
 
 
 def to_render_mesh(mesh, smooth: bool = False) -> pyrender.Mesh:
