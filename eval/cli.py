@@ -14,7 +14,8 @@
              --bop-scores --bop-results-out reports/drill_test/axes.csv
     eval-run --results cosypose_ycbv-test.csv --bop bop/ycbv --object drill --out reports/cp
 
---data takes a sim-generate dataset or a sim-sweep folder (one row per level). --object defaults
+--data takes a sim-generate dataset, a sim-sweep folder (one row per level) or an object's
+folder of a sim-bench render (one row per part). --object defaults
 to the object the models were trained on, --out to reports/NAME, NAME the test set's folder
 (or YCB-Video or BOP root; refused when it already holds a report, which an explicit --out
 replaces). Every method is
@@ -78,7 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write every method's estimates as a BOP results file (one method: CSV; "
              "several: CSV's name with _METHOD added)")
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--data", metavar="DIR", help="a sim-generate dataset or sim-sweep folder")
+    src.add_argument("--data", metavar="DIR",
+                     help="a sim-generate dataset, sim-sweep folder or sim-bench object folder")
     src.add_argument("--ycbv", metavar="ROOT", help="a YCB-Video root")
     src.add_argument("--bop", metavar="ROOT", help="a BOP dataset (e.g. bop/ycbv), with --split")
     add("--split", default="test", help="BOP split folder (default test)")
@@ -184,8 +186,8 @@ def write_estimates(path: str | Path, test: TestSet, runs: list[MethodRun]) -> l
     """Every method's estimates as BOP results files (``results_paths``); DataError for a
     sweep (its levels share image ids)."""
     if any(c.group for c in test.cases):
-        raise DataError("--bop-results-out: a sweep's levels share BOP image ids; give one "
-                        "level's dataset")
+        raise DataError("--bop-results-out: a sweep's levels (a benchmark's parts) share BOP "
+                        "image ids; give one level's (part's) dataset")
     paths = results_paths(path, [r.name for r in runs])
     if len(set(paths)) < len(paths):
         raise DataError(f"--bop-results-out {path}: two methods would share a file name")

@@ -143,7 +143,7 @@ def results_run(path: str | Path, test: TestSet, taken: set[str]) -> MethodRun:
     tables by ``assign``."""
     if test.bop_object is None or any(c.group for c in test.cases):
         raise DataError(f"--results {path}: needs BOP image ids (a BOP dataset, or our data "
-                        "through its BOP export or one dataset; not a sweep)")
+                        "through its BOP export or one dataset; not a sweep or benchmark)")
     images = set(by_image(test))
     estimates: dict[ImageKey, list[BOPEstimate]] = {}
     for e in read_bop_results(path):

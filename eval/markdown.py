@@ -36,8 +36,8 @@ def _table(header: str, labels: list[str], rows: list[tuple[str, list[BinStats]]
 
 
 def error_tables(methods: tuple[MethodSummary, ...], key: str) -> list[str]:
-    """The tables of one error kind: paper bins with AUCs, fine bins, and (for a sweep) by
-    level and by level and occluder."""
+    """The tables of one error kind: paper bins with AUCs, fine bins, and (for a sweep or a
+    benchmark) by level or part, and by level or part and occluder."""
     title = "symmetry-aware rotation error" if key == "rot_err_sym_deg" else "rotation error"
     lines = [f"### {title} (degrees)", "",
              "| method | low (O < 0.2) | moderate (O ≥ 0.2) | all | median | no output | "
@@ -58,12 +58,13 @@ def error_tables(methods: tuple[MethodSummary, ...], key: str) -> list[str]:
         def by_level(bins: GroupBins) -> list[BinStats]:
             return [bins.groups.get(g, NO_CASES) for g in groups]
 
-        lines += _table("By sweep level (nominal, the target occlusion asked for):", groups,
+        lines += _table("By sweep level or benchmark part (a level is nominal, the target "
+                        "occlusion asked for):", groups,
                         [(m.method, by_level(m.errors[key].bins)) for m in methods])
         split = [(f"{m.method} ({mode})", bins) for m in methods
                  for mode, bins in m.errors[key].occluders.items()]
         if split:
-            lines += _table("By sweep level and occluder (how each frame reached its level):",
+            lines += _table("By level or part and occluder (how each frame reached its level):",
                             groups, [(name, by_level(bins)) for name, bins in split])
             lines += _table("By achieved O and occluder, bins of 0.1:", fine,
                             [(name, list(bins.fine_bins)) for name, bins in split])

@@ -61,7 +61,9 @@ PAPER_TABLE1 = {  # method -> column -> (low, moderate), degrees, YCB-Video keyf
 #: our rows' objects: Table 1's, and the pitcher base, the paper's fourth object
 ROW_OBJECTS = {**OBJECTS, "pitcher": "019_pitcher_base"}
 SCHEMA = "rotsim.table1/1"
-TESTS = ("synthetic", "real-scan")
+#: the test sets: our held-out frames, scenes of the registered scan, the shipped benchmark
+#: (sim/bench/definition.py; its rows' ``test_digest`` is its label, NAME@DIGEST)
+TESTS = ("synthetic", "real-scan", "rotsim-occ-v1")
 #: a row's training data: the object's model, then the depth
 #: (studies/14_real_drill/sensor_models.sh)
 CLEAN_DEPTH = "clean depth"

@@ -1,6 +1,6 @@
 """The test sets eval-run scores: the target instances of one object in our shards (or every
-level of a sim-sweep), or in YCB-Video frames with ground-truth or PoseCNN segmentation and
-translation (a BOP split's: eval/bop_testset.py).
+level of a sim-sweep, or every part of a rendered benchmark), or in YCB-Video frames with
+ground-truth or PoseCNN segmentation and translation (a BOP split's: eval/bop_testset.py).
 
 A case is one target instance: where it is (``ref``: a ShardFrameRef, YCBVFrameRef or
 BOPInstanceRef, which also reads the image of the case for overlays), its camera-frame segment
@@ -203,24 +203,31 @@ def shard_test_set(root: str | Path, object_name: str, translation: str = "gt",
                    f"synthetic {root}", BOPObject.of_asset(asset))
 
 
-def sweep_levels(root: str | Path) -> list[tuple[float, Path]] | None:
-    """(level, dataset folder) of a sim-sweep folder, or None when ``root`` is not one."""
-    path = Path(root) / "sweep.json"
-    if not path.exists():
-        return None
-    sweep = json.loads(path.read_text())
-    return [(float(e["level"]), Path(root) / e["dir"]) for e in sweep["levels"]]
+def dataset_parts(root: str | Path) -> list[tuple[str, Path]] | None:
+    """(group, dataset folder) of each dataset of a sim-sweep folder (``sweep.json``, group
+    ``O=0.30``) or of a rendered benchmark's object (``bench.json``, sim/bench/render.py;
+    group the part's name); None when ``root`` is one dataset."""
+    root = Path(root)
+    if (root / "sweep.json").exists():
+        sweep = json.loads((root / "sweep.json").read_text())
+        return [(f"O={float(e['level']):.2f}", root / e["dir"]) for e in sweep["levels"]]
+    if (root / "bench.json").exists():
+        bench = json.loads((root / "bench.json").read_text())
+        return [(p["name"], root / p["dir"]) for p in bench["parts"]]
+    return None
 
 
 def synthetic_test_set(root: str | Path, object_name: str, translation: str = "gt") -> TestSet:
-    """A dataset, or every level of a sweep (each case's ``group`` is its level)."""
-    levels = sweep_levels(root)
-    if levels is None:
+    """A dataset, or every dataset of a sweep or a rendered benchmark's object (each case's
+    ``group`` is its level or part)."""
+    parts = dataset_parts(root)
+    if parts is None:
         read_manifest(root)
         return shard_test_set(root, object_name, translation)
-    parts = [shard_test_set(d, object_name, translation, f"O={lv:.2f}") for lv, d in levels]
-    return TestSet([c for p in parts for c in p.cases], parts[0].identity,
-                   parts[0].model_points, {}, f"sweep {root}", parts[0].bop_object)
+    sets = [shard_test_set(d, object_name, translation, group) for group, d in parts]
+    kind = "benchmark" if (Path(root) / "bench.json").exists() else "sweep"
+    return TestSet([c for p in sets for c in p.cases], sets[0].identity,
+                   sets[0].model_points, {}, f"{kind} {root}", sets[0].bop_object)
 
 
 def ycbv_test_set(root: str | Path, object_name: str, frame_list: str = "keyframe",

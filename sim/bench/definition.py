@@ -30,7 +30,7 @@ TOLERANCE = 0.025  # half width of a controlled level's band
 
 
 @dataclass(frozen=True)
-class Part:
+class BenchmarkPart:
     """One dataset of a benchmark: its object (a catalogue name), its folder name, the level
     it controls (None: natural clutter) and the generator options that made it."""
 
@@ -52,22 +52,25 @@ class Part:
 
 @dataclass(frozen=True)
 class Benchmark:
+    """A named set of parts; its files are shipped in ``root / name``."""
+
     name: str
-    parts: tuple[Part, ...]
+    parts: tuple[BenchmarkPart, ...]
+    root: Path = ROOT
 
     @property
     def folder(self) -> Path:
         """Where its scene files and expected.json are shipped."""
-        return ROOT / self.name
+        return self.root / self.name
 
-    def scene_file(self, part: Part) -> Path:
+    def scene_file(self, part: BenchmarkPart) -> Path:
         return self.folder / f"{part.key}.jsonl.gz"
 
     @property
     def objects(self) -> list[str]:
         return list(dict.fromkeys(p.object for p in self.parts))
 
-    def select(self, only: str | None) -> list[Part]:
+    def select(self, only: str | None) -> list[BenchmarkPart]:
         """Its parts, or those of one object (a name or alias of the catalogue; ConfigError
         naming --only for another)."""
         if only is None:
@@ -107,11 +110,11 @@ def occ_v1() -> Benchmark:
     for i, obj in enumerate(objects):
         seed = 1000 * (i + 1)
         for j, support in enumerate(("random", "table", "bin")):
-            parts.append(Part(obj, f"natural-{support}", None, {
+            parts.append(BenchmarkPart(obj, f"natural-{support}", None, {
                 **common, "frames": 100, "support": support, "seed": seed + j}))
         for j in range(10):
             level = j / 10
-            parts.append(Part(obj, f"O_{level:.2f}", level, {
+            parts.append(BenchmarkPart(obj, f"O_{level:.2f}", level, {
                 **common, "frames": 30, "seed": seed + 10 + j, "occluder": "resting",
                 "occlusion": (max(0.0, level - TOLERANCE), level + TOLERANCE),
                 "frames_per_shard": 30}))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from sim.bench.definition import Benchmark, Part
+from sim.bench.definition import Benchmark, BenchmarkPart
 from sim.bench.expected import (
     Difference,
     first_difference,
@@ -31,7 +31,8 @@ from sim.generate.driver import Plan, run
 INDEX = "bench.json"
 
 
-def _run_all(jobs: list[tuple[Part, GenerateConfig]], command: list[str], desc: str) -> None:
+def _run_all(jobs: list[tuple[BenchmarkPart, GenerateConfig]], command: list[str],
+             desc: str) -> None:
     """Generate each job's dataset (resuming what is complete) under one progress bar."""
     bar = tqdm(total=sum(c.frames for _, c in jobs), unit="frame", desc=desc, smoothing=0.05)
     try:
@@ -46,7 +47,8 @@ def _run_all(jobs: list[tuple[Part, GenerateConfig]], command: list[str], desc: 
         bar.close()
 
 
-def publish(bench: Benchmark, work: Path, parts: list[Part], workers: int = 0) -> Path:
+def publish(bench: Benchmark, work: Path, parts: list[BenchmarkPart], workers: int = 0
+            ) -> Path:
     """Generate ``parts`` into ``work`` with physics, copy their scene files into the package
     folder and write expected.json for every part whose scene file is there now."""
     jobs = [(p, p.config(work / p.key, workers)) for p in parts]
@@ -64,7 +66,7 @@ def publish(bench: Benchmark, work: Path, parts: list[Part], workers: int = 0) -
     return write_expected(expected_path, bench.name, "incomplete", shipped)
 
 
-def render(bench: Benchmark, out: Path, parts: list[Part], workers: int = 0) -> None:
+def render(bench: Benchmark, out: Path, parts: list[BenchmarkPart], workers: int = 0) -> None:
     """Replay the shipped scene files of ``parts`` into ``out`` (resumable), and write each
     object's bench.json."""
     from sim.generate.replay import replay_config
@@ -79,7 +81,7 @@ def render(bench: Benchmark, out: Path, parts: list[Part], workers: int = 0) -> 
         (out / obj / INDEX).write_text(json.dumps(index, indent=1) + "\n")
 
 
-def check(bench: Benchmark, rendered: Path, parts: list[Part]) -> Difference | None:
+def check(bench: Benchmark, rendered: Path, parts: list[BenchmarkPart]) -> Difference | None:
     """The first frame of ``rendered`` (a folder of ``render``) that differs from the
     published poses and O, or a part it lacks; None when all agree."""
     digest, published = read_expected(bench.folder / "expected.json")

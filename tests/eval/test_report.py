@@ -130,7 +130,7 @@ def cell_n(cell: str) -> tuple[int, int]:
 def assert_every_case_once_per_table(report: str, cases: int, methods: set[str]) -> None:
     """Each table of report.md that bins cases (paper bins, 0.1 bins, sweep levels) holds
     every case of every method exactly once."""
-    for header in ("### ", "By occlusion factor", "By sweep level (nominal"):
+    for header in ("### ", "By occlusion factor", "By sweep level or benchmark part"):
         for start in [i for i, line in enumerate(report.splitlines()) if line.startswith(header)]:
             rows = table_rows("\n".join(report.splitlines()[start:]), header)
             assert set(rows) == methods
@@ -383,7 +383,7 @@ def test_eval_reports_sweeps_by_level_and_occluder(reference, synthetic_runs, tm
     per_level = cases // 2
     report = (out / "report.md").read_text()
     assert_every_case_once_per_table(report, cases, {"pn", "dg"})
-    by_occluder = table_rows(report, "By sweep level and occluder")
+    by_occluder = table_rows(report, "By level or part and occluder")
     assert set(by_occluder) == {f"{m} ({o})" for m in ("pn", "dg")
                                 for o in ("none", "resting", "floating")}
     assert [cell_n(c)[0] for c in by_occluder["pn (resting)"]] == [0, 1]
