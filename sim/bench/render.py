@@ -24,6 +24,7 @@ from sim.bench.expected import (
     read_expected,
     write_expected,
 )
+from sim.core.errors import ConfigError
 from sim.dataset.scene_file import FILE_NAME
 from sim.generate.config import GenerateConfig
 from sim.generate.driver import Plan, run
@@ -86,8 +87,9 @@ def check(bench: Benchmark, rendered: Path, parts: list[BenchmarkPart]) -> Diffe
     published poses and O, or a part it lacks; None when all agree."""
     digest, published = read_expected(bench.folder / "expected.json")
     if digest != bench.digest():
-        return Difference(bench.name, 0, f"expected.json is of scene files {digest}, the "
-                                         f"shipped ones are {bench.digest()}")
+        raise ConfigError(f"{bench.folder / 'expected.json'}: published for the scene files "
+                          f"{digest}, but the installed ones are {bench.digest()} (a damaged "
+                          "install: reinstall rotsim)")
     for part in parts:
         folder = rendered / part.key
         if not (folder / "manifest.json").exists():

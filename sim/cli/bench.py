@@ -21,6 +21,7 @@ from pathlib import Path
 from sim.assets import AssetError
 from sim.bench.definition import BENCHMARKS, benchmark
 from sim.core.errors import ConfigError, fail
+from sim.dataset.shards import ShardError
 from sim.generate.driver import GenerateError
 
 
@@ -50,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"sim-bench: {bench.label()} in {args.out} ({frames} frames); score an object "
                   f"with eval-run --data {Path(args.out) / parts[0].object} ...")
         else:
+            if not Path(args.check).is_dir():
+                raise ConfigError(f"--check {args.check}: no such folder (render it with "
+                                  f"sim-bench {args.name} --out {args.check})")
             diff = check(bench, Path(args.check), parts)
             if diff is not None:
                 print(f"sim-bench: {args.check} differs from {bench.label()}: {diff}",
@@ -57,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             print(f"sim-bench: {args.check} matches {bench.label()} ({len(parts)} parts: "
                   "poses identical, O within 0.005)")
-    except (ConfigError, AssetError, GenerateError) as exc:
+    except (ConfigError, AssetError, GenerateError, ShardError) as exc:
         return fail("sim-bench", exc)
     return 0
 

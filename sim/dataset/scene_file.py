@@ -43,6 +43,8 @@ from sim.dataset.shards import temporary_path
 
 SCHEMA = "rotsim.scenes/1"
 FILE_NAME = "scenes.jsonl.gz"
+HEADER_KEYS = ("config", "frames", "frames_per_shard", "cameras", "models")
+PLACEMENTS = ("resting", "floating")
 
 
 def pose_to_list(T: np.ndarray) -> list[float]:
@@ -171,6 +173,34 @@ class SceneFile:
         return [s for s in self.scenes if s.shard == k]
 
 
+def check_records(scenes: SceneFile, where: str) -> None:
+    """ConfigError naming ``where`` and the first record that a replay could not render: the
+    views must be frames 0 .. N-1 in order, each in shard frame // F, by a camera of the header,
+    its occluder an object of ``models`` placed ``resting`` or ``floating``, its lights 8
+    numbers."""
+    header, frame = scenes.header, 0
+    per_shard, cameras, models = header["frames_per_shard"], header["cameras"], header["models"]
+    for scene in scenes.scenes:
+        unknown = [n for n in scene.object_names if n not in models]
+        if unknown:
+            raise ConfigError(f"{where}: object {unknown[0]} has no model digest in its header")
+        for v in scene.views:
+            wrong = (f"frame {v.frame}, expected {frame}" if v.frame != frame
+                     else f"shard {scene.shard}, expected {frame // per_shard}"
+                     if scene.shard != frame // per_shard
+                     else f"camera {v.camera!r}, not one of {sorted(cameras)}"
+                     if v.camera not in cameras
+                     else f"occluder placement {v.occluder.placement!r}"
+                     if v.occluder is not None and v.occluder.placement not in PLACEMENTS
+                     else f"{len(v.lights)} light numbers, expected 8"
+                     if v.lights is not None and len(v.lights) != 8 else None)
+            if wrong:
+                raise ConfigError(f"{where}: view {frame} has {wrong}")
+            frame += 1
+    if frame != header["frames"]:
+        raise ConfigError(f"{where}: {frame} views, its header says {header['frames']} frames")
+
+
 def encode_lines(records: Iterable[SceneRecord]) -> list[str]:
     """Each record as one line of compact JSON."""
     return [json.dumps(r.to_json(), separators=(",", ":")) for r in records]
@@ -213,7 +243,12 @@ def read_scene_file(path: str | Path, flag: str = "--scenes") -> SceneFile:
         if header.get("schema") != SCHEMA:
             raise ConfigError(f"{flag} {path}: not a {SCHEMA} file (schema "
                               f"{header.get('schema')!r})")
-        return SceneFile(header, tuple(decode_lines(lines)))
+        missing = [k for k in HEADER_KEYS if k not in header]
+        if missing:
+            raise ConfigError(f"{flag} {path}: its header lacks {', '.join(missing)}")
+        scenes = SceneFile(header, tuple(decode_lines(lines)))
+        check_records(scenes, f"{flag} {path}")
+        return scenes
     except ConfigError:
         raise
     except (OSError, EOFError, StopIteration, ValueError, KeyError, TypeError) as exc:

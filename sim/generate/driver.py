@@ -24,6 +24,7 @@ from sim.core.errors import ConfigError
 from sim.dataset.scene_file import FILE_NAME, write_scene_file
 from sim.dataset.shards import (
     check_shard,
+    sha256_file,
     shard_name,
     shard_scenes,
     sidecar_path,
@@ -80,6 +81,13 @@ def plan(config: GenerateConfig) -> Plan:
                 f"--out {out}: holds a dataset made with another config (hash "
                 f"{old.get('config_hash')} != {config.hash()}; differs in "
                 f"{', '.join(changed) or 'defaults'}); use a new --out or the same options")
+        made, making = old.get("replayed_from", {}).get("sha256"), replay_source(config)
+        if made != (making and making["sha256"]):
+            def kind(sha: str | None) -> str:
+                return f"a replay of the scene file of sha256 {sha[:16]}" if sha else \
+                    "simulated"
+            raise ConfigError(f"--out {out}: holds a dataset {kind(made)}; this run's would "
+                              f"be {kind(making and making['sha256'])}: use a new --out")
         if old.get("frames", 0) > config.frames:
             raise ConfigError(f"--frames {config.frames}: {out} already holds "
                               f"{old['frames']} frames; ask for at least that many")
@@ -165,6 +173,8 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
     }
     if allowed:
         manifest["allowed_version_changes"] = allowed
+    if config.scenes is not None:
+        manifest["replayed_from"] = replay_source(config)
     path = out / "manifest.json"
     tmp = temporary_path(path)
     tmp.write_text(json.dumps(manifest, indent=1))
@@ -211,9 +221,16 @@ def run(config: GenerateConfig, command: list[str],
             raise GenerateError(f"{exc}; {done} complete shards are intact, rerun the same "
                                 "command to resume") from None
         raise
-    write_dataset_scenes(config)
     write_manifest(config, command, "complete", gl_renderer=renderer, generating=bool(todo))
+    write_dataset_scenes(config)
     return todo
+
+
+def replay_source(config: GenerateConfig) -> dict | None:
+    """The scene file a replay renders, ``{file, sha256}``; None for a simulated dataset."""
+    if config.scenes is None:
+        return None
+    return {"file": config.scenes, "sha256": sha256_file(Path(config.scenes))}
 
 
 def write_dataset_scenes(config: GenerateConfig) -> Path | None:
@@ -228,7 +245,11 @@ def write_dataset_scenes(config: GenerateConfig) -> Path | None:
         if scenes is None:
             return None
         lines += scenes[0]
-        models.update(scenes[1])
+        clash = [n for n, d in scenes[1].items() if models.setdefault(n, d) != d]
+        if clash:
+            raise GenerateError(f"{out}: complete, but its shards were made with two models of "
+                                f"{clash[0]} (another version allowed on resume): no "
+                                f"{FILE_NAME} written")
     header = {"config": config.data_config(), "config_hash": config.hash(),
               "frames": config.frames, "frames_per_shard": config.frames_per_shard,
               "cameras": {name: [K.fx, K.fy, K.cx, K.cy, K.width, K.height]

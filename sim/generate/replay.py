@@ -33,12 +33,6 @@ def replay_config(path: str | Path, out: str | Path, workers: int | None = None,
     scenes = read_scene_file(path)
     header = scenes.header
     options = dict(header["config"])
-    camera = options.get("camera")
-    if isinstance(camera, dict):  # a camera file, recorded by its intrinsics
-        Path(out).mkdir(parents=True, exist_ok=True)
-        camera_file = Path(out) / "camera.json"
-        camera_file.write_text(json.dumps(camera))
-        options["camera"] = str(camera_file)
     if assets is not None:
         options["assets"] = assets
     elif options.get("assets") and not Path(options["assets"]).is_dir():
@@ -46,9 +40,14 @@ def replay_config(path: str | Path, out: str | Path, workers: int | None = None,
                           "not a folder here; give that models folder with --assets")
     options.update(frames=header["frames"], frames_per_shard=header["frames_per_shard"],
                    out=str(out), scenes=str(Path(path).resolve()))
-    config = build_config(options, {"workers": workers, "compression": compression})
-    check_models(scenes, load_catalog(config.assets), path)
-    return config
+    check_models(scenes, load_catalog(options.get("assets")), path)
+    camera = options.get("camera")
+    if isinstance(camera, dict):  # a camera file, recorded by its intrinsics
+        Path(out).mkdir(parents=True, exist_ok=True)
+        camera_file = Path(out) / "camera.json"
+        camera_file.write_text(json.dumps(camera))
+        options["camera"] = str(camera_file)
+    return build_config(options, {"workers": workers, "compression": compression})
 
 
 def check_models(scenes: SceneFile, catalog: Catalog, path: str | Path) -> None:
@@ -76,13 +75,7 @@ def replayed_frames(config: GenerateConfig, k: int, catalog: Catalog,
     """Shard k's frames as ``config.scenes`` records them, rendered by ``views`` (one per
     camera name) with the appearance ``look``, whose depth noise generator is set to each
     view's recorded state."""
-    records = _scene_file(config.scenes).shard(k)
-    first = k * config.frames_per_shard
-    frames = [v.frame for r in records for v in r.views]
-    if frames != list(range(first, first + config.shard_frames(k))):
-        raise ValueError(f"{config.scenes}: shard {k} records frames {frames[:3]}..., expected "
-                         f"{first} to {first + config.shard_frames(k) - 1}")
-    for record in records:
+    for record in _scene_file(config.scenes).shard(k):  # checked by read_scene_file
         scene = scene_from_record(record, catalog)
         for v in record.views:
             scene_views = views[v.camera]

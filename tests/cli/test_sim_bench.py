@@ -23,6 +23,11 @@ def test_a_check_of_a_folder_without_the_render_names_the_first_part(tmp_path, c
     assert "011_banana/natural-random frame 0: not rendered" in err
 
 
+def test_a_check_of_a_missing_folder_says_so(tmp_path, capsys):
+    assert main(["rotsim-occ-v1", "--check", str(tmp_path / "none")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+
+
 def test_one_job_at_a_time(capsys):
     with pytest.raises(SystemExit):
         main(["rotsim-occ-v1", "--out", "a", "--check", "b"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -73,16 +74,46 @@ def test_a_noise_state_restores_the_same_draws():
 
 def test_equal_content_gives_equal_bytes(tmp_path):
     lines = encode_lines([record(np.random.default_rng(2))])
-    a = write_scene_file(tmp_path / "a.jsonl.gz", {"frames": 2}, lines).read_bytes()
-    b = write_scene_file(tmp_path / "b.jsonl.gz", {"frames": 2}, lines).read_bytes()
+    header = {"config": {}, "frames": 2, "frames_per_shard": 1, "cameras": {"ycbv1": [],
+              "ycbv2": []}, "models": {"a": "0", "b": "0", "x": "0"}}
+    a = write_scene_file(tmp_path / "a.jsonl.gz", header, lines).read_bytes()
+    b = write_scene_file(tmp_path / "b.jsonl.gz", header, lines).read_bytes()
     assert a == b
-    scenes = read_scene_file(tmp_path / "a.jsonl.gz")
-    assert scenes.header["frames"] == 2 and len(scenes.shard(2)) == 1 and not scenes.shard(0)
+    with pytest.raises(ConfigError, match="view 0 has shard 2, expected 0"):
+        read_scene_file(tmp_path / "a.jsonl.gz")  # the record is of shard 2
 
 
-@pytest.mark.parametrize("content", [b"not gzip", gzip.compress(b'{"schema": "other"}\n'),
-                                     gzip.compress(b'{"schema": "rotsim.scenes/1"}\n{"x": 1}\n'),
-                                     gzip.compress(b"")])
+HEADER = (b'{"schema": "rotsim.scenes/1", "config": {}, "frames": 1, "frames_per_shard": 1, '
+          b'"cameras": {}, "models": {}}\n')
+
+
+def test_records_a_replay_could_not_render_are_named(tmp_path):
+    rng = np.random.default_rng(4)
+    header = {"config": {}, "frames": 2, "frames_per_shard": 2, "cameras": {"ycbv1": []},
+              "models": {"a": "0", "b": "0", "x": "0"}}
+    good = record(rng)
+    views = (good.views[0], ViewRecord(1, "ycbv1", good.views[1].T_world_cam))
+    path = write_scene_file(tmp_path / "s.jsonl.gz", header,
+                            encode_lines([replace(good, shard=0, views=views)]))
+    assert len(read_scene_file(path).scenes) == 1
+    for bad, message in ((replace(good, shard=0), "view 1 has camera 'ycbv2', not one of"),
+                         (replace(good, shard=1, views=views), "view 0 has shard 1, expected 0"),
+                         (replace(good, shard=0, views=views[::-1]),
+                          "view 0 has frame 1, expected 0")):
+        write_scene_file(path, header, encode_lines([bad]))
+        with pytest.raises(ConfigError, match=message):
+            read_scene_file(path)
+    write_scene_file(path, {**header, "frames": 3}, encode_lines([replace(good, shard=0,
+                                                                          views=views)]))
+    with pytest.raises(ConfigError, match="2 views, its header says 3 frames"):
+        read_scene_file(path)
+
+
+@pytest.mark.parametrize("content", [b"not gzip", gzip.compress(b'{"schema": "other"}\n', mtime=0),
+                                     gzip.compress(HEADER + b'{"x": 1}\n', mtime=0),
+                                     gzip.compress(b'{"schema": "rotsim.scenes/1"}\n', mtime=0),
+                                     gzip.compress(b"", mtime=0)],
+                         ids=["not gzip", "other schema", "bad record", "no header keys", "empty"])
 def test_a_bad_file_is_one_error_naming_the_flag(tmp_path, content):
     path = tmp_path / "bad.jsonl.gz"
     path.write_bytes(content)

@@ -92,7 +92,10 @@ def test_replaying_as_on_another_cpu_changes_pixels_only(made, tmp_path):
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
         elif key.endswith("/occlusion") or key.endswith("/occlusion_trunc"):
             assert np.max(np.abs(a[key] - b[key])) <= 0.005, key
-    # while the same command, simulated afresh under the switches, settles other poses
+    # while the same command, simulated afresh under the switches, settles other poses (where
+    # they change libm: on an x86-64 CPU with FMA)
+    if not libm_changes_under(OTHER_CPU):
+        pytest.skip("the switches leave libm as it is on this CPU")
     fresh = subprocess.run([sys.executable, "-m", "sim.cli.generate", *ARGS, "--out",
                             str(tmp_path / "fresh")], capture_output=True, text=True,
                            env={**os.environ, **OTHER_CPU}, timeout=600)
@@ -107,6 +110,26 @@ def test_a_replay_has_the_config_its_file_records(made, tmp_path):
     assert config.hash() == header["config_hash"]
     assert json.loads(json.dumps(config.data_config())) == header["config"]
     assert (config.workers, config.compression, config.frames) == (2, "lzf", 6)
+
+
+def libm_changes_under(env: dict) -> bool:
+    probe = [sys.executable, "-c", "import math, hashlib; print(hashlib.sha256(repr("
+             "[math.sin(k * 0.0137) for k in range(200000)]).encode()).hexdigest())"]
+    runs = [subprocess.run(probe, capture_output=True, text=True, check=True,
+                           env={**os.environ, **e}).stdout for e in ({}, env)]
+    return runs[0] != runs[1]
+
+
+def test_a_replay_and_a_simulation_never_share_a_folder(made, tmp_path, capsys):
+    # the same config hash: a replay into the simulated folder would keep its shards
+    assert main(["--scenes", str(made / FILE_NAME), "--out", str(made)]) == 2
+    assert "holds a dataset simulated; this run's would be a replay" in capsys.readouterr().err
+    replayed = tmp_path / "replayed"
+    assert replay(made / FILE_NAME, replayed).returncode == 0
+    assert main([*ARGS, "--out", str(replayed)]) == 2
+    assert "holds a dataset a replay of the scene file" in capsys.readouterr().err
+    manifest = json.loads((replayed / "manifest.json").read_text())
+    assert manifest["replayed_from"]["file"] == str((made / FILE_NAME).resolve())
 
 
 def tampered(made: Path, tmp_path: Path, change) -> Path:
