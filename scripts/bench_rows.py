@@ -10,7 +10,9 @@ and the curves of error against O into docs/img/benchmark_occ_v1.png.
 
 Reports already written are reused (delete one to redo it). The shipped models are the weights
 files of Table 1's synthetic rows, except those trained on the registered scan (scored in the
-scan's frame, through its registration, a separate run).
+scan's frame, through its registration, a separate run). A benchmark row scores the shipped
+(float16) file itself, named in its command: it has no weights, sha256 or float16 fields, which
+belong to the rows of a checkpoint and its file (weights/README.md compares them).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -26,7 +29,6 @@ from eval.cli import main as eval_main
 from eval.markdown import replace_section
 from eval.table1 import OBJECTS, read_table, row_from_report, upsert, write_table
 from eval.table1 import markdown as table1_markdown
-from learn.weights import file_sha256
 from sim.bench.definition import benchmark
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,10 +173,7 @@ def main() -> int:
                        f"{path.relative_to(ROOT)} --data DIR/{name} --object {column}")
             row = row_from_report(metrics, method, payload,
                                   payload["training_data"]["frames"], NAME, command, training)
-            table = upsert(table, row.__class__(**{
-                **row.__dict__, "weights": str(path.relative_to(ROOT)),
-                "sha256": file_sha256(path), "fp16_low": row.low,
-                "fp16_moderate": row.moderate, "test_digest": label}))
+            table = upsert(table, replace(row, test_digest=label))
         for ref, spec in REFERENCES.items():
             results[column][ref] = summary(metrics, label_of(metrics, spec.split(":")[0]
                                                               .split(".")[-1]))

@@ -101,5 +101,5 @@ def test_results_files_are_named_per_method_and_a_sweep_is_refused(tmp_path):
     case = Case(ShardFrameRef(Path("a.h5"), 0), 0.1, np.zeros((0, 3)), np.zeros(3), np.eye(4),
                 group="O=0.20", K=np.eye(3), size=(640, 480), bop_id=(0, 0, 0))
     sweep = TestSet([case], None, np.zeros((1, 3)), {}, "sweep")
-    with pytest.raises(DataError, match="a sweep's levels share BOP image ids"):
+    with pytest.raises(DataError, match=r"a sweep's levels \(a benchmark's parts\) share BOP"):
         write_estimates(tmp_path / "r.csv", sweep, [MethodRun("pn", [np.eye(4)])])
