@@ -4,8 +4,9 @@ Renders --frames real frames (10-object scenes, 640x480: rgb, depth, instance, t
 path) and writes them, one frame per chunk as the shards do, into an HDF5 file on disk with each
 codec, then reads them back. Codecs: no compression, gzip levels with and without the shuffle
 filter, lzf (built into h5py), and zstd, lz4 and blosc through hdf5plugin when it is installed.
-The ``*`` rows are the codecs ``--compression`` offers (sim/dataset/shards.py). Prints a
-table, writes JSON (--json).
+The ``*`` rows are the codecs ``--compression`` offers, written as the shard writer writes them
+(sim/dataset/shards.py ``write_image``: gzip's chunks deflated by ISA-L); the other rows through
+h5py and HDF5's own filters (zlib for gzip). Prints a table, writes JSON (--json).
 
     .venv/bin/python scripts/bench_compression.py [--frames 20] [--repeat 5]
 """
@@ -24,7 +25,12 @@ os.environ.setdefault("LP_NUM_THREADS", "1")
 import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.dataset.shards import IMAGE_CODECS, image_compression  # noqa: E402
+from sim.dataset.shards import (  # noqa: E402
+    IMAGE_CODECS,
+    chunk_encoder,
+    image_compression,
+    write_image,
+)
 
 MODALITIES = ("rgb", "depth", "instance")
 
@@ -80,17 +86,19 @@ def candidates() -> dict[str, dict]:
     return table
 
 
-def measure_once(frames: list[dict], kwargs: dict, path: Path) -> dict:
-    """Write the frames with one codec and read them back: seconds and bytes per frame."""
+def measure_once(frames: list[dict], kwargs: dict, path: Path, writer: bool = False) -> dict:
+    """Write the frames with one codec (``writer``: as the shard writer does, else through
+    h5py) and read them back: seconds and bytes per frame."""
     n = len(frames)
     start = time.perf_counter()
     with h5py.File(path, "w") as h5:
         sets = {m: h5.create_dataset(m, (n, *frames[0][m].shape), frames[0][m].dtype,
                                      chunks=(1, *frames[0][m].shape), **kwargs)
                 for m in MODALITIES}
+        encoders = {m: chunk_encoder(d) if writer else None for m, d in sets.items()}
         for i, frame in enumerate(frames):
             for m in MODALITIES:
-                sets[m][i] = frame[m]
+                write_image(sets[m], i, frame[m], encoders[m])
     encode = time.perf_counter() - start
     start = time.perf_counter()
     with h5py.File(path, "r") as h5:
@@ -112,7 +120,7 @@ def measure(frames: list[dict], codecs: dict[str, dict], folder: Path, repeat: i
     best: dict[str, dict] = {}
     for _ in range(repeat):
         for name, kwargs in codecs.items():
-            r = measure_once(frames, kwargs, folder / "bench.h5")
+            r = measure_once(frames, kwargs, folder / "bench.h5", name.startswith("*"))
             if name in best:
                 r["encode_ms"] = min(r["encode_ms"], best[name]["encode_ms"])
                 r["decode_ms"] = min(r["decode_ms"], best[name]["decode_ms"])

@@ -17,13 +17,13 @@ import json
 import os
 import shutil
 import uuid
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, get_args
 
 import h5py
 import numpy as np
+from isal import isal_zlib
 
 from sim.core.camera import NAMED_CAMERAS
 
@@ -63,13 +63,21 @@ def _hdf5plugin():
 
 #: HDF5's filter ids: shuffle and deflate (gzip)
 _H5Z_SHUFFLE, _H5Z_DEFLATE = 2, 1
+#: ISA-L's deflate levels are 0-3; level 1 is its fast level (``chunk_encoder``)
+ISAL_LEVEL = 1
 
 
 def chunk_encoder(dataset: h5py.Dataset):
     """For an image dataset of one frame per chunk whose filters are shuffle (or none) and
-    deflate, a function frame -> the chunk's bytes as HDF5's filters make them (the same
-    zlib, level and byte shuffle), or None for a frame of another shape or dtype; None for
-    any other layout or codec (written by h5py)."""
+    deflate, a function frame -> the chunk's bytes as HDF5's filters store them (HDF5's byte
+    shuffle, then a zlib stream), or None for a frame of another shape or dtype; None for any
+    other layout or codec (written by h5py).
+
+    The zlib stream is ISA-L's deflate (the ``isal`` package) at its level 1: a standard
+    stream that HDF5's deflate filter, and so any HDF5 reader, decodes to the same frame. Per
+    frame it encodes in 1.4 ms where zlib's level 1 (the dataset's nominal level) through
+    HDF5's filters takes 6.1, for 3 % more bytes, and decodes in 4.1 ms against 2.9
+    (scripts/bench_compression.py, docs/reproduce.md)."""
     if dataset.chunks != (1, *dataset.shape[1:]) or dataset.dtype.byteorder == ">":
         return None
     plist = dataset.id.get_create_plist()
@@ -78,7 +86,7 @@ def chunk_encoder(dataset: h5py.Dataset):
     if codes not in ([_H5Z_SHUFFLE, _H5Z_DEFLATE], [_H5Z_DEFLATE]) or \
             len(filters[-1][2]) != 1:
         return None
-    level, shuffle, dtype = int(filters[-1][2][0]), codes[0] == _H5Z_SHUFFLE, dataset.dtype
+    shuffle, dtype = codes[0] == _H5Z_SHUFFLE, dataset.dtype
     shape = dataset.shape[1:]
 
     def encode(image: np.ndarray) -> bytes | None:
@@ -88,16 +96,15 @@ def chunk_encoder(dataset: h5py.Dataset):
         data = np.ascontiguousarray(image)
         if shuffle and dtype.itemsize > 1:  # HDF5's shuffle: byte k of every element, k = 0..
             data = np.ascontiguousarray(data.view(np.uint8).reshape(-1, dtype.itemsize).T)
-        return zlib.compress(data, level)
+        return isal_zlib.compress(data, ISAL_LEVEL)
 
     return encode
 
 
 def write_image(dataset: h5py.Dataset, i: int, image: np.ndarray, encoder=None) -> None:
     """Frame i of an image dataset: its chunk encoded here (``encoder``, from
-    ``chunk_encoder``) and written as it is, the same bytes as h5py's write through HDF5's
-    filters at 85 % of the cost (scripts/bench_render.py's compression); through h5py where
-    there is no encoder."""
+    ``chunk_encoder``) and written as it is, decoding to what h5py's write through HDF5's
+    filters stores, at a quarter of their cost; through h5py where there is no encoder."""
     chunk = encoder(image) if encoder is not None else None
     if chunk is None:
         dataset[i] = image

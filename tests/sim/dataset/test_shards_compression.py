@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import zlib
 
 import h5py
 import numpy as np
@@ -70,10 +71,11 @@ def test_compression_is_validated_and_left_out_of_the_hash():
 
 
 @pytest.mark.parametrize("codec", ["gzip", "lzf"])
-def test_image_chunks_are_the_bytes_hdf5s_filters_write(tmp_path, codec):
-    """The writer encodes gzip chunks itself (shuffle + deflate, as HDF5's filters): the
-    chunks are byte for byte those of h5py's own write, and decode to the frames; other
-    codecs go through h5py."""
+def test_image_chunks_decode_as_hdf5s_filters_read_them(tmp_path, codec):
+    """The writer encodes gzip chunks itself (HDF5's byte shuffle, then ISA-L's deflate): each
+    chunk is a zlib stream of the shuffled frame (undone here with zlib and numpy), and HDF5's
+    own filters read the frames back, as they read h5py's own write; other codecs go through
+    h5py, byte for byte its write."""
     rng = np.random.default_rng(0)
     frames = {"rgb": rng.integers(0, 4, (3, 48, 64, 3)).astype(np.uint8),
               "depth": (rng.integers(6000, 6100, (3, 48, 64)) * (rng.random((3, 48, 64)) < 0.8)
@@ -92,10 +94,17 @@ def test_image_chunks_are_the_bytes_hdf5s_filters_write(tmp_path, codec):
             for i in range(3):
                 ds[i] = data[i]
             assert (chunk_encoder(ds) is None) == (codec != "gzip")
-            np.testing.assert_array_equal(h5[name][()], data)
+            np.testing.assert_array_equal(h5[name][()], data)  # HDF5's filters decode it
             for i in range(3):
                 offset = (i,) + (0,) * (data.ndim - 1)
-                assert h5[name].id.read_direct_chunk(offset) == ds.id.read_direct_chunk(offset)
+                chunk = h5[name].id.read_direct_chunk(offset)[1]
+                if codec == "lzf":
+                    assert chunk == ds.id.read_direct_chunk(offset)[1]
+                    continue
+                raw = np.frombuffer(zlib.decompress(chunk), np.uint8)
+                size = data.dtype.itemsize  # HDF5's shuffle: byte k of every element first
+                frame = raw.reshape(size, -1).T.copy().view(data.dtype).reshape(data.shape[1:])
+                np.testing.assert_array_equal(frame, data[i])
 
 
 def test_an_image_of_another_shape_or_dtype_is_written_as_h5py_writes_it(tmp_path):
