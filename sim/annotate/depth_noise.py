@@ -34,9 +34,14 @@ class DepthNoise:
         return asdict(self)
 
     @staticmethod
-    def axial_sigma(z: np.ndarray) -> np.ndarray:
-        """Standard deviation (metres) of the axial noise at z-depth ``z`` (metres)."""
-        return 0.0012 + 0.0019 * (z - 0.4) ** 2
+    def axial_sigma(z: np.ndarray | float) -> np.ndarray:
+        """Standard deviation (metres) of the axial noise at z-depth ``z`` (metres):
+        0.0012 + 0.0019 (z - 0.4)^2, in z's precision, in one buffer."""
+        sigma = np.asarray(np.subtract(z, 0.4))
+        np.square(sigma, out=sigma)
+        sigma *= 0.0019
+        sigma += 0.0012
+        return sigma
 
     def apply(self, depth: np.ndarray, K: Intrinsics, rng: np.random.Generator,
               colour: np.ndarray | None = None) -> np.ndarray:

@@ -28,8 +28,9 @@ What it does to a rendered (H, W) z-depth, in this order:
 5. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
    depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
 
-float32 throughout; about 7 ms a 640x480 frame on one core (the study's timing on the real
-frames). The noise uses OpenCV's generator, seeded from ``rng`` (``standard_normal``).
+float32 throughout; about 7 ms a 640x480 frame on one core on the real frames (the study's
+timing), about 10 ms on cluttered rendered frames (docs/reproduce.md). The noise uses
+OpenCV's generator, seeded from ``rng`` (``standard_normal``).
 """
 
 from __future__ import annotations
@@ -93,13 +94,13 @@ class StructuredLight:
         """(H, W) bool: the pixels of float32 depth ``z`` (``valid`` where > 0) that either
         viewpoint cannot see, each band widened by ``edge_px`` on its far side."""
         inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
-        lost = covered_from_left(z, inv, valid, fx * self.baseline_left_m, self.edge_px,
-                                 self.edge_jump_m)
-        # the viewpoint on the right is the one on the left of the mirrored rows
-        mirrored = covered_from_left(cv2.flip(z, 1), cv2.flip(inv, 1), flip_mask(valid),
-                                     fx * self.baseline_right_m, self.edge_px,
-                                     self.edge_jump_m)
-        return lost | flip_mask(mirrored)
+        step = z[:, 1:] - z[:, :-1]  # (H, W - 1): the jump from each pixel to its right
+        far_right = (step > np.float32(self.edge_jump_m)) & valid[:, :-1]
+        far_left = (step < np.float32(-self.edge_jump_m)) & valid[:, 1:]
+        lost = covered(inv, valid, far_right, fx * self.baseline_left_m, self.edge_px)
+        lost |= covered(inv, valid, far_left, fx * self.baseline_right_m, self.edge_px,
+                        from_right=True)
+        return lost
 
     def outline(self, z: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """(H, W) bool: drops where the depth within ``outline_px`` pixels (a square window)
@@ -132,45 +133,56 @@ def standard_normal(shape: tuple[int, int], rng: np.random.Generator) -> np.ndar
     return out
 
 
-def flip_mask(mask: np.ndarray) -> np.ndarray:
-    """(H, W) bool mirrored left to right, contiguous."""
-    return cv2.flip(mask.view(np.uint8), 1).view(bool)
-
-
-def running_max(values: np.ndarray, reach: int) -> np.ndarray:
+def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.ndarray:
     """(H, W) float32: per row, the maximum of ``values`` over the ``reach`` columns up to and
-    including each (a running maximum from the row's start where ``reach`` >= W). Doubling
-    steps with OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's cost."""
+    including each (a running maximum from the row's start where ``reach`` >= W); with
+    ``from_right``, over the ``reach`` columns from each to its right. Doubling steps with
+    OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's cost."""
     out, spare = values.copy(), values.copy()
     step = 1
     while step < reach and step < values.shape[1]:
-        cv2.max(out[:, step:], out[:, :-step], dst=spare[:, step:])
-        spare[:, :step] = out[:, :step]
+        if from_right:
+            cv2.max(out[:, :-step], out[:, step:], dst=spare[:, :-step])
+            spare[:, -step:] = out[:, -step:]
+        else:
+            cv2.max(out[:, step:], out[:, :-step], dst=spare[:, step:])
+            spare[:, :step] = out[:, :step]
         out, spare = spare, out
         step *= 2
     return out
 
 
-def covered_from_left(z: np.ndarray, inv_z: np.ndarray, valid: np.ndarray, shift: float,
-                      edge_px: int, edge_jump: float) -> np.ndarray:
-    """(H, W) bool: the pixels a viewpoint ``shift`` / fx metres to the left cannot see, plus
-    ``edge_px`` more to the right of each such run. z, inv_z: (H, W) float32 z-depth (metres)
-    and 1/z (1/m, 0 where invalid), valid: (H, W) bool, shift: fx times that baseline (pixel
-    metres); a far pixel right of a jump of more than ``edge_jump`` metres counts as covered
-    (the band the shadow leaves under a pixel wide).
+def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float, edge_px: int,
+            from_right: bool = False) -> np.ndarray:
+    """(H, W) bool: the pixels a viewpoint ``shift`` / fx metres to the left (``from_right``:
+    to the right) cannot see, plus ``edge_px`` more on the far side of each such run. inv_z:
+    (H, W) float32 1/z (1/m, 0 where invalid), valid: (H, W) bool, far: (H, W - 1) bool, for
+    each pair of row neighbours, whether the one on the far side (right of the pair from the
+    left, left of it from the right) lies more than the jump threshold behind the other, which
+    is valid: it counts as covered (the band a shadow leaves under a pixel wide); shift: fx
+    times that baseline (pixel metres).
 
-    The viewpoint sees pixel u at column u + shift / z; u is covered where a pixel to its left
-    lands at a larger or equal column (a running maximum per row). Invalid pixels cover none.
-    """
+    From the left, the viewpoint sees pixel u at column u + shift / z; u is covered where a
+    pixel to its left lands at a larger or equal column (a running maximum per row). From the
+    right, the same rule on the mirrored rows: computed on the rows as they are, in the
+    mirrored column numbers, so that it is bit for bit the left rule on flipped images.
+    Invalid pixels cover none."""
+    w = inv_z.shape[1]
     seen = np.multiply(inv_z, np.float32(shift))
-    seen += np.arange(seen.shape[1], dtype=np.float32)
+    columns = np.arange(w, dtype=np.float32)
+    seen += columns[::-1] if from_right else columns  # the mirrored column of u is W - 1 - u
     seen[~valid] = -np.inf
-    cover = running_max(seen, int(np.ceil(shift * inv_z.max())) + 1)
+    cover = running_max(seen, int(np.ceil(shift * inv_z.max())) + 1, from_right)
     shadow = np.zeros(valid.shape, bool)
-    np.greater_equal(cover[:, :-1], seen[:, 1:], out=shadow[:, 1:])
-    shadow[:, 1:] |= (z[:, 1:] - z[:, :-1] > edge_jump) & valid[:, :-1]
+    if from_right:  # u is covered by a pixel right of it; the far side is to the left
+        np.greater_equal(cover[:, 1:], seen[:, :-1], out=shadow[:, :-1])
+        shadow[:, :-1] |= far
+    else:
+        np.greater_equal(cover[:, :-1], seen[:, 1:], out=shadow[:, 1:])
+        shadow[:, 1:] |= far
     shadow &= valid
-    grown = shadow.copy()
-    for k in range(1, edge_px + 1):
-        grown[:, k:] |= shadow[:, :-k]
-    return grown
+    # each run grown by edge_px on its far side: the OR over a window of edge_px + 1 columns
+    # ending (from the right: starting) at each pixel, a binary dilation
+    window = np.ones((1, edge_px + 1), np.uint8)
+    anchor = (0, 0) if from_right else (edge_px, 0)
+    return cv2.dilate(shadow.view(np.uint8), window, anchor=anchor).view(bool)

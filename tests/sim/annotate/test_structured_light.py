@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sim.annotate.depth_stats import missing_bands
-from sim.annotate.structured_light import StructuredLight, running_max, standard_normal
+from sim.annotate.structured_light import StructuredLight, covered, running_max, standard_normal
 from sim.core.camera import Intrinsics
 
 K = Intrinsics.ycbv()
@@ -153,3 +153,24 @@ def test_running_max_is_numpys_accumulate():
     for lag in range(3):
         assert np.all(window[:, 2:] >= values[:, 2 - lag:300 - lag])
     assert np.all(window <= np.maximum.accumulate(values, 1))
+
+
+def test_the_right_viewpoint_is_the_left_rule_on_mirrored_rows_bit_for_bit():
+    rng = np.random.default_rng(7)
+    z = np.repeat(rng.uniform(0.45, 2.5, (40, 20)), 32, axis=1).astype(np.float32)
+    z += rng.normal(0, 0.002, z.shape).astype(np.float32)  # ties broken unevenly
+    z[rng.random(z.shape) < 0.05] = 0
+    valid = z > 0
+    inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
+    right = covered(z, inv, valid, K.fx * 0.042, 3, 0.03, from_right=True)
+    mirrored = covered(z[:, ::-1].copy(), inv[:, ::-1].copy(), valid[:, ::-1].copy(),
+                       K.fx * 0.042, 3, 0.03)
+    np.testing.assert_array_equal(right, mirrored[:, ::-1])
+    assert right.any() and not np.array_equal(right, covered(z, inv, valid, K.fx * 0.042, 3,
+                                                             0.03))
+
+
+def test_running_max_from_the_right_is_the_mirrored_accumulate():
+    values = np.random.default_rng(1).normal(size=(5, 300)).astype(np.float32)
+    np.testing.assert_array_equal(running_max(values, 300, from_right=True),
+                                  np.maximum.accumulate(values[:, ::-1], 1)[:, ::-1])
