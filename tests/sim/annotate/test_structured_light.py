@@ -160,14 +160,26 @@ def test_the_right_viewpoint_is_the_left_rule_on_mirrored_rows_bit_for_bit():
     z = np.repeat(rng.uniform(0.45, 2.5, (40, 20)), 32, axis=1).astype(np.float32)
     z += rng.normal(0, 0.002, z.shape).astype(np.float32)  # ties broken unevenly
     z[rng.random(z.shape) < 0.05] = 0
+    model = StructuredLight()
     valid = z > 0
     inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
-    right = covered(z, inv, valid, K.fx * 0.042, 3, 0.03, from_right=True)
-    mirrored = covered(z[:, ::-1].copy(), inv[:, ::-1].copy(), valid[:, ::-1].copy(),
-                       K.fx * 0.042, 3, 0.03)
+
+    def far(z, valid):  # the far side of each pair beyond the jump, looking from the left
+        return (z[:, 1:] - z[:, :-1] > np.float32(model.edge_jump_m)) & valid[:, :-1]
+
+    shift = K.fx * model.baseline_right_m
+    mirrored = covered(inv[:, ::-1].copy(), valid[:, ::-1].copy(),
+                       far(z[:, ::-1].copy(), valid[:, ::-1]), shift, 3)
+    far_left = far(z[:, ::-1].copy(), valid[:, ::-1])[:, ::-1]
+    right = covered(inv, valid, far_left, shift, 3, from_right=True)
     np.testing.assert_array_equal(right, mirrored[:, ::-1])
-    assert right.any() and not np.array_equal(right, covered(z, inv, valid, K.fx * 0.042, 3,
-                                                             0.03))
+    assert right.any() and not np.array_equal(right, covered(inv, valid, far(z, valid), shift,
+                                                             3))
+    # and shadows() finds the pairs on the left as the mirrored rule does
+    left_only = StructuredLight(baseline_left_m=1e-9)
+    lost = left_only.shadows(z, valid, K.fx)
+    np.testing.assert_array_equal(lost, right | covered(inv, valid, far(z, valid),
+                                                        K.fx * 1e-9, 3))
 
 
 def test_running_max_from_the_right_is_the_mirrored_accumulate():
