@@ -52,20 +52,15 @@ def triangle_soup(n: int, rng: np.random.Generator) -> trimesh.Trimesh:
     return trimesh.Trimesh(vertices, np.vstack([faces, faces[:, ::-1]]), process=False)
 
 
-def script_module(script: str):
-    """The tool ``scripts/<SCRIPT>.py`` as a module, to call in the test's process (a script
+def script_main(script: str):
+    """``main`` of the tool ``scripts/<SCRIPT>.py``, to call in the test's process (a script
     run as a command costs seconds of imports; one call in each test stays a command)."""
     spec = importlib.util.spec_from_file_location(f"scripts_{script}",
                                                   ROOT / "scripts" / f"{script}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses look their module up while it executes
     spec.loader.exec_module(module)
-    return module
-
-
-def script_main(script: str):
-    """``main`` of the tool ``scripts/<SCRIPT>.py`` (``script_module``)."""
-    return script_module(script).main
+    return module.main
 
 
 def study_name(script: str) -> str:

@@ -28,9 +28,9 @@ What it does to a rendered (H, W) z-depth, in this order:
 5. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
    depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
 
-float32 throughout; about 7 ms a 640x480 frame on one core on the real frames (the study's
-timing), about 10 ms on cluttered rendered frames (docs/reproduce.md). The noise uses
-OpenCV's generator, seeded from ``rng`` (``standard_normal``).
+float32 throughout; about 6 ms a 640x480 frame on one core on the real frames (the study's
+timing; more on cluttered rendered frames: docs/reproduce.md). The noise uses OpenCV's
+generator, seeded from ``rng`` (``standard_normal``).
 """
 
 from __future__ import annotations

@@ -179,26 +179,33 @@ def check_records(scenes: SceneFile, where: str) -> None:
     its occluder an object of ``models`` placed ``resting`` or ``floating``, its lights 8
     numbers."""
     header, frame = scenes.header, 0
-    per_shard, cameras, models = header["frames_per_shard"], header["cameras"], header["models"]
     for scene in scenes.scenes:
-        unknown = [n for n in scene.object_names if n not in models]
+        unknown = sorted(scene.object_names - set(header["models"]))
         if unknown:
             raise ConfigError(f"{where}: object {unknown[0]} has no model digest in its header")
-        for v in scene.views:
-            wrong = (f"frame {v.frame}, expected {frame}" if v.frame != frame
-                     else f"shard {scene.shard}, expected {frame // per_shard}"
-                     if scene.shard != frame // per_shard
-                     else f"camera {v.camera!r}, not one of {sorted(cameras)}"
-                     if v.camera not in cameras
-                     else f"occluder placement {v.occluder.placement!r}"
-                     if v.occluder is not None and v.occluder.placement not in PLACEMENTS
-                     else f"{len(v.lights)} light numbers, expected 8"
-                     if v.lights is not None and len(v.lights) != 8 else None)
+        for view in scene.views:
+            wrong = _view_problem(view, scene.shard, frame, header)
             if wrong:
                 raise ConfigError(f"{where}: view {frame} has {wrong}")
             frame += 1
     if frame != header["frames"]:
         raise ConfigError(f"{where}: {frame} views, its header says {header['frames']} frames")
+
+
+def _view_problem(view: ViewRecord, shard: int, frame: int, header: dict) -> str | None:
+    """What keeps ``view``, the scene file's view number ``frame``, of a scene of ``shard``,
+    from being rendered; None when nothing does."""
+    if view.frame != frame:
+        return f"frame {view.frame}, expected {frame}"
+    if shard != frame // header["frames_per_shard"]:
+        return f"shard {shard}, expected {frame // header['frames_per_shard']}"
+    if view.camera not in header["cameras"]:
+        return f"camera {view.camera!r}, not one of {sorted(header['cameras'])}"
+    if view.occluder is not None and view.occluder.placement not in PLACEMENTS:
+        return f"occluder placement {view.occluder.placement!r}"
+    if view.lights is not None and len(view.lights) != 8:
+        return f"{len(view.lights)} light numbers, expected 8"
+    return None
 
 
 def encode_lines(records: Iterable[SceneRecord]) -> list[str]:

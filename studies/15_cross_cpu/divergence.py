@@ -95,6 +95,16 @@ def differing(a: dict, b: dict) -> list[str]:
             or not np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f")]
 
 
+def pose_change(a: dict, b: dict) -> str:
+    """How many of the instance poses' numbers differ between two runs, of how many, and the
+    largest difference (m or rotation entry); "other scenes" when their rows differ."""
+    pa, pb = a["instances/pose"], b["instances/pose"]
+    if pa.shape != pb.shape:
+        return "other scenes"
+    d = np.abs(pa.astype(float) - pb)
+    return f"{np.count_nonzero(d)} of {d.size}, {d.max():.1e}"
+
+
 def mask_iou(a: dict, b: dict) -> float:
     """The smallest IoU of one instance's mask between two runs of the same frames."""
     worst = 1.0
@@ -133,9 +143,10 @@ def main() -> int:
     reference = arrays(base)
     stages = {name: stage_hashes(env) for name, env in switches.items()}
     names = list(stages["default"])
-    lines = ["| switch | " + " | ".join(names) + " | fresh run: arrays differing | replay: "
-             "geometry differing | replay: max abs(O diff) | replay: min mask IoU |",
-             "|---|" + "---|" * (len(names) + 4)]
+    lines = ["| switch | " + " | ".join(names) + " | fresh run: arrays differing | fresh run: "
+             "pose numbers differing, largest difference | replay: geometry differing | "
+             "replay: max abs(O diff) | replay: min mask IoU |",
+             "|---|" + "---|" * (len(names) + 5)]
     for i, (name, env) in enumerate(switches.items()):
         fresh = args.work / f"fresh{i}"
         again = args.work / f"replay{i}"
@@ -145,13 +156,16 @@ def main() -> int:
         f, r = arrays(fresh), arrays(again)
         geometry = [k for k in differing(reference, r) if k.split("/")[-1] in GEOMETRY]
         d_o = float(np.max(np.abs(reference["instances/occlusion"] - r["instances/occlusion"])))
-        cells = ["same" if stages[name][k] == stages["default"][k] else "**differs**"
-                 for k in names]
+        cells = ["same" if stages[name][k] == stages["default"][k] else
+                 "**differs**" + "".join(f" {x}" for x in stages[name][k].split()[1:])
+                 for k in names]  # the settle's steps follow its hash
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {len(differing(reference, f))} "
-                     f"of {len(reference)} | {len(geometry)} | {d_o:.1e} | "
-                     f"{mask_iou(reference, r):.4f} |")
+                     f"of {len(reference)} | {pose_change(reference, f)} | {len(geometry)} | "
+                     f"{d_o:.1e} | {mask_iou(reference, r):.4f} |")
     poses = hashlib.sha256(reference["instances/pose"].tobytes()).hexdigest()[:16]
-    lines += ["", f"Machine: {cpu_model()} (`{' '.join(COMMAND)}`: shard 0's poses digest "
+    settle = stages["default"]["settled poses (pybullet)"].split(" ", 1)[1]
+    lines += ["", f"The default's settle: {settle}. Machine: {cpu_model()} "
+                  f"(`{' '.join(COMMAND)}`: shard 0's poses digest "
                   f"`{poses}`, {len(reference['instances/frame'])} instance rows)."]
     table = "\n".join(lines)
     print(table)

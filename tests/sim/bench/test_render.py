@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import h5py
+import numpy as np
 import pytest
 
 from sim.bench.definition import Benchmark, BenchmarkPart, benchmark
@@ -29,6 +30,17 @@ def tiny(tmp_path_factory):
 def test_a_render_matches_what_was_published(tiny):
     bench, out = tiny
     assert check(bench, out, list(PARTS)) is None
+    # and it is the physics run that published it, array for array
+    work = out.parent / "work"
+    shards = sorted(work.glob("*/*/shard-*.h5"))
+    assert len(shards) == 3  # natural's two and O_0.30's one
+    for shard in shards:
+        with h5py.File(shard, "r") as made, \
+                h5py.File(out / shard.relative_to(work), "r") as again:
+            for name in ("rgb", "depth", "instance", "K"):
+                np.testing.assert_array_equal(made[name][()], again[name][()])
+            for name, column in made["instances"].items():
+                np.testing.assert_array_equal(column[()], again["instances"][name][()])
     index = json.loads((out / "035_power_drill" / INDEX).read_text())
     assert index["digest"] == bench.digest()
     assert [p["name"] for p in index["parts"]] == ["natural", "O_0.30"]

@@ -38,8 +38,10 @@ def coloured(mesh: trimesh.Trimesh, rng: np.random.Generator, alpha: int = 255):
     return mesh
 
 
+@contextmanager
 def clutter(renderer, rng, alpha: int = 255):
-    """Ten coloured objects overlapping in view and a floor behind them."""
+    """Ten coloured objects overlapping in view and a floor behind them, as (nodes, support):
+    in the renderer while the block runs, removed after."""
     meshes = [coloured(trimesh.creation.icosphere(2, rng.uniform(0.02, 0.05)), rng)
               for _ in range(5)]
     meshes += [coloured(trimesh.creation.box(rng.uniform(0.02, 0.1, 3)), rng) for _ in range(4)]
@@ -49,7 +51,11 @@ def clutter(renderer, rng, alpha: int = 255):
     nodes = [renderer.add(to_render_mesh(m), T) for m, T in zip(meshes, poses)]
     floor = renderer.add(to_render_mesh(coloured(trimesh.creation.box((2, 2, 0.01)), rng)),
                          translation(0, 0, 1.0))
-    return nodes, [floor]
+    try:
+        yield nodes, [floor]
+    finally:
+        for node in nodes + [floor]:
+            renderer.remove(node)
 
 
 @contextmanager
@@ -86,8 +92,7 @@ def views(rng, n):
 
 def test_the_combined_pass_equals_pyrenders_flat_and_segmentation_passes(renderer):
     rng = np.random.default_rng(3)
-    nodes, support = clutter(renderer, rng)
-    try:
+    with clutter(renderer, rng) as (nodes, support):
         ids = {n: c[0] for n, c in instance_colours(nodes, support).items()}
         # one pass on OSMesa; EGL's flat pass is antialiased, so two passes there
         assert renderer._gl.can_combine(renderer.scene, ids) == (renderer.platform == "osmesa")
@@ -98,15 +103,11 @@ def test_the_combined_pass_equals_pyrenders_flat_and_segmentation_passes(rendere
             np.testing.assert_array_equal(ours[0], rgb)
             np.testing.assert_array_equal(ours[1], instance)
             np.testing.assert_array_equal(ours[2], depth)
-    finally:
-        for node in nodes + support:
-            renderer.remove(node)
 
 
 def test_the_lean_passes_equal_pyrenders(renderer):
     rng = np.random.default_rng(4)
-    nodes, support = clutter(renderer, rng)
-    try:
+    with clutter(renderer, rng) as (nodes, support):
         for T in views(rng, 4):
             rgb, instance, depth = two_passes(renderer, T, nodes, support)
             np.testing.assert_array_equal(renderer.rgb(T), rgb)
@@ -118,15 +119,11 @@ def test_the_lean_passes_equal_pyrenders(renderer):
                 with pyrenders_own_loop(renderer):
                     alone = renderer.instances(T, [node])[0]
                 np.testing.assert_array_equal((bits >> i) & 1, alone == 1)
-    finally:
-        for node in nodes + support:
-            renderer.remove(node)
 
 
 def test_a_transparent_mesh_takes_the_two_passes(renderer):
     rng = np.random.default_rng(5)
-    nodes, support = clutter(renderer, rng, alpha=128)
-    try:
+    with clutter(renderer, rng, alpha=128) as (nodes, support):
         ids = {n: c[0] for n, c in instance_colours(nodes, support).items()}
         assert not renderer._gl.can_combine(renderer.scene, ids)
         assert not renderer._gl.can_combine(renderer.scene, {**ids, support[0]: 0})
@@ -135,24 +132,17 @@ def test_a_transparent_mesh_takes_the_two_passes(renderer):
         np.testing.assert_array_equal(rgb, renderer.rgb(T))
         for ours, theirs in zip((instance, depth), renderer.instances(T, nodes, support)):
             np.testing.assert_array_equal(ours, theirs)
-    finally:
-        for node in nodes + support:
-            renderer.remove(node)
 
 
 def test_a_node_without_an_id_takes_the_two_passes(renderer):
     rng = np.random.default_rng(6)
-    nodes, support = clutter(renderer, rng)
-    try:
+    with clutter(renderer, rng) as (nodes, support):
         T = views(rng, 1)[0]
         rgb, instance, depth = renderer.frame(T, nodes[1:], support)  # nodes[0] drawn in rgb
         assert not renderer._gl.can_combine(
             renderer.scene, {n: c[0] for n, c in instance_colours(nodes[1:], support).items()})
         np.testing.assert_array_equal(rgb, renderer.rgb(T))
         np.testing.assert_array_equal(instance, renderer.instances(T, nodes[1:], support)[0])
-    finally:
-        for node in nodes + support:
-            renderer.remove(node)
 
 
 def pyrender_depth(gl_depth: np.ndarray, z_near: float, z_far: float | None) -> np.ndarray:

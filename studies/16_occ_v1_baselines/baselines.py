@@ -1,12 +1,14 @@
-"""The baselines on a rendered benchmark: every shipped model of each object and the two
-reference methods (principal axes, uniformly random rotations), scored by eval-run; their rows
+"""The baselines on a render of the benchmark rotsim-occ-v1 (this study's README.md): every
+shipped model of each object and the two reference methods (principal axes, uniformly random
+rotations), scored by eval-run; their rows
 go into Table 1 (docs/results/table1.json, test ``rotsim-occ-v1``, named by the benchmark's
 digest; its tables in docs/results.md rewritten from the file), their figures into
 docs/results/benchmark.json, a table into docs/benchmark.md (between its benchmark markers)
 and the curves of error against O into docs/img/benchmark_occ_v1.png.
 
     sim-bench rotsim-occ-v1 --out WORK/occ-v1
-    .venv/bin/python scripts/bench_rows.py --bench WORK/occ-v1 [--reports reports/bench]
+    .venv/bin/python -m studies.16_occ_v1_baselines.baselines --bench WORK/occ-v1 \
+        [--reports reports/bench]
 
 Reports already written are reused (delete one to redo it). The shipped models are the weights
 files of Table 1's synthetic rows, except those trained on the registered scan (scored in the
@@ -31,7 +33,7 @@ from eval.table1 import OBJECTS, read_table, row_from_report, upsert, write_tabl
 from eval.table1 import markdown as table1_markdown
 from sim.bench.definition import benchmark
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NAME = "rotsim-occ-v1"
 REFERENCES = {"principal axes": "examples.principal_axes:factory",
               "random rotations": "examples.random_rotations:factory"}
@@ -57,7 +59,7 @@ def report(bench_dir: Path, name: str, column: str, models: list, out: Path) -> 
         argv += ["--data", str(bench_dir / name), "--object", column, "--out", str(out),
                  "--bop-scores"]
         if eval_main(argv) != 0:
-            raise SystemExit(f"bench_rows: eval-run {' '.join(argv)} failed")
+            raise SystemExit(f"baselines: eval-run {' '.join(argv)} failed")
     return json.loads((out / "metrics.json").read_text())
 
 
@@ -84,7 +86,7 @@ def label_of(metrics: dict, wanted: str) -> str:
     after their factories' modules)."""
     matches = [m for m in metrics["methods"] if wanted.replace(" ", "_") in m]
     if not matches:
-        raise SystemExit(f"bench_rows: no method like {wanted!r} in {list(metrics['methods'])}")
+        raise SystemExit(f"baselines: no method like {wanted!r} in {list(metrics['methods'])}")
     return matches[0]
 
 
@@ -157,7 +159,7 @@ def main() -> int:
     for part in bench.parts:
         index = args.bench / part.object / "bench.json"
         if not index.exists() or json.loads(index.read_text())["digest"] != bench.digest():
-            raise SystemExit(f"bench_rows: {args.bench} is not a render of {label} (render it "
+            raise SystemExit(f"baselines: {args.bench} is not a render of {label} (render it "
                              f"with sim-bench {NAME} --out {args.bench})")
     table = read_table(args.table)
     results: dict[str, dict] = {}

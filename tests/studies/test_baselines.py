@@ -1,20 +1,19 @@
-"""scripts/bench_rows.py: which models it scores, the figures it reads from a report, and its
-refusal of a folder that is not a render of the benchmark."""
+"""studies/16_occ_v1_baselines/baselines.py: which models it scores, the figures it reads from
+a report, and its refusal of a folder that is not a render of the benchmark."""
 
 import subprocess
-import sys
 
-from tests.helpers import ROOT, script_module
+from tests.helpers import ROOT, study_command, study_module
 
 
-def bench_rows():
-    return script_module("bench_rows")
+def baselines():
+    return study_module("baselines")
 
 
 def test_the_shipped_models_of_an_object_leave_out_the_scans():
     from eval.table1 import read_table
 
-    script = bench_rows()
+    script = baselines()
     table = read_table(ROOT / "docs/results/table1.json")
     drill = [stem for stem, _, _ in script.shipped_models(table, "drill")]
     assert {"pn_drill", "dg_drill", "pn_drill_sl"} <= set(drill)
@@ -23,7 +22,7 @@ def test_the_shipped_models_of_an_object_leave_out_the_scans():
 
 
 def test_a_methods_figures_come_from_its_report():
-    script = bench_rows()
+    script = baselines()
     fine = [{"label": "0.0-0.1", "n": 3, "mean": 2.0}, {"label": "0.1-0.2", "n": 0,
                                                          "mean": float("nan")}]
     metrics = {"methods": {"pn_drill": {
@@ -39,6 +38,6 @@ def test_a_methods_figures_come_from_its_report():
 
 
 def test_a_folder_that_is_not_a_render_is_refused(tmp_path):
-    run = subprocess.run([sys.executable, str(ROOT / "scripts/bench_rows.py"), "--bench",
-                          str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
+    run = subprocess.run([*study_command("baselines"), "--bench", str(tmp_path)],
+                         capture_output=True, text=True, cwd=ROOT)
     assert run.returncode != 0 and "is not a render of rotsim-occ-v1@" in run.stderr
