@@ -17,10 +17,16 @@ For each model (``none``, ``edge-dropout``,
 - missing bands at discontinuities (sim/annotate/depth_stats.py ``missing_bands``, bands
   starting in the region): median width (pixels), and the fraction of discontinuities banded;
 - the depth residual's spread on surfaces seen by both (1.4826 x MAD of depth - clean render,
-  mm) per distance bin; the real one also holds the annotation's and the scans' own error.
+  mm) per distance bin, and its correlation between pixels 1 and 4 columns apart; the real one
+  also holds the annotation's and the scans' own error;
+- the edge profile: the missing fraction at each column offset from the clean render's depth
+  jumps (row neighbours more than 3 cm apart, in the region), offset 0 the far side's first
+  pixel, negative offsets on the near surface, apart for jumps whose near surface is on the
+  left (the band right of it) and on the right.
 
 Goals: structured-light's IoU at least twice edge-dropout's, its median band width within a
-factor 1.5 of the real frames'. Prints a table and writes JSON (--json).
+factor 1.5 of the real frames'. Prints the tables and writes JSON (--json). ``--set KEY=VALUE``
+(repeated) scores structured-light with other parameters (studies/12_sensor_fit/sweep.sh).
 
     .venv/bin/python scripts/bench_realism.py --json docs/results/realism.json
 """
@@ -28,6 +34,7 @@ factor 1.5 of the real frames'. Prints a table and writes JSON (--json).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import warnings
 from pathlib import Path
@@ -47,6 +54,8 @@ AROUND_PX = 25
 UNMODELLED_M = 0.03
 DISTANCE_BINS = (0.6, 0.8, 1.0, 1.2, 1.6)  # metres
 SUPPORT_GREY = 128
+LAGS = (1, 4)  # columns apart, for the residual's correlation
+OFFSETS = np.arange(-6, 13)  # columns from a jump's far side, for the edge profile
 
 
 def support_mesh() -> trimesh.Trimesh:
@@ -105,6 +114,8 @@ class Tally:
         self.widths: list[np.ndarray] = []
         self.banded = self.discontinuities = 0
         self.residuals: list[tuple[np.ndarray, np.ndarray]] = []  # (clean z, residual)
+        self.pairs: dict[int, list[np.ndarray]] = {lag: [] for lag in LAGS}  # (2, n) each
+        self.profile = np.zeros((2, 2, len(OFFSETS)))  # side, (missing, pixels), offset
         self.images = 0
 
     def add(self, depth, clean, region, real_missing=None):
@@ -120,6 +131,11 @@ class Tally:
         self.discontinuities += bands.discontinuities  # over the image: a rate, not a count
         seen = region & (depth > 0) & (clean > 0) & (np.abs(depth - clean) < UNMODELLED_M)
         self.residuals.append((clean[seen], depth[seen] - clean[seen]))
+        residual = depth - clean
+        for lag in LAGS:
+            both = seen[:, :-lag] & seen[:, lag:]
+            self.pairs[lag].append(np.stack([residual[:, :-lag][both], residual[:, lag:][both]]))
+        self.profile += edge_profile(depth == 0, clean, region)
 
     def result(self) -> dict:
         widths = np.concatenate(self.widths)
@@ -127,11 +143,91 @@ class Tally:
         r = np.concatenate([d for _, d in self.residuals])
         spread = {f"{lo:.1f}-{hi:.1f} m": robust_spread(r[(z >= lo) & (z < hi)]) * 1000
                   for lo, hi in zip(DISTANCE_BINS[:-1], DISTANCE_BINS[1:])}
+        correlation = {}
+        for lag, pairs in self.pairs.items():
+            a, b = np.concatenate(pairs, axis=1)
+            correlation[f"{lag} px"] = (float(np.corrcoef(a, b)[0, 1])
+                                        if len(a) > 20 and a.std() > 0 else None)
+        missing, pixels = self.profile[:, 0], self.profile[:, 1]
+        fraction = [[float(m / n) if n else None for m, n in zip(*side)]
+                    for side in zip(missing, pixels)]
         return {"missing_iou": self.inter / self.union if self.union else None,
                 "bands_per_image": len(widths) / self.images,
                 "median_band_px": float(np.median(widths)) if len(widths) else None,
                 "p90_band_px": float(np.percentile(widths, 90)) if len(widths) else None,
-                "residual_spread_mm": spread}
+                "residual_spread_mm": spread, "residual_correlation": correlation,
+                "edge_profile": {"offsets": OFFSETS.tolist(),
+                                 "near_left": fraction[0], "near_right": fraction[1]}}
+
+
+def edge_profile(missing: np.ndarray, clean: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """(2, 2, len(OFFSETS)): per side of the clean render's depth jumps (0: the near surface on
+    the left, the far one from the next column on; 1: mirrored), the count of ``missing``
+    pixels and of pixels in ``region`` at each offset from the far side's first pixel."""
+    out = np.zeros((2, 2, len(OFFSETS)))
+    step = clean[:, 1:] - clean[:, :-1]
+    w = clean.shape[1]
+    jumps = ((step > UNMODELLED_M) & (clean[:, :-1] > 0),
+             (step < -UNMODELLED_M) & (clean[:, 1:] > 0))
+    for side, jump in enumerate(jumps):
+        r, c = np.nonzero(jump)  # the pair (c, c + 1)
+        for i, offset in enumerate(OFFSETS):
+            col = c + 1 + offset if side == 0 else c - offset
+            ok = (col >= 0) & (col < w)
+            inside = region[r[ok], col[ok]]
+            out[side, 0, i] = (missing[r[ok], col[ok]] & inside).sum()
+            out[side, 1, i] = inside.sum()
+    return out
+
+
+def _figure(value, form: str) -> str:
+    return "-" if value is None or np.isnan(value) else format(value, form)
+
+
+def print_tables(result: dict) -> None:
+    names = ("real", *DEPTH_NOISE_MODELS)
+    bins = list(result["real"]["residual_spread_mm"])
+    print("| depth | missing IoU | bands an image | median band px | p90 band px | "
+          + " | ".join(f"spread {b} (mm)" for b in bins)
+          + " | " + " | ".join(f"correlation {lag} px" for lag in LAGS) + " |")
+    print("|---|---|---|---|---|" + "---|" * (len(bins) + len(LAGS)))
+    for name in names:
+        r = result[name]
+        cells = [_figure(r["missing_iou"], ".3f"), f"{r['bands_per_image']:.0f}",
+                 _figure(r["median_band_px"], ".0f"), _figure(r["p90_band_px"], ".0f"),
+                 *(_figure(v, ".1f") for v in r["residual_spread_mm"].values()),
+                 *(_figure(v, ".2f") for v in r["residual_correlation"].values())]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    print("\nEdge profile: the missing fraction by column offset from the clean render's jumps "
+          "(0: the far surface's first pixel; negative: the near surface)\n")
+    print("| depth | near surface | " + " | ".join(f"{o:+d}" for o in OFFSETS) + " |")
+    print("|---|---|" + "---|" * len(OFFSETS))
+    for name in names:
+        for side in ("near_left", "near_right"):
+            fractions = result[name]["edge_profile"][side]
+            print(f"| {name} | {side.split('_')[1]} | "
+                  + " | ".join(_figure(f, ".2f") for f in fractions) + " |")
+    goals = result["goals"]
+    print(f"\nstructured-light / edge-dropout missing IoU: {goals['iou_ratio_new_over_old']:.2f} "
+          f"(goal >= 2); band width / real: {goals['band_width_ratio_new_over_real']:.2f} "
+          f"(goal 0.67-1.5); goals {'met' if goals['met'] else 'NOT met'}")
+
+
+def with_settings(model, settings: list[str], parser: argparse.ArgumentParser):
+    """``model`` (a dataclass) with ``KEY=VALUE`` settings, each value of its field's type;
+    a parser error naming the setting for an unknown key or a value of the wrong kind."""
+    fields = {f.name: f for f in dataclasses.fields(model)}
+    changes = {}
+    for setting in settings:
+        key, _, value = setting.partition("=")
+        if key not in fields:
+            parser.error(f"--set {setting}: expected KEY=VALUE, KEY one of {', '.join(fields)}")
+        kind = type(getattr(model, key))
+        try:
+            changes[key] = kind(value)
+        except ValueError:
+            parser.error(f"--set {setting}: expected {'an integer' if kind is int else 'a number'}")
+    return dataclasses.replace(model, **changes)
 
 
 def main() -> None:
@@ -145,8 +241,13 @@ def main() -> None:
     parser.add_argument("--colour", choices=["rendered", "real"], default="rendered",
                         help="the surface colour the models see: our flat render's (default, "
                              "as in generation) or the real frame's")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a structured-light parameter (sim/annotate/structured_light.py), "
+                             "repeated for several")
     parser.add_argument("--json", default="bench_realism.json")
     args = parser.parse_args()
+    models = {name: depth_noise_model(name) for name in DEPTH_NOISE_MODELS}
+    models["structured-light"] = with_settings(models["structured-light"], args.set, parser)
 
     camera = CameraFile.read(args.frames / "camera.json")
     with warnings.catch_warnings():
@@ -174,8 +275,7 @@ def main() -> None:
         region = around & modelled & ~unmodelled
         real_missing = (frame.depth == 0) & region
         tallies["real"].add(frame.depth, clean, region)
-        for name in DEPTH_NOISE_MODELS:
-            model = depth_noise_model(name)
+        for name, model in models.items():
             for seed in range(args.seeds):
                 rng = np.random.default_rng(seed)
                 surface = frame.rgb if args.colour == "real" else colour
@@ -189,21 +289,8 @@ def main() -> None:
         "band_width_ratio_new_over_real": sl["median_band_px"] / real_width,
         "met": bool(sl["missing_iou"] >= 2 * old["missing_iou"]
                     and 1 / 1.5 <= sl["median_band_px"] / real_width <= 1.5)}
-    bins = list(result["real"]["residual_spread_mm"])
-    print("| depth | missing IoU | bands an image | median band px | p90 band px | "
-          + " | ".join(f"spread {b} (mm)" for b in bins) + " |")
-    print("|---|---|---|---|---|" + "---|" * len(bins))
-    for name in ("real", *DEPTH_NOISE_MODELS):
-        r = result[name]
-        iou = "-" if r["missing_iou"] is None else f"{r['missing_iou']:.3f}"
-        width = "-" if r["median_band_px"] is None else f"{r['median_band_px']:.0f}"
-        p90 = "-" if r["p90_band_px"] is None else f"{r['p90_band_px']:.0f}"
-        spreads = " | ".join(f"{v:.1f}" for v in r["residual_spread_mm"].values())
-        print(f"| {name} | {iou} | {r['bands_per_image']:.0f} | {width} | {p90} | {spreads} |")
-    goals = result["goals"]
-    print(f"\nstructured-light / edge-dropout missing IoU: {goals['iou_ratio_new_over_old']:.2f} "
-          f"(goal >= 2); band width / real: {goals['band_width_ratio_new_over_real']:.2f} "
-          f"(goal 0.67-1.5); goals {'met' if goals['met'] else 'NOT met'}")
+    result["structured_light_params"] = models["structured-light"].params()
+    print_tables(result)
     with open(args.json, "w") as fh:
         json.dump(result, fh, indent=1)
 

@@ -7,30 +7,36 @@ What it does to a rendered (H, W) z-depth, in this order:
    sees is lost when the projector cannot light it or the IR camera cannot see it: a band of
    missing depth beside every near surface, on both sides, of width
    fx * b * (1/z_near - 1/z_far) for the viewpoint b metres to that side, plus ``edge_px``
-   pixels more on the far surface (the matching window's margin at a discontinuity; a jump of
-   more than ``edge_jump_m`` whose shadow is under a pixel wide still gets one pixel and the
-   margin).
+   pixels more on the far surface (a jump of more than ``edge_jump_m`` whose shadow is under a
+   pixel wide still gets one pixel and the margin). The bands of the viewpoint on the left
+   (those right of near surfaces) also take ``near_px`` pixels of the near surface: the real
+   frames lose the near surface's right border there, and keep its left border (the matching
+   window straddling the edge; measured around the annotated scans' edges by
+   scripts/bench_realism.py's edge profile).
    Disparity-space rule, per row: the viewpoint ``baseline_left_m`` to the left sees pixel u
    at column u + fx b / z; u is shadowed where a pixel to its left lands at a larger or equal
    column (it is nearer and covers u from there): a running maximum per row. The viewpoint
-   ``baseline_right_m`` to the right is the same rule on the mirrored rows (a reversed running
-   minimum). Pixels without depth (background) shadow nothing.
+   ``baseline_right_m`` to the right is the same rule on the mirrored rows. Pixels without
+   depth (background) shadow nothing.
 2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too) a
-   pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``
-   (the values chosen by the missing-depth IoU of scripts/bench_realism.py on the three
-   annotated frames of tests/data/real_frames, tried by hand over 2-5 px and 0.3-1.0: a fit,
-   not a held-out check).
-3. Dark surfaces: a pixel whose colour has luminance L (0-255, BT.601) loses its depth with
-   probability ``dark_missing`` * exp(-L / ``dark_scale``), drawn from the generator. Without
-   a colour image this step is skipped.
+   pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``.
+3. Dark surfaces: a ``patch_px`` x ``patch_px`` cell whose colour has mean luminance L
+   (0-255, BT.601) loses its depth with probability ``dark_missing`` * exp(-L /
+   ``dark_scale``). Without a colour image this step is skipped.
 4. Axial noise: Gaussian, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 metres (Nguyen, Izadi and
-   Lovell 2012; ``DepthNoise.axial_sigma``).
+   Lovell 2012; ``DepthNoise.axial_sigma``), correlated over about 2 pixels (``axial_noise``).
 5. Disparity quantisation: 1/z rounded to a multiple of ``inverse_depth_step`` (1/m), so the
    depths take the levels 1 / (k step): 2.9 mm apart at 1 m, 11.6 mm at 2 m.
 
-float32 throughout; about 6 ms a 640x480 frame on one core on the real frames (the study's
-timing; more on cluttered rendered frames: docs/reproduce.md). The noise uses OpenCV's
-generator, seeded from ``rng`` (``standard_normal``).
+``near_px``, ``edge_px``, ``outline_px`` and ``outline_missing`` were chosen by the
+missing-depth IoU of scripts/bench_realism.py on the three annotated frames of
+tests/data/real_frames (studies/12_sensor_fit/sweep.sh: a fit, not a held-out check).
+
+float32 throughout; about 3.5 ms a 640x480 cluttered frame on one core (docs/reproduce.md,
+"Depth sensor models"). Every random draw (the outline's patches, the dark surfaces' cells,
+the axial noise) comes from OpenCV's generator, seeded with one draw of ``rng``, so that the
+result depends on ``rng`` alone. ``VERSION`` 2 (near_px, the cells and the correlated noise)
+gives other depth than version 1 (whose manifests record no version) for the same seed.
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ import numpy as np
 from sim.annotate.depth_noise import DepthNoise
 from sim.core.camera import Intrinsics
 
+VERSION = 2
+
 
 @dataclass(frozen=True)
 class StructuredLight:
@@ -51,13 +59,14 @@ class StructuredLight:
     baseline_right_m: float = 0.042  # the viewpoint right of the colour camera: bands on the
     #                                  left of near surfaces
     baseline_left_m: float = 0.029  # the viewpoint to its left: bands on their right
-    edge_px: int = 3  # missing pixels added to each band on the far surface
+    near_px: int = 8  # near-surface pixels the left viewpoint's bands also take
+    edge_px: int = 1  # missing pixels added to each band on the far surface
     edge_jump_m: float = 0.03  # a jump this large between row neighbours has a band of at
     #                            least one pixel (plus edge_px) where the shadow has none
     dark_missing: float = 0.23  # probability of missing depth at luminance 0
     dark_scale: float = 18.0  # luminance over which that probability falls by e
     inverse_depth_step: float = 0.0029  # 1/m: quantisation of 1/z
-    outline_px: int = 3  # pixels either side of a depth discontinuity ...
+    outline_px: int = 2  # pixels either side of a depth discontinuity ...
     outline_missing: float = 0.8  # ... that lose their depth with this probability
     patch_px: int = 4  # the outline's drops come in patches of about this many pixels
 
@@ -65,7 +74,8 @@ class StructuredLight:
     uses_colour = True
 
     def params(self) -> dict:
-        return asdict(self)
+        """The parameters, and ``version``: what the manifest records."""
+        return {"version": VERSION, **asdict(self)}
 
     def apply(self, depth: np.ndarray, K: Intrinsics, rng: np.random.Generator,
               colour: np.ndarray | None = None) -> np.ndarray:
@@ -73,72 +83,96 @@ class StructuredLight:
         same view -> (H, W) float32 sensor depth, 0 where missing."""
         z = np.asarray(depth, np.float32)
         valid = z > 0
+        cv2.setRNGSeed(int(rng.integers(2**31)))
         lost = self.shadows(z, valid, K.fx)
-        lost |= self.outline(z, rng)
+        lost |= self.outline(z)
         if colour is not None:
-            lost |= self.dark(colour, rng)
-        noisy = standard_normal(z.shape, rng)
-        noisy *= DepthNoise.axial_sigma(z)
+            lost |= self.dark(colour)
+        noisy = axial_noise(z)
         noisy += z
         lost |= ~valid | (noisy <= 0)
-        noisy[lost] = 1.0
-        # 1/z to the nearest level k step, then back: z = 1 / (k step)
-        levels = np.rint(np.float32(1.0 / self.inverse_depth_step) / noisy)
-        np.maximum(levels, 1.0, out=levels)
-        levels *= np.float32(self.inverse_depth_step)
-        out = np.reciprocal(levels, out=levels)
-        out[lost] = 0.0
+        # 1/z to the nearest level k step, then back: z = 1 / (k step); depths beyond
+        # 1 / (2 step), 172 m, are not modelled (k = 0)
+        levels = cv2.divide(1.0 / self.inverse_depth_step, noisy, dtype=cv2.CV_32S)
+        out = cv2.divide(1.0 / self.inverse_depth_step, levels, dtype=cv2.CV_32F)
+        np.copyto(out, np.float32(0.0), where=lost)
         return out
 
     def shadows(self, z: np.ndarray, valid: np.ndarray, fx: float) -> np.ndarray:
         """(H, W) bool: the pixels of float32 depth ``z`` (``valid`` where > 0) that either
-        viewpoint cannot see, each band widened by ``edge_px`` on its far side."""
-        inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
+        viewpoint cannot see, each band widened by ``edge_px`` on its far side, and the left
+        viewpoint's by ``near_px`` on its near side."""
+        if not valid.any():
+            return np.zeros(z.shape, bool)
+        inv = cv2.divide(1.0, z)  # 1/m; -inf where there is no depth: it covers nothing
+        np.copyto(inv, np.float32(-np.inf), where=~valid)
         step = z[:, 1:] - z[:, :-1]  # (H, W - 1): the jump from each pixel to its right
         far_right = (step > np.float32(self.edge_jump_m)) & valid[:, :-1]
         far_left = (step < np.float32(-self.edge_jump_m)) & valid[:, 1:]
-        lost = covered(inv, valid, far_right, fx * self.baseline_left_m, self.edge_px)
-        lost |= covered(inv, valid, far_left, fx * self.baseline_right_m, self.edge_px,
+        lost = covered(inv, valid, far_right, fx * self.baseline_left_m, self.edge_px,
+                       self.near_px)
+        lost |= covered(inv, valid, far_left, fx * self.baseline_right_m, self.edge_px, 0,
                         from_right=True)
         return lost
 
-    def outline(self, z: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def outline(self, z: np.ndarray) -> np.ndarray:
         """(H, W) bool: drops where the depth within ``outline_px`` pixels (a square window)
         spans more than ``edge_jump_m`` (near a jump, on either side, or on a surface that
-        steep), with probability ``outline_missing``, drawn in patches: one uniform draw per
-        ``patch_px`` x ``patch_px`` cell, enlarged bilinearly."""
+        steep), with probability ``outline_missing``, drawn in patches: one uniform draw of
+        OpenCV's generator per ``patch_px`` x ``patch_px`` cell, enlarged bilinearly."""
         window = np.ones((2 * self.outline_px + 1,) * 2, np.uint8)
-        span = cv2.dilate(z, window)
-        span -= cv2.erode(z, window)
+        mm = cv2.multiply(z, 1000.0, dtype=cv2.CV_16U)  # whole millimetres
+        span = cv2.morphologyEx(mm, cv2.MORPH_GRADIENT, window)  # max - min over the window
         h, w = z.shape
-        cells = rng.random((-(-h // self.patch_px), -(-w // self.patch_px)), dtype=np.float32)
+        cells = np.empty((-(-h // self.patch_px), -(-w // self.patch_px)), np.uint8)
+        cv2.randu(cells, 0, 256)  # 0-255, uniform
         u = cv2.resize(cells, (cells.shape[1] * self.patch_px, cells.shape[0] * self.patch_px),
                        interpolation=cv2.INTER_LINEAR)[:h, :w]
-        return (span > np.float32(self.edge_jump_m)) & (u < np.float32(self.outline_missing))
+        return (span > round(self.edge_jump_m * 1000)) & (u < round(256 * self.outline_missing))
 
-    def dark(self, colour: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``."""
+    def dark(self, colour: np.ndarray) -> np.ndarray:
+        """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``, in
+        ``patch_px`` x ``patch_px`` cells: a cell loses its depth with probability p(L) of its
+        pixels' mean luminance (one uniform draw of OpenCV's generator per cell)."""
         table = (self.dark_missing * np.exp(-np.arange(256) / self.dark_scale)).astype(
             np.float32)
-        p = cv2.LUT(cv2.cvtColor(np.ascontiguousarray(colour), cv2.COLOR_RGB2GRAY), table)
-        return rng.random(p.shape, dtype=np.float32) < p
+        grey = cv2.cvtColor(np.ascontiguousarray(colour), cv2.COLOR_RGB2GRAY)
+        h, w = grey.shape
+        n = self.patch_px
+        p = cv2.LUT(cv2.resize(grey, (-(-w // n), -(-h // n)), interpolation=cv2.INTER_AREA),
+                    table)
+        u = np.empty(p.shape, np.float32)
+        cv2.randu(u, 0.0, 1.0)
+        drop = (u < p).view(np.uint8)
+        return cv2.resize(drop, (drop.shape[1] * n, drop.shape[0] * n),
+                          interpolation=cv2.INTER_NEAREST)[:h, :w].view(bool)
 
 
-def standard_normal(shape: tuple[int, int], rng: np.random.Generator) -> np.ndarray:
-    """(H, W) float32 standard normal samples: OpenCV's generator (a quarter of numpy's cost),
-    seeded with one draw of ``rng``, so that the result depends on ``rng`` alone."""
-    cv2.setRNGSeed(int(rng.integers(2**31)))
-    out = np.empty(shape, np.float32)
-    cv2.randn(out, 0.0, 1.0)
-    return out
+def axial_noise(z: np.ndarray) -> np.ndarray:
+    """(H, W) float32 axial noise (metres) for float32 z-depth ``z``: normal, of standard
+    deviation ``DepthNoise.axial_sigma`` at the depth of each 2 x 2 block's first pixel, and
+    correlated over about 2 pixels. Drawn from OpenCV's generator at half the resolution and
+    enlarged bilinearly: each pixel then weighs four samples by 3/4 and 1/4 along each axis, of
+    variance (9 + 1)^2 / 16^2 = 0.390625 everywhere but on the outermost rows and columns, which
+    the draw's standard deviation 1.6 = 1 / sqrt(0.390625) makes 1. The real frames' depth
+    errors are correlated over several pixels (scripts/bench_realism.py's residual
+    correlation)."""
+    h, w = z.shape
+    half = np.asarray(DepthNoise.axial_sigma(z[::2, ::2]), np.float32)
+    draws = np.empty(half.shape, np.float32)
+    cv2.randn(draws, 0.0, 1.6)
+    half *= draws
+    return cv2.resize(half, (half.shape[1] * 2, half.shape[0] * 2),
+                      interpolation=cv2.INTER_LINEAR)[:h, :w]
 
 
 def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.ndarray:
-    """(H, W) float32: per row, the maximum of ``values`` over the ``reach`` columns up to and
-    including each (a running maximum from the row's start where ``reach`` >= W); with
-    ``from_right``, over the ``reach`` columns from each to its right. Doubling steps with
-    OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's cost."""
-    out, spare = values.copy(), values.copy()
+    """(H, W) of ``values``' dtype (int16 or float32): per row, the maximum of ``values``
+    over at least the ``reach`` columns up to and including each (a running maximum from the
+    row's start where ``reach`` >= W); with ``from_right``, over those from each to its right.
+    Doubling steps with OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's
+    cost."""
+    out, spare = values.copy(), np.empty_like(values)
     step = 1
     while step < reach and step < values.shape[1]:
         if from_right:
@@ -153,26 +187,33 @@ def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.
 
 
 def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float, edge_px: int,
-            from_right: bool = False) -> np.ndarray:
+            near_px: int = 0, from_right: bool = False) -> np.ndarray:
     """(H, W) bool: the pixels a viewpoint ``shift`` / fx metres to the left (``from_right``:
-    to the right) cannot see, plus ``edge_px`` more on the far side of each such run. inv_z:
-    (H, W) float32 1/z (1/m, 0 where invalid), valid: (H, W) bool, far: (H, W - 1) bool, for
-    each pair of row neighbours, whether the one on the far side (right of the pair from the
-    left, left of it from the right) lies more than the jump threshold behind the other, which
-    is valid: it counts as covered (the band a shadow leaves under a pixel wide); shift: fx
-    times that baseline (pixel metres).
+    to the right) cannot see, plus ``edge_px`` more on the far side of each such run and
+    ``near_px`` on the near side of each jump. inv_z: (H, W) float32 1/z (1/m, -inf where there
+    is no depth), valid: (H, W) bool, where there is depth, far: (H, W - 1) bool, for each pair
+    of row neighbours, whether the one on the far side (right of the pair from the left, left
+    of it from the right) lies more than the jump threshold behind the other, which has depth:
+    it counts as covered (the band a shadow leaves under a pixel wide); shift: fx times that
+    baseline (pixel metres).
 
     From the left, the viewpoint sees pixel u at column u + shift / z; u is covered where a
-    pixel to its left lands at a larger or equal column (a running maximum per row). From the
-    right, the same rule on the mirrored rows: computed on the rows as they are, in the
-    mirrored column numbers, so that it is bit for bit the left rule on flipped images.
-    Invalid pixels cover none."""
+    pixel to its left lands at a larger or equal column (a running maximum per row over the
+    columns that can reach u: shift (max 1/z - min 1/z) of them), the columns in int16 fixed
+    point (1/scale pixels, scale = 32767 // (W + shift max 1/z + 1): 1/46 px at 640 columns), so
+    that only landings within that of each other can be taken for a tie. From the right, the
+    same rule on the mirrored rows, computed on the rows as they are, in the mirrored column
+    numbers: bit for bit the left rule on flipped images. Pixels without depth cover none and
+    are never covered."""
     w = inv_z.shape[1]
-    seen = np.multiply(inv_z, np.float32(shift))
-    columns = np.arange(w, dtype=np.float32)
+    low, high, _, _ = cv2.minMaxLoc(inv_z, valid.view(np.uint8))
+    # the column each pixel lands at, in 1/scale pixels, in int16: scale as fine as fits
+    scale = max(1, int(32767 // (w + shift * high + 1)))
+    seen = cv2.multiply(inv_z, float(shift * scale), dtype=cv2.CV_16S)  # -32768: no depth
+    columns = np.arange(0, w * scale, scale, dtype=np.int16)
     seen += columns[::-1] if from_right else columns  # the mirrored column of u is W - 1 - u
-    seen[~valid] = -np.inf
-    cover = running_max(seen, int(np.ceil(shift * inv_z.max())) + 1, from_right)
+    #                     (no depth: under -32768 + W scale, below every pixel with depth)
+    cover = running_max(seen, int(np.ceil(shift * (high - low))) + 1, from_right)
     shadow = np.zeros(valid.shape, bool)
     if from_right:  # u is covered by a pixel right of it; the far side is to the left
         np.greater_equal(cover[:, 1:], seen[:, :-1], out=shadow[:, :-1])
@@ -184,5 +225,11 @@ def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float,
     # each run grown by edge_px on its far side: the OR over a window of edge_px + 1 columns
     # ending (from the right: starting) at each pixel, a binary dilation
     window = np.ones((1, edge_px + 1), np.uint8)
-    anchor = (0, 0) if from_right else (edge_px, 0)
-    return cv2.dilate(shadow.view(np.uint8), window, anchor=anchor).view(bool)
+    lost = cv2.dilate(shadow.view(np.uint8), window,
+                      anchor=(0, 0) if from_right else (edge_px, 0))
+    if near_px:  # the near pixel of each jump and near_px - 1 more beyond it
+        near = np.zeros(valid.shape, np.uint8)
+        (near[:, 1:] if from_right else near[:, :-1])[...] = far
+        lost |= cv2.dilate(near, np.ones((1, near_px), np.uint8),
+                           anchor=(near_px - 1, 0) if from_right else (0, 0))
+    return lost.view(bool)

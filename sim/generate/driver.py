@@ -36,6 +36,7 @@ from sim.generate.provenance import (
     GL_RENDERER,
     VersionChange,
     installed_versions,
+    parameter_changes,
     probe_gl_renderer,
     version_changes,
 )
@@ -101,16 +102,19 @@ def plan(config: GenerateConfig) -> Plan:
 
 
 def check_versions(config: GenerateConfig, kept: int, allow: bool) -> list[VersionChange]:
-    """Compare the dataset's recorded versions (``DATA_PACKAGES`` and the GL renderer) with
-    this install's before a resume adds to its ``kept`` complete shards. A difference raises
-    ConfigError, one line naming each package and both versions, unless ``allow``; the changes
-    are returned (for the manifest). Nothing is compared when no shard is kept; a package the
-    manifest does not record (one written before it was recorded) is not compared, nor is the
-    renderer when no GL context can be made to ask (the workers then fail on their own)."""
+    """Compare the dataset's recorded versions (``DATA_PACKAGES``, the GL renderer and the
+    depth sensor model's parameters) with this install's before a resume adds to its ``kept``
+    complete shards. A difference raises ConfigError, one line naming each package and both
+    versions, unless ``allow``; the changes are returned (for the manifest). Nothing is
+    compared when no shard is kept; a package the manifest does not record (one written before
+    it was recorded) is not compared, nor is the renderer when no GL context can be made to ask
+    (the workers then fail on their own)."""
     old = _read_manifest(Path(config.out) / "manifest.json")
     if kept == 0 or old is None:
         return []
     changes = version_changes(old.get("versions", {}), installed_versions())
+    if old.get("depth_noise_model"):  # the sensor model's parameters, recorded since it was named
+        changes += parameter_changes(old["depth_noise_model"], describe(config.depth_noise))
     if old.get(GL_RENDERER):
         now = probe_gl_renderer()
         if now is not None:

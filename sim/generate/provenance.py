@@ -1,5 +1,5 @@
-"""What made a dataset: the versions of the packages that change its data, and the check that a
-resumed run is made by the same ones.
+"""What made a dataset: the versions of the packages that change its data and the depth sensor
+model's parameters, and the check that a resumed run is made by the same ones.
 
 A dataset resumed after an upgrade would mix two geometries (manifold3d 4.0 triangulates the
 built-in objects differently from 3.x, so the same seed gives other model points and scenes):
@@ -53,6 +53,21 @@ def version_changes(recorded: dict[str, str | None], installed: dict[str, str | 
     ``recorded`` lacks (a manifest written before it was recorded) is not a change."""
     return [VersionChange(name, recorded[name], now) for name, now in installed.items()
             if name in recorded and recorded[name] != now]
+
+
+def parameter_changes(recorded: dict, now: dict) -> list[VersionChange]:
+    """The parameters of a model described as ``{"name": ..., "params": {...}}`` (the
+    manifest's ``depth_noise_model``) that differ between ``recorded`` and ``now``, one
+    VersionChange each, named "MODEL KEY" (None where one side lacks the key: a parameter
+    added since, such as structured-light's ``version``)."""
+    old, new = recorded.get("params", {}), now.get("params", {})
+    return [VersionChange(f"{now['name']} {key}", _text(old.get(key)), _text(new.get(key)))
+            for key in {**old, **new}
+            if old.get(key) != new.get(key)]
+
+
+def _text(value) -> str | None:
+    return None if value is None else str(value)
 
 
 def probe_gl_renderer(timeout_s: float = 60.0) -> str | None:

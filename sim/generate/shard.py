@@ -18,6 +18,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import NamedTuple
 
+import cv2
 import numpy as np
 
 from sim.annotate.depth_models import depth_noise_model, describe
@@ -62,6 +63,7 @@ class _WorkerState:
     context."""
 
     def __init__(self, config: GenerateConfig):
+        cv2.setNumThreads(1)  # one worker process per core: OpenCV's own threads only contend
         self.key = (config.assets, config.camera)
         self.catalog: Catalog = load_catalog(config.assets)
         self.cameras = config.cameras()

@@ -1,5 +1,6 @@
 """The structured-light model: shadow bands of the width the baselines give, on the right
-side, quantised levels, dark-surface holes, seeded, float32."""
+side, the near surface's border the left viewpoint's bands take, quantised levels,
+dark-surface holes, correlated axial noise, seeded, float32."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 
 from sim.annotate.depth_stats import missing_bands
-from sim.annotate.structured_light import StructuredLight, covered, running_max, standard_normal
+from sim.annotate.structured_light import StructuredLight, axial_noise, covered, running_max
 from sim.core.camera import Intrinsics
 
 K = Intrinsics.ycbv()
@@ -22,7 +23,7 @@ def step_edge(z_near: float = 1.0, z_far: float = 2.0) -> np.ndarray:
 
 @pytest.mark.parametrize("z_near, z_far", [(1.0, 2.0), (0.7, 1.1)])
 def test_a_step_edge_gets_a_band_of_the_baselines_width_on_each_side(z_near, z_far):
-    model = StructuredLight(outline_missing=0.0)  # the shadows alone
+    model = StructuredLight(outline_missing=0.0, near_px=0)  # the shadows alone
     out = model.apply(step_edge(z_near, z_far), K, np.random.default_rng(0))
     bands = missing_bands(out)
     gap = 1 / z_near - 1 / z_far
@@ -35,6 +36,15 @@ def test_a_step_edge_gets_a_band_of_the_baselines_width_on_each_side(z_near, z_f
     assert np.all(bands.col[bands.near_left] == 400)
 
 
+def test_the_left_viewpoints_bands_take_the_near_surfaces_right_border():
+    model = StructuredLight()
+    lost = model.shadows(step_edge(), step_edge() > 0, K.fx)
+    assert np.all(lost[:, 400 - model.near_px:400]) and not lost[:, 301:400 - model.near_px].any()
+    width = int(K.fx * model.baseline_left_m * 0.5) + model.edge_px  # and the far side's band
+    assert np.all(np.abs(lost[:, 400:].sum(axis=1) - width) <= 1)
+    assert lost[:, 300].sum() == 0  # the strip's left border keeps its depth
+
+
 def test_one_viewpoint_shadows_one_side_only():
     model = StructuredLight(baseline_left_m=0.0, edge_px=0, edge_jump_m=np.inf)
     lost = model.shadows(step_edge(), step_edge() > 0, K.fx)
@@ -44,7 +54,7 @@ def test_one_viewpoint_shadows_one_side_only():
 
 
 def test_a_jump_whose_shadow_is_under_a_pixel_still_gets_a_band():
-    model = StructuredLight()
+    model = StructuredLight(near_px=0)
     z = step_edge(1.0, 1.04)  # the shadows: 1.2 px on the left of the strip, 0.8 px right
     lost = model.shadows(z, z > 0, K.fx)
     assert np.all(lost[:, 400:].sum(axis=1) == 1 + model.edge_px)
@@ -64,9 +74,9 @@ def test_outlines_lose_depth_on_both_sides_in_patches():
     near = np.zeros(z.shape, bool)
     for edge in (300, 400):  # the columns within outline_px of each jump, both sides
         near[:, edge - 3:edge + 3] = True
-    every = StructuredLight(outline_missing=1.0).outline(z, np.random.default_rng(0))
+    every = StructuredLight(outline_px=3, outline_missing=1.0).outline(z)
     np.testing.assert_array_equal(every, near)
-    some = StructuredLight(outline_missing=0.5, patch_px=4).outline(z, np.random.default_rng(0))
+    some = StructuredLight(outline_px=3, outline_missing=0.5, patch_px=4).outline(z)
     assert not (some & ~near).any() and 0.35 < some[near].mean() < 0.65
     # patches: a dropped pixel's right neighbour is dropped far more often than half the time
     pairs = some[:, :-1] & near[:, 1:] & near[:, :-1]
@@ -91,15 +101,17 @@ def test_axial_noise_keeps_its_spread_under_quantisation():
     assert sigma < out.std() < 1.3 * sigma
 
 
-def test_a_dark_patch_loses_depth_and_a_bright_one_keeps_it():
+def test_a_dark_patch_loses_depth_in_cells_and_a_bright_one_keeps_it():
     model = StructuredLight()
-    z = np.full((100, 200), 1.0, np.float32)
-    colour = np.full((100, 200, 3), 255, np.uint8)
-    colour[:, :100] = 0
+    z = np.full((480, 640), 1.0, np.float32)
+    colour = np.full((480, 640, 3), 255, np.uint8)
+    colour[:, :320] = 0
     out = model.apply(z, K, np.random.default_rng(3), colour)
-    dark_lost = (out[:, :100] == 0).mean()
-    assert abs(dark_lost - model.dark_missing) < 0.02
-    assert (out[:, 100:] == 0).sum() == 0
+    dark = out[:, :320] == 0  # 120 x 80 cells of 4 x 4, each lost with p = dark_missing
+    assert abs(dark.mean() - model.dark_missing) < 0.02
+    cells = dark.reshape(120, 4, 80, 4)
+    assert np.all(cells.all(axis=(1, 3)) == cells.any(axis=(1, 3)))  # whole cells
+    assert (out[:, 320:] == 0).sum() == 0
     assert (model.apply(z, K, np.random.default_rng(3)) == 0).sum() == 0  # no colour: no holes
 
 
@@ -112,8 +124,25 @@ def test_seeded_and_float32():
     assert a.dtype == np.float32 and a.shape == z.shape
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
-    n = standard_normal((300, 400), np.random.default_rng(0))
-    assert n.dtype == np.float32 and abs(n.mean()) < 0.01 and abs(n.std() - 1) < 0.01
+
+
+def test_the_axial_noise_has_the_models_spread_and_is_correlated_over_neighbours():
+    import cv2
+
+    z = np.full((480, 640), 1.0, np.float32)
+    z[:, 320:] = 2.0
+    cv2.setRNGSeed(0)
+    n = axial_noise(z)
+    assert n.dtype == np.float32 and n.shape == z.shape
+    inner = n[1:-1, 1:319], n[1:-1, 321:-1]  # the outermost rows and columns left out
+    for part, depth in zip(inner, (1.0, 2.0)):
+        sigma = 0.0012 + 0.0019 * (depth - 0.4) ** 2
+        assert abs(part.std() / sigma - 1) < 0.02 and abs(part.mean()) < 0.02 * sigma
+        # stationary: the pixels at each of the four places in a 2 x 2 block spread alike
+        for dv, du in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            assert abs(part[dv::2, du::2].std() / sigma - 1) < 0.03
+    lag = [np.corrcoef(inner[0][:, :-k].ravel(), inner[0][:, k:].ravel())[0, 1] for k in (1, 4)]
+    assert lag[0] > 0.5 and abs(lag[1]) < 0.05  # neighbours share draws; 4 px apart none
 
 
 def brute_force_shadows(z: np.ndarray, model: StructuredLight, fx: float) -> np.ndarray:
@@ -141,7 +170,7 @@ def test_the_vectorised_shadows_are_the_rule_pixel_by_pixel():
     rng = np.random.default_rng(4)
     z = np.repeat(rng.uniform(0.4, 2.5, (6, 12)), 8, axis=1).astype(np.float32)  # steps
     z[rng.random(z.shape) < 0.1] = 0  # background here and there
-    model = StructuredLight(edge_px=0, edge_jump_m=np.inf)
+    model = StructuredLight(edge_px=0, near_px=0, edge_jump_m=np.inf)
     np.testing.assert_array_equal(model.shadows(z, z > 0, K.fx),
                                   brute_force_shadows(z, model, K.fx))
 
@@ -162,24 +191,24 @@ def test_the_right_viewpoint_is_the_left_rule_on_mirrored_rows_bit_for_bit():
     z[rng.random(z.shape) < 0.05] = 0
     model = StructuredLight()
     valid = z > 0
-    inv = np.reciprocal(z, where=valid, out=np.zeros_like(z))
+    inv = np.reciprocal(z, where=valid, out=np.full_like(z, -np.inf))
 
     def far(z, valid):  # the far side of each pair beyond the jump, looking from the left
         return (z[:, 1:] - z[:, :-1] > np.float32(model.edge_jump_m)) & valid[:, :-1]
 
     shift = K.fx * model.baseline_right_m
     mirrored = covered(inv[:, ::-1].copy(), valid[:, ::-1].copy(),
-                       far(z[:, ::-1].copy(), valid[:, ::-1]), shift, 3)
+                       far(z[:, ::-1].copy(), valid[:, ::-1]), shift, 3, 5)
     far_left = far(z[:, ::-1].copy(), valid[:, ::-1])[:, ::-1]
-    right = covered(inv, valid, far_left, shift, 3, from_right=True)
+    right = covered(inv, valid, far_left, shift, 3, 5, from_right=True)
     np.testing.assert_array_equal(right, mirrored[:, ::-1])
     assert right.any() and not np.array_equal(right, covered(inv, valid, far(z, valid), shift,
-                                                             3))
+                                                             3, 5))
     # and shadows() finds the pairs on the left as the mirrored rule does
-    left_only = StructuredLight(baseline_left_m=1e-9)
+    left_only = StructuredLight(baseline_left_m=1e-9, edge_px=3, near_px=0)
     lost = left_only.shadows(z, valid, K.fx)
-    np.testing.assert_array_equal(lost, right | covered(inv, valid, far(z, valid),
-                                                        K.fx * 1e-9, 3))
+    np.testing.assert_array_equal(lost, covered(inv, valid, far_left, shift, 3, from_right=True)
+                                  | covered(inv, valid, far(z, valid), K.fx * 1e-9, 3))
 
 
 def test_running_max_from_the_right_is_the_mirrored_accumulate():

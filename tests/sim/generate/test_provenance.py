@@ -1,7 +1,7 @@
 """Versions checked on resume (sim/generate/provenance.py, sim/generate/driver.py
-check_versions): a dataset made with other versions of the packages that change the data, or
-another GL renderer, is not extended without --allow-version-change, and nothing already
-written is touched."""
+check_versions): a dataset made with other versions of the packages that change the data,
+another GL renderer or other depth sensor parameters, is not extended without
+--allow-version-change, and nothing already written is touched."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from sim.generate.provenance import (
     DATA_PACKAGES,
     VersionChange,
     installed_versions,
+    parameter_changes,
     probe_gl_renderer,
     version_changes,
 )
@@ -40,6 +41,14 @@ def test_version_changes_name_both_versions_and_skip_unrecorded_keys():
         "manifold3d 3.5.5 (now absent)"
 
 
+def test_parameter_changes_name_each_parameter_and_the_ones_added_since():
+    recorded = {"name": "structured-light", "params": {"edge_px": 3, "outline_px": 3}}
+    now = {"name": "structured-light", "params": {"version": 2, "edge_px": 1, "outline_px": 3}}
+    assert [c.describe() for c in parameter_changes(recorded, now)] == [
+        "structured-light edge_px 3 (now 1)", "structured-light version absent (now 2)"]
+    assert parameter_changes(now, now) == []
+
+
 def test_probed_renderer_is_the_one_the_workers_record(reference):
     manifest = json.loads((reference / "manifest.json").read_text())
     assert probe_gl_renderer() == manifest["gl_renderer"]
@@ -53,8 +62,8 @@ def _record(out: Path, **changes) -> None:
     path = out / "manifest.json"
     manifest = json.loads(path.read_text())
     for key, value in changes.items():
-        if key == "gl_renderer":
-            manifest["gl_renderer"] = value
+        if key in ("gl_renderer", "depth_noise_model"):
+            manifest[key] = value
         else:
             manifest["versions"][key] = value
     path.write_text(json.dumps(manifest, indent=1))
@@ -63,6 +72,8 @@ def _record(out: Path, **changes) -> None:
 @pytest.mark.parametrize("change, named", [
     ({"manifold3d": "3.0.0"}, f"manifold3d 3.0.0 (now {metadata.version('manifold3d')})"),
     ({"gl_renderer": "softpipe"}, "gl_renderer softpipe (now "),
+    ({"depth_noise_model": {"name": "none", "params": {"version": 0}}},
+     "none version 0 (now absent)"),
 ])
 def test_resume_with_other_versions_is_refused_and_touches_nothing(reference, tmp_path, capsys,
                                                                    change, named):
