@@ -20,7 +20,7 @@ What it does to a rendered (H, W) z-depth, in this order:
    depth (background) shadow nothing.
 2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too) a
    pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``.
-3. Dark surfaces: a ``patch_px`` x ``patch_px`` cell whose colour has mean luminance L
+3. Dark surfaces: a ``patch_px`` x ``patch_px`` cell whose centre has luminance L
    (0-255, BT.601) loses its depth with probability ``dark_missing`` * exp(-L /
    ``dark_scale``). Without a colour image this step is skipped.
 4. Axial noise: Gaussian, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 metres (Nguyen, Izadi and
@@ -132,15 +132,16 @@ class StructuredLight:
 
     def dark(self, colour: np.ndarray) -> np.ndarray:
         """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``, in
-        ``patch_px`` x ``patch_px`` cells: a cell loses its depth with probability p(L) of its
-        pixels' mean luminance (one uniform draw of OpenCV's generator per cell)."""
+        ``patch_px`` x ``patch_px`` cells: a cell loses its depth with probability p(L) of the
+        luminance of its central 2 x 2 pixels' mean colour (OpenCV's bilinear shrinking; one
+        uniform draw of OpenCV's generator per cell)."""
         table = (self.dark_missing * np.exp(-np.arange(256) / self.dark_scale)).astype(
             np.float32)
-        grey = cv2.cvtColor(np.ascontiguousarray(colour), cv2.COLOR_RGB2GRAY)
-        h, w = grey.shape
+        h, w = colour.shape[:2]
         n = self.patch_px
-        p = cv2.LUT(cv2.resize(grey, (-(-w // n), -(-h // n)), interpolation=cv2.INTER_AREA),
-                    table)
+        centres = cv2.resize(np.ascontiguousarray(colour), (-(-w // n), -(-h // n)),
+                             interpolation=cv2.INTER_LINEAR)  # the mean of each cell's centre
+        p = cv2.LUT(cv2.cvtColor(centres, cv2.COLOR_RGB2GRAY), table)
         u = np.empty(p.shape, np.float32)
         cv2.randu(u, 0.0, 1.0)
         drop = (u < p).view(np.uint8)
@@ -172,7 +173,7 @@ def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.
     row's start where ``reach`` >= W); with ``from_right``, over those from each to its right.
     Doubling steps with OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's
     cost."""
-    out, spare = values.copy(), np.empty_like(values)
+    out, spare = values, np.empty_like(values)  # the first pass reads values, writes spare
     step = 1
     while step < reach and step < values.shape[1]:
         if from_right:
@@ -181,9 +182,9 @@ def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.
         else:
             cv2.max(out[:, step:], out[:, :-step], dst=spare[:, step:])
             spare[:, :step] = out[:, :step]
-        out, spare = spare, out
+        out, spare = spare, (np.empty_like(values) if out is values else out)
         step *= 2
-    return out
+    return out.copy() if out is values else out
 
 
 def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float, edge_px: int,
@@ -226,10 +227,13 @@ def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float,
     # ending (from the right: starting) at each pixel, a binary dilation
     window = np.ones((1, edge_px + 1), np.uint8)
     lost = cv2.dilate(shadow.view(np.uint8), window,
-                      anchor=(0, 0) if from_right else (edge_px, 0))
-    if near_px:  # the near pixel of each jump and near_px - 1 more beyond it
-        near = np.zeros(valid.shape, np.uint8)
-        (near[:, 1:] if from_right else near[:, :-1])[...] = far
-        lost |= cv2.dilate(near, np.ones((1, near_px), np.uint8),
-                           anchor=(near_px - 1, 0) if from_right else (0, 0))
-    return lost.view(bool)
+                      anchor=(0, 0) if from_right else (edge_px, 0)).view(bool)
+    if near_px:  # the near pixel of each pair (its column in far's, from the left) and
+        #          near_px - 1 more beyond it
+        near = cv2.dilate(far.view(np.uint8), np.ones((1, near_px), np.uint8),
+                          anchor=(near_px - 1, 0) if from_right else (0, 0)).view(bool)
+        if from_right:
+            lost[:, 1:] |= near
+        else:
+            lost[:, :-1] |= near
+    return lost
