@@ -26,7 +26,7 @@ For each model (``none``, ``edge-dropout``,
 
 Goals: structured-light's IoU at least twice edge-dropout's, its median band width within a
 factor 1.5 of the real frames'. Prints the tables and writes JSON (--json). ``--set KEY=VALUE``
-(repeated) scores structured-light with other parameters (studies/12_sensor_fit/sweep.sh).
+(repeated) scores structured-light with other parameters (python -m studies.12_sensor_fit.sweep).
 
     .venv/bin/python scripts/bench_realism.py --json docs/results/realism.json
 """

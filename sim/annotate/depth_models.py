@@ -5,7 +5,8 @@
   grazing angles; the only model before ``structured-light``, which datasets recorded as
   ``depth_noise: true``);
 - ``structured-light``: sim/annotate/structured_light.py (shadows beside near surfaces, holes on
-  dark surfaces, disparity quantisation, axial noise; fitted to real frames).
+  dark surfaces, disparity quantisation, correlated axial noise; fitted to real frames; its
+  parameters hold its ``version``, 2, for version 1's datasets record none).
 
 Every model has a ``name``, ``params()`` (its parameters, a JSON-able dict), ``uses_colour``
 and ``apply(depth, K, rng, colour=None)``: (H, W) float32 metres -> (H, W) float32 metres.

@@ -30,7 +30,7 @@ What it does to a rendered (H, W) z-depth, in this order:
 
 ``near_px``, ``edge_px``, ``outline_px`` and ``outline_missing`` were chosen by the
 missing-depth IoU of scripts/bench_realism.py on the three annotated frames of
-tests/data/real_frames (studies/12_sensor_fit/sweep.sh: a fit, not a held-out check).
+tests/data/real_frames (python -m studies.12_sensor_fit.sweep: a fit, not a held-out check).
 
 float32 throughout; about 3.5 ms a 640x480 cluttered frame on one core (docs/reproduce.md,
 "Depth sensor models"). Every random draw (the outline's patches, the dark surfaces' cells,

@@ -1,5 +1,6 @@
-"""scripts/bench_realism.py on the shipped real frames: the table, the JSON, and the order of the
-models' agreement with the real sensor (none < edge-dropout < structured-light)."""
+"""scripts/bench_realism.py on the shipped real frames: the tables, the JSON, the order of the
+models' agreement with the real sensor (none < edge-dropout < structured-light), the edge
+profile's sides and the noise's grain."""
 
 import json
 import sys
@@ -20,3 +21,15 @@ def test_the_models_are_ranked_against_the_real_frames(tmp_path, monkeypatch, ca
     assert result["edge-dropout"]["median_band_px"] < real  # the old model's thin outlines
     table = capsys.readouterr().out
     assert "| structured-light | " in table and "goal >= 2" in table
+    # the real frames lose the near surface's right border (near surface on the left) far more
+    # than its left one, and structured-light drops it too
+    offsets = result["real"]["edge_profile"]["offsets"]
+    near = offsets.index(-2)
+    real, sl = result["real"]["edge_profile"], result["structured-light"]["edge_profile"]
+    assert real["near_left"][near] > 2 * real["near_right"][near]
+    assert sl["near_left"][near] > 0.9 and "| real | left | " in table
+    # correlated errors: the real ones and structured-light's, not edge-dropout's pixel draws
+    corr = {m: result[m]["residual_correlation"]["1 px"] for m in ("real", "edge-dropout",
+                                                                   "structured-light")}
+    assert corr["real"] > 0.5 and corr["structured-light"] > 0.4 > abs(corr["edge-dropout"])
+    assert result["structured_light_params"]["version"] == 2
