@@ -18,8 +18,10 @@ What it does to a rendered (H, W) z-depth, in this order:
    column (it is nearer and covers u from there): a running maximum per row. The viewpoint
    ``baseline_right_m`` to the right is the same rule on the mirrored rows. Pixels without
    depth (background) shadow nothing.
-2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too) a
-   pixel loses its depth with probability ``outline_missing``, in patches of ``patch_px``.
+2. Outlines: within ``outline_px`` of a depth jump (either side; a surface that steep too)
+   pixels lose their depth in patches of ``patch_px``: where a uniform field drawn per patch
+   and enlarged bilinearly is under ``outline_missing`` (the enlarged field crowds towards its
+   middle, so at 0.8 about 0.94 of those pixels drop; tests/sim/annotate/test_structured_light.py).
 3. Dark surfaces: a ``patch_px`` x ``patch_px`` cell whose centre has luminance L
    (0-255, BT.601) loses its depth with probability ``dark_missing`` * exp(-L /
    ``dark_scale``). Without a colour image this step is skipped.
@@ -34,8 +36,10 @@ tests/data/real_frames (python -m studies.12_sensor_fit.sweep: a fit, not a held
 
 float32 throughout; about 3.5 ms a 640x480 cluttered frame on one core (docs/reproduce.md,
 "Depth sensor models"). Every random draw (the outline's patches, the dark surfaces' cells,
-the axial noise) comes from OpenCV's generator, seeded with one draw of ``rng``, so that the
-result depends on ``rng`` alone. ``VERSION`` 2 (near_px, the cells and the correlated noise)
+the axial noise) comes from OpenCV's generator (the calling thread's, reseeded with one draw
+of ``rng``), so that the result depends on ``rng`` and OpenCV's version alone (the generator
+records the latter). Depth under about fx b / 32000 (1 mm) is refused: the shadow rule's
+fixed point has no room for it. ``VERSION`` 2 (near_px, the cells and the correlated noise)
 gives other depth than version 1 (whose manifests record no version) for the same seed.
 """
 
@@ -118,8 +122,9 @@ class StructuredLight:
     def outline(self, z: np.ndarray) -> np.ndarray:
         """(H, W) bool: drops where the depth within ``outline_px`` pixels (a square window)
         spans more than ``edge_jump_m`` (near a jump, on either side, or on a surface that
-        steep), with probability ``outline_missing``, drawn in patches: one uniform draw of
-        OpenCV's generator per ``patch_px`` x ``patch_px`` cell, enlarged bilinearly."""
+        steep; depth in whole millimetres), in patches: where one uniform draw of OpenCV's
+        generator per ``patch_px`` x ``patch_px`` cell, enlarged bilinearly, is under
+        ``outline_missing``."""
         window = np.ones((2 * self.outline_px + 1,) * 2, np.uint8)
         mm = cv2.multiply(z, 1000.0, dtype=cv2.CV_16U)  # whole millimetres
         span = cv2.morphologyEx(mm, cv2.MORPH_GRADIENT, window)  # max - min over the window
@@ -133,8 +138,9 @@ class StructuredLight:
     def dark(self, colour: np.ndarray) -> np.ndarray:
         """(H, W) bool: the dark-surface drops for (H, W, 3) uint8 RGB ``colour``, in
         ``patch_px`` x ``patch_px`` cells: a cell loses its depth with probability p(L) of the
-        luminance of its central 2 x 2 pixels' mean colour (OpenCV's bilinear shrinking; one
-        uniform draw of OpenCV's generator per cell)."""
+        luminance of its central 2 x 2 pixels' mean colour (OpenCV's bilinear shrinking: its
+        centre where the image's sides are multiples of ``patch_px``, within 2 px otherwise;
+        one uniform draw of OpenCV's generator per cell)."""
         table = (self.dark_missing * np.exp(-np.arange(256) / self.dark_scale)).astype(
             np.float32)
         h, w = colour.shape[:2]
@@ -154,8 +160,9 @@ def axial_noise(z: np.ndarray) -> np.ndarray:
     deviation ``DepthNoise.axial_sigma`` at the depth of each 2 x 2 block's first pixel, and
     correlated over about 2 pixels. Drawn from OpenCV's generator at half the resolution and
     enlarged bilinearly: each pixel then weighs four samples by 3/4 and 1/4 along each axis, of
-    variance (9 + 1)^2 / 16^2 = 0.390625 everywhere but on the outermost rows and columns, which
-    the draw's standard deviation 1.6 = 1 / sqrt(0.390625) makes 1. The real frames' depth
+    variance (9 + 1)^2 / 16^2 = 0.390625, which the draw's standard deviation 1.6 =
+    1 / sqrt(0.390625) makes 1; on the outermost rows and columns one sample along that axis
+    (1.6 times the variance, 2.56 at the corners). The real frames' depth
     errors are correlated over several pixels (scripts/bench_realism.py's residual
     correlation)."""
     h, w = z.shape
@@ -201,15 +208,19 @@ def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float,
     From the left, the viewpoint sees pixel u at column u + shift / z; u is covered where a
     pixel to its left lands at a larger or equal column (a running maximum per row over the
     columns that can reach u: shift (max 1/z - min 1/z) of them), the columns in int16 fixed
-    point (1/scale pixels, scale = 32767 // (W + shift max 1/z + 1): 1/46 px at 640 columns), so
-    that only landings within that of each other can be taken for a tie. From the right, the
+    point (1/scale pixels, scale = 32767 // (W + shift max 1/z + 1): 1/37 to 1/46 px at 640
+    columns and 0.5 m, 1/21 at 5 cm), so that only landings within that of each other can be
+    taken for a tie; ValueError where depth is too near for scale 1. From the right, the
     same rule on the mirrored rows, computed on the rows as they are, in the mirrored column
     numbers: bit for bit the left rule on flipped images. Pixels without depth cover none and
     are never covered."""
     w = inv_z.shape[1]
     low, high, _, _ = cv2.minMaxLoc(inv_z, valid.view(np.uint8))
     # the column each pixel lands at, in 1/scale pixels, in int16: scale as fine as fits
-    scale = max(1, int(32767 // (w + shift * high + 1)))
+    scale = int(32767 // (w + shift * high + 1))
+    if scale < 1:
+        raise ValueError(f"structured-light: depth {1 / high:.2g} m is too near for {w} columns "
+                         f"(at least {shift / (32767 - w - 1):.2g} m)")
     seen = cv2.multiply(inv_z, float(shift * scale), dtype=cv2.CV_16S)  # -32768: no depth
     columns = np.arange(0, w * scale, scale, dtype=np.int16)
     seen += columns[::-1] if from_right else columns  # the mirrored column of u is W - 1 - u

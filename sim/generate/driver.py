@@ -132,9 +132,8 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
                    gl_renderer: str = "", allowed_change: dict | None = None,
                    generating: bool = True) -> Path:
     """Write ``manifest.json`` atomically: provenance and the shard list (complete shards).
-    ``versions`` are this
-    install's when the run generates shards (``generating``), else the ones recorded there;
-    ``gl_renderer`` is kept as recorded unless given. The record of version changes allowed on
+    ``versions`` and ``depth_noise_model`` are this install's when the run generates shards
+    (``generating``), else the ones recorded there; ``gl_renderer`` is kept as recorded unless given. The record of version changes allowed on
     resume (``allowed_version_changes``) is carried over, with ``allowed_change`` appended."""
     out = Path(config.out)
     old = _read_manifest(out / "manifest.json") or {}
@@ -142,8 +141,10 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
     if allowed_change:
         allowed.append(allowed_change)
     versions = {"python": platform.python_version(), **installed_versions(RECORDED_PACKAGES)}
-    if not generating and "versions" in old:
-        versions = old["versions"]
+    depth_model = describe(config.depth_noise)
+    if not generating:
+        versions = old.get("versions", versions)
+        depth_model = old.get("depth_noise_model", depth_model)
     # the renderer: the one given (an allowed change), else the one recorded, else the first
     # shard's
     gl_renderer = gl_renderer or old.get(GL_RENDERER, "")
@@ -164,7 +165,7 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
         "command": command,
         "config": config.data_config(),
         "config_hash": config.hash(),
-        "depth_noise_model": describe(config.depth_noise),
+        "depth_noise_model": depth_model,
         "frames": config.frames,
         "frames_per_shard": config.frames_per_shard,
         "compression": config.compression,

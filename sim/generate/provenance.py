@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from importlib import metadata
 
 #: the distributions whose version can change the generated data (meshes, physics, rendering,
-#: random streams), as their metadata names them
+#: random streams, the depth sensor models' OpenCV draws), as their metadata names them
 DATA_PACKAGES = ("manifold3d", "trimesh", "pybullet", "pyrender-maintained", "PyOpenGL",
-                 "numpy", "scipy")
+                 "opencv-python-headless", "numpy", "scipy")
 #: the manifest key of the OpenGL renderer string, compared like a package version
 GL_RENDERER = "gl_renderer"
 

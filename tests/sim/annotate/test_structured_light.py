@@ -81,6 +81,19 @@ def test_outlines_lose_depth_on_both_sides_in_patches():
     # patches: a dropped pixel's right neighbour is dropped far more often than half the time
     pairs = some[:, :-1] & near[:, 1:] & near[:, :-1]
     assert (some[:, 1:] & pairs).sum() / pairs.sum() > 0.7
+    # the default's threshold 0.8 on the enlarged field drops about 0.94 of the zone
+    stripes = np.where(np.arange(640) // 8 % 2 == 0, 1.0, 1.5).astype(np.float32)
+    z = np.repeat(stripes[None], 480, axis=0)  # every column within 2 px of a jump or not
+    zone = np.abs(np.arange(640) % 8 - 3.5) > 1.5  # the 2 columns either side of each jump
+    zone[:2] = zone[-2:] = False
+    drops = StructuredLight().outline(z)
+    assert not drops[:, ~zone].any() and 0.9 < drops[:, zone].mean() < 0.97
+
+
+def test_depth_too_near_for_the_shadow_rule_is_refused():
+    z = step_edge(0.0005, 2.0)
+    with pytest.raises(ValueError, match="too near for 640 columns"):
+        StructuredLight().shadows(z, z > 0, K.fx)
 
 
 def test_depths_take_only_the_quantised_levels():

@@ -124,10 +124,13 @@ def test_complete_dataset_rerun_is_not_refused_and_keeps_the_record(reference, t
     it leaves the recorded versions as they were, so a later resume is still refused."""
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
-    _record(out, numpy="1.0.0")
+    older_model = {"name": "none", "params": {"version": 0}}
+    _record(out, numpy="1.0.0", depth_noise_model=older_model)
     assert generate(out) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert len(manifest["shards"]) == 2 and manifest["versions"]["numpy"] == "1.0.0"
+    assert manifest["depth_noise_model"] == older_model
     capsys.readouterr()
     assert generate(out, "--frames", "9") == 2
-    assert "numpy 1.0.0 (now " in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "numpy 1.0.0 (now " in err and "none version 0 (now absent)" in err
