@@ -133,8 +133,9 @@ def write_manifest(config: GenerateConfig, command: list[str], status: str,
                    generating: bool = True) -> Path:
     """Write ``manifest.json`` atomically: provenance and the shard list (complete shards).
     ``versions`` and ``depth_noise_model`` are this install's when the run generates shards
-    (``generating``), else the ones recorded there; ``gl_renderer`` is kept as recorded unless given. The record of version changes allowed on
-    resume (``allowed_version_changes``) is carried over, with ``allowed_change`` appended."""
+    (``generating``), else the ones recorded there; ``gl_renderer`` is kept as recorded unless
+    given. The record of version changes allowed on resume (``allowed_version_changes``) is
+    carried over, with ``allowed_change`` appended."""
     out = Path(config.out)
     old = _read_manifest(out / "manifest.json") or {}
     allowed = list(old.get("allowed_version_changes", []))
