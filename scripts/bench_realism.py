@@ -41,54 +41,19 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import trimesh
 
 from sim.annotate.depth_models import DEPTH_NOISE_MODELS, depth_noise_model
 from sim.annotate.depth_stats import missing_bands
 from sim.assets import load_catalog
 from sim.label.frames import CameraFile, read_frame
-from sim.render.renderer import Renderer, to_render_mesh
+from sim.label.twin import render_twin
 
 ROOT = Path(__file__).resolve().parent.parent
 AROUND_PX = 25
 UNMODELLED_M = 0.03
 DISTANCE_BINS = (0.6, 0.8, 1.0, 1.2, 1.6)  # metres
-SUPPORT_GREY = 128
 LAGS = (1, 4)  # columns apart, for the residual's correlation
 OFFSETS = np.arange(-6, 13)  # columns from a jump's far side, for the edge profile
-
-
-def support_mesh() -> trimesh.Trimesh:
-    """A 4 x 4 m slab 1 cm thick, its top face at z = 0 of its frame."""
-    slab = trimesh.creation.box((4.0, 4.0, 0.01))
-    slab.apply_translation([0.0, 0.0, -0.005])
-    slab.visual.face_colors = [SUPPORT_GREY, SUPPORT_GREY, SUPPORT_GREY, 255]
-    return slab
-
-
-def plane_pose(normal: np.ndarray, offset: float, near: np.ndarray) -> np.ndarray:
-    """(4, 4) camera pose of the slab: its z along the plane's normal, its origin the point of
-    the plane n . x = d nearest ``near``."""
-    n = np.asarray(normal, float)
-    x = np.cross(n, [1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.cross(n, [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    pose = np.eye(4)
-    pose[:3, :3] = np.stack([x, np.cross(n, x), n], axis=1)
-    pose[:3, 3] = near - (near @ n - offset) * n
-    return pose
-
-
-def render_scene(camera, scans: list, poses: list[np.ndarray], plane: dict):
-    """Clean (H, W) z-depth, flat (H, W, 3) colour, the objects' (H, W) mask and the support's
-    (H, W) mask."""
-    with Renderer(camera) as renderer:
-        nodes = [renderer.add(to_render_mesh(m), P) for m, P in zip(scans, poses)]
-        centre = np.mean([P[:3, 3] for P in poses], axis=0)
-        slab = renderer.add(to_render_mesh(support_mesh()),
-                            plane_pose(plane["normal"], plane["offset"], centre))
-        instance, depth = renderer.instances(np.eye(4), nodes, [slab])
-        colour = renderer.rgb(np.eye(4))
-    return depth, colour, (instance > 0) & (instance < 255), instance == 255
 
 
 def real_support(real: np.ndarray, clean: np.ndarray, support: np.ndarray,
@@ -267,8 +232,8 @@ def main() -> None:
             P[:3, 3] = np.asarray(g["cam_t_m2c"]) / 1000.0
             poses.append(P)
         scans = [by_id[g["obj_id"]].mesh for g in gts]
-        clean, colour, objects, support = render_scene(frame.camera, scans, poses,
-                                                       entry["support_plane"])
+        twin = render_twin(frame.camera, scans, poses, entry["support_plane"])
+        clean, colour, objects, support = twin.depth, twin.colour, twin.objects, twin.support
         around = cv2.dilate(objects.astype(np.uint8), np.ones((2 * AROUND_PX + 1,) * 2)) > 0
         unmodelled = (frame.depth > 0) & (np.abs(frame.depth - clean) > UNMODELLED_M)
         modelled = objects | real_support(frame.depth, clean, support, objects)

@@ -4,7 +4,8 @@
 # tests/data/ycb_sample registered to it; then the scores of these and of the shipped PN and DG
 # drill models on 2,000 held-out structured-light frames (seed 1) and on the real drill of
 # tests/data/real_frames (sim-annotate's BOP dataset, the scan's poses moved into the built-in
-# frame by its registration), and of the shipped banana models on its real banana. Resumable: rerun it and every step continues where it stopped.
+# frame by its registration) and on its synthetic twins (studies/14_real_drill/twin.py), and of
+# the shipped banana models on its real banana. Resumable: rerun it and every step continues where it stopped.
 # Hours of CPU: run it in the background, e.g.
 #   setsid nohup bash studies/14_real_drill/sensor_models.sh /work/sensor > sensor.log 2>&1 &
 # (studies/14_real_drill/README.md). The real instances are scored under eval-run's test-point
@@ -54,5 +55,16 @@ for seed in 0 1 2 3 4; do
   $BIN/eval-run --pretrained pn:banana --pretrained dg:banana --bop data/real_bop --split test \
     --object banana --registration data/scans/banana/011_banana/registration.json \
     --seed "$seed" --out "reports/real_banana_seed$seed" || echo "FAILED report real_banana_seed$seed"
+done
+# the real frames' synthetic twins (the scans at their annotated poses, rendered clean and with
+# the structured-light model), scored like the real drill
+(cd "$REPO" && $BIN/python -m studies.14_real_drill.twin --bop "$OLDPWD/data/real_bop" \
+  --out "$OLDPWD/data/twin") || echo "FAILED twin"
+for seed in 0 1 2 3 4; do
+  for twin in clean structured-light; do
+    $BIN/eval-run "${models[@]}" --bop "data/twin/$twin" --split test --object drill \
+      --registration "$scan" --seed "$seed" --out "reports/twin_${twin}_drill_seed$seed" \
+      || echo "FAILED report twin_${twin}_drill_seed$seed"
+  done
 done
 echo "sensor_models: ALL DONE"
