@@ -45,6 +45,7 @@ import numpy as np
 from sim.annotate.depth_models import DEPTH_NOISE_MODELS, depth_noise_model
 from sim.annotate.depth_stats import missing_bands
 from sim.assets import load_catalog
+from sim.formats.bop_reader import gt_pose
 from sim.label.frames import CameraFile, read_frame
 from sim.label.twin import render_twin
 
@@ -225,14 +226,9 @@ def main() -> None:
     for frame_id, entry in frames.items():
         frame = read_frame(args.frames, frame_id, camera)
         gts = scene_gt[str(entry["image_id"])]
-        poses = []
-        for g in gts:
-            P = np.eye(4)
-            P[:3, :3] = np.reshape(g["cam_R_m2c"], (3, 3))
-            P[:3, 3] = np.asarray(g["cam_t_m2c"]) / 1000.0
-            poses.append(P)
         scans = [by_id[g["obj_id"]].mesh for g in gts]
-        twin = render_twin(frame.camera, scans, poses, entry["support_plane"])
+        twin = render_twin(frame.camera, scans, [gt_pose(g) for g in gts],
+                           entry["support_plane"])
         clean, colour, objects, support = twin.depth, twin.colour, twin.objects, twin.support
         around = cv2.dilate(objects.astype(np.uint8), np.ones((2 * AROUND_PX + 1,) * 2)) > 0
         unmodelled = (frame.depth > 0) & (np.abs(frame.depth - clean) > UNMODELLED_M)

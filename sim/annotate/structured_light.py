@@ -180,7 +180,7 @@ def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.
     row's start where ``reach`` >= W); with ``from_right``, over those from each to its right.
     Doubling steps with OpenCV's max: log2(reach) passes, a third of np.maximum.accumulate's
     cost."""
-    out, spare = values, np.empty_like(values)  # the first pass reads values, writes spare
+    out, spare = values.copy(), np.empty_like(values)
     step = 1
     while step < reach and step < values.shape[1]:
         if from_right:
@@ -189,9 +189,9 @@ def running_max(values: np.ndarray, reach: int, from_right: bool = False) -> np.
         else:
             cv2.max(out[:, step:], out[:, :-step], dst=spare[:, step:])
             spare[:, :step] = out[:, :step]
-        out, spare = spare, (np.empty_like(values) if out is values else out)
+        out, spare = spare, out
         step *= 2
-    return out.copy() if out is values else out
+    return out
 
 
 def covered(inv_z: np.ndarray, valid: np.ndarray, far: np.ndarray, shift: float, edge_px: int,

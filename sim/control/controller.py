@@ -67,19 +67,17 @@ class PlacedOccluder(NamedTuple):
 
 @dataclass(frozen=True)
 class ControlRecord:
-    """How a frame's occlusion was reached: views tried, the placement of the occluder added
-    (None: no occluder), whether every target is in the band, and the occluder itself."""
+    """How a frame's occlusion was reached: views tried, whether every target is in the band,
+    and the occluder added (None: no occluder)."""
 
     attempts: int
-    placed: Placement | None
     reached: bool
     occluder: PlacedOccluder | None = None
 
     def merge(self, retry: ControlRecord) -> ControlRecord:
         """This record followed by ``retry`` (the same frame again, in a fresh scene): the
         views of both, the retry's occluder and outcome."""
-        return ControlRecord(self.attempts + retry.attempts, retry.placed, retry.reached,
-                             retry.occluder)
+        return ControlRecord(self.attempts + retry.attempts, retry.reached, retry.occluder)
 
 
 class ViewOutcome(NamedTuple):
@@ -205,8 +203,7 @@ class OcclusionController:
         if best is None:  # no view showed a target at all: keep the last one, uncontrolled
             best = ViewOutcome(1.0, T, None)
         view = self.views.render(best.T_world_cam, extra=best.extra())
-        placed = None if best.occluder is None else best.occluder.placement
-        return view, ControlRecord(attempts, placed, best.distance == 0.0, best.occluder)
+        return view, ControlRecord(attempts, best.distance == 0.0, best.occluder)
 
     # -- one view ---------------------------------------------------------------------------
     def _solve(self, scene: Scene, T: np.ndarray, target: int, targets: np.ndarray,

@@ -49,6 +49,15 @@ class BOPInstance:
         return f"{self.scene_id:06d}/{self.im_id:06d}"
 
 
+def gt_pose(entry: dict) -> np.ndarray:
+    """(4, 4) object-to-camera pose in metres of a scene_gt entry (``cam_R_m2c`` row-wise,
+    ``cam_t_m2c`` in millimetres)."""
+    T = np.eye(4)
+    T[:3, :3] = np.reshape(entry["cam_R_m2c"], (3, 3))
+    T[:3, 3] = np.asarray(entry["cam_t_m2c"], float) / 1000.0
+    return T
+
+
 def read_json(path: Path):
     if not path.exists():
         raise BOPError(f"{path}: missing")
@@ -98,10 +107,8 @@ class BOPSplit:
                 for g, entry in enumerate(gt[im_key]):
                     if int(entry["obj_id"]) != obj_id:
                         continue
-                    T = np.eye(4)
-                    T[:3, :3] = np.reshape(entry["cam_R_m2c"], (3, 3))
-                    T[:3, 3] = np.asarray(entry["cam_t_m2c"], float) / 1000.0
-                    out.append(BOPInstance(scene, im, g, obj_id, T, info[im_key][g]))
+                    out.append(BOPInstance(scene, im, g, obj_id, gt_pose(entry),
+                                           info[im_key][g]))
         return out
 
     def camera(self, scene_id: int, im_id: int) -> tuple[np.ndarray, float]:

@@ -24,7 +24,7 @@ import numpy as np
 from sim.annotate.structured_light import StructuredLight
 from sim.assets import load_catalog
 from sim.core.camera import Intrinsics
-from sim.formats.bop_reader import BOPSplit
+from sim.formats.bop_reader import BOPSplit, gt_pose
 from sim.label.twin import render_twin
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,16 +47,9 @@ def write_twins(bop: Path, out: Path, assets: Path, seed: int) -> None:
             im = int(im_key)
             matrix, depth_scale = split.camera(scene, im)
             h, w = split.depth_m(scene, im).shape
-            K = Intrinsics(fx=matrix[0, 0], fy=matrix[1, 1], cx=matrix[0, 2], cy=matrix[1, 2],
-                           width=w, height=h)
-            poses = []
-            for entry in entries:
-                P = np.eye(4)
-                P[:3, :3] = np.reshape(entry["cam_R_m2c"], (3, 3))
-                P[:3, 3] = np.asarray(entry["cam_t_m2c"], float) / 1000.0
-                poses.append(P)
-            twin = render_twin(K, [by_id[int(e["obj_id"])] for e in entries], poses,
-                               planes[im])
+            K = Intrinsics.from_matrix(matrix, w, h)
+            twin = render_twin(K, [by_id[int(e["obj_id"])] for e in entries],
+                               [gt_pose(e) for e in entries], planes[im])
             noisy = StructuredLight().apply(twin.depth, K, rng, twin.colour)
             for variant, depth in (("clean", twin.depth), ("structured-light", noisy)):
                 folder = out / variant / "test" / f"{scene:06d}"
